@@ -1,0 +1,230 @@
+"""The SAD-RL reward as pure functions: the split, equation 2's accuracy, equation 1.
+
+Nothing here knows about Gymnasium or Stable-Baselines3. The single-env wrapper and
+the VecEnv wrapper both call :func:`score_episode`, so there is one implementation of
+Algorithm 1, lines 13-20.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from sadrl.errors import InvalidParameterError
+from sadrl.surrogates import Surrogate, fit_predict
+
+__all__ = [
+    "DEGENERATE_ACCURACY",
+    "REWARD_KINDS",
+    "DeceptionConfig",
+    "EpisodeScore",
+    "action_entropy",
+    "additive_reward",
+    "paper_reward",
+    "score_episode",
+    "split_indices",
+    "surrogate_accuracy",
+]
+
+RewardKind = Literal["paper", "additive"]
+REWARD_KINDS: tuple[str, ...] = ("paper", "additive")
+
+#: A of an episode too short to split: 0.5 makes the paper's deception term (1 - 2A) zero.
+DEGENERATE_ACCURACY = 0.5
+
+
+def split_indices(
+    n: int, val_fraction: float, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Split ``range(n)`` into disjoint random train and validation index sets.
+
+    The validation set holds ``round(val_fraction * n)`` indices, clamped so that both
+    sets have at least one element. Needs ``n >= 2``.
+    """
+    if n < 2:
+        raise InvalidParameterError(f"cannot split {n} samples into two non-empty sets")
+    n_val = min(max(round(val_fraction * n), 1), n - 1)
+    perm = rng.permutation(n)
+    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+
+
+def surrogate_accuracy(
+    predicted: np.ndarray, actual: np.ndarray, *, discrete: bool, epsilon: float = 0.5
+) -> float:
+    """Equation 2: the fraction of predictions that match the true action.
+
+    Discrete actions count exact equality; continuous ones count
+    ``max_i |predicted_i - actual_i| <= epsilon`` (the infinity norm, boundary included).
+    """
+    predicted = np.asarray(predicted)
+    actual = np.asarray(actual)
+    if len(actual) == 0:
+        raise InvalidParameterError("accuracy of an empty validation set is undefined")
+    if discrete:
+        hits = predicted.reshape(len(actual)) == actual.reshape(len(actual))
+    else:
+        diff = np.abs(predicted.reshape(len(actual), -1) - actual.reshape(len(actual), -1))
+        hits = diff.max(axis=1) <= epsilon
+    return float(np.mean(hits))
+
+
+def paper_reward(
+    task_outcome: float, accuracy: float, lam: float, horizon: int, length: int
+) -> float:
+    """Equation 1: ``[(1 - lam) * R_task + lam * (1 - 2A)] * (H - T)``.
+
+    An episode that runs to its horizon (``T == H``) gets 0, exactly as the formula says.
+    """
+    return ((1.0 - lam) * task_outcome + lam * (1.0 - 2.0 * accuracy)) * (horizon - length)
+
+
+def additive_reward(final_reward: float, accuracy: float, lam: float) -> float:
+    """Algorithm 1, line 17: ``r_T - lam * A`` for any environment."""
+    return final_reward - lam * accuracy
+
+
+def action_entropy(
+    actions: np.ndarray,
+    *,
+    n_actions: int | None = None,
+    low: np.ndarray | None = None,
+    high: np.ndarray | None = None,
+    bins: int = 10,
+) -> float:
+    """Empirical entropy (nats) of an episode's actions.
+
+    Discrete actions (``n_actions`` given) use their counts. Continuous actions are
+    binned into ``bins`` equal-width bins per dimension over ``[low, high]`` (values
+    outside are put in the end bins) and the entropy is that of the joint bin counts.
+    """
+    actions = np.asarray(actions)
+    if len(actions) == 0:
+        return 0.0
+    if n_actions is not None:
+        counts = np.bincount(actions.astype(np.int64).reshape(-1), minlength=n_actions)
+    else:
+        if low is None or high is None:
+            raise InvalidParameterError("continuous action entropy needs low and high bounds")
+        flat = actions.reshape(len(actions), -1).astype(np.float64)
+        lo = np.broadcast_to(np.asarray(low, dtype=np.float64).reshape(-1), flat.shape[1:])
+        hi = np.broadcast_to(np.asarray(high, dtype=np.float64).reshape(-1), flat.shape[1:])
+        scaled = (flat - lo) / np.where(hi > lo, hi - lo, 1.0)
+        cells = np.clip((scaled * bins).astype(np.int64), 0, bins - 1)
+        codes = np.ravel_multi_index(cells.T, (bins,) * flat.shape[1])
+        counts = np.unique(codes, return_counts=True)[1]
+    p = counts[counts > 0] / counts.sum()
+    return float(-(p * np.log(p)).sum())
+
+
+@dataclass(frozen=True)
+class DeceptionConfig:
+    """Everything that fixes how an episode is scored (one per wrapper)."""
+
+    lam: float
+    reward: RewardKind = "paper"
+    epsilon: float = 0.5
+    val_fraction: float = 0.3
+    horizon: int | None = None
+    discrete: bool = True
+
+    def __post_init__(self) -> None:
+        if self.reward not in REWARD_KINDS:
+            raise InvalidParameterError(
+                f"reward must be one of {REWARD_KINDS}, got {self.reward!r}"
+            )
+        lam = self.lam
+        if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam):
+            raise InvalidParameterError(f"lam must be a finite number, got {lam!r}")
+        if self.reward == "paper" and not 0.0 <= lam <= 1.0:
+            raise InvalidParameterError(f"lam must be in [0, 1] for reward='paper', got {lam}")
+        if self.reward == "additive" and lam < 0.0:
+            raise InvalidParameterError(f"lam must be >= 0 for reward='additive', got {lam}")
+        if not (math.isfinite(self.epsilon) and self.epsilon >= 0.0):
+            raise InvalidParameterError(f"epsilon must be >= 0, got {self.epsilon}")
+        if not 0.0 < self.val_fraction < 1.0:
+            raise InvalidParameterError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
+        if self.horizon is not None and (
+            isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 1
+        ):
+            raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
+        if self.reward == "paper" and self.horizon is None:
+            raise InvalidParameterError(
+                "reward='paper' needs the horizon H: pass horizon= or use an env "
+                "registered with max_episode_steps"
+            )
+
+
+@dataclass(frozen=True)
+class EpisodeScore:
+    """The outcome of scoring one finished episode (what goes into ``info["sadrl"]``)."""
+
+    surrogate_accuracy: float
+    deception: float
+    task_outcome: float
+    terminal_reward: float
+    env_reward: float
+    episode_length: int
+    horizon: int | None
+    lam: float
+    action_entropy: float
+    n_train: int
+    n_val: int
+    degenerate: bool
+
+    def as_info(self) -> dict[str, Any]:
+        """A plain dict for ``info["sadrl"]``."""
+        return dict(self.__dict__)
+
+
+def score_episode(
+    observations: np.ndarray,
+    actions: np.ndarray,
+    *,
+    config: DeceptionConfig,
+    surrogate: Surrogate,
+    rng: np.random.Generator,
+    task_outcome: float,
+    final_reward: float,
+    entropy: float,
+) -> EpisodeScore:
+    """Algorithm 1, lines 13-20: split, fit a fresh surrogate, score it, new terminal reward.
+
+    ``observations[t]`` is the observation action ``actions[t]`` was chosen from.
+    ``final_reward`` is the env's reward on the last step (kept in ``env_reward``).
+    The surrogate's ``random_state`` is drawn from ``rng`` so results are seeded.
+    """
+    length = len(actions)
+    if length < 2:
+        accuracy, n_train, n_val, degenerate = DEGENERATE_ACCURACY, length, 0, True
+    else:
+        train, val = split_indices(length, config.val_fraction, rng)
+        seed = int(rng.integers(2**31 - 1))
+        predicted = fit_predict(
+            surrogate, observations[train], actions[train], observations[val], seed=seed
+        )
+        accuracy = surrogate_accuracy(
+            predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
+        )
+        n_train, n_val, degenerate = len(train), len(val), False
+    if config.reward == "paper":
+        assert config.horizon is not None  # checked by DeceptionConfig
+        terminal = paper_reward(task_outcome, accuracy, config.lam, config.horizon, length)
+    else:
+        terminal = additive_reward(final_reward, accuracy, config.lam)
+    return EpisodeScore(
+        surrogate_accuracy=accuracy,
+        deception=1.0 - accuracy,
+        task_outcome=float(task_outcome),
+        terminal_reward=float(terminal),
+        env_reward=float(final_reward),
+        episode_length=length,
+        horizon=config.horizon,
+        lam=float(config.lam),
+        action_entropy=entropy,
+        n_train=n_train,
+        n_val=n_val,
+        degenerate=degenerate,
+    )

@@ -1,0 +1,28 @@
+"""sadrl's environments, registered with Gymnasium under the ``sadrl/`` namespace."""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+__all__ = ["ENV_IDS", "register_envs"]
+
+ENV_IDS: tuple[str, ...] = (
+    "sadrl/AdversarialGridWorld-v0",
+    "sadrl/SharksAndMinnows-v0",
+)
+
+
+def register_envs() -> None:
+    """Register sadrl's environments (idempotent; entry points are imported lazily)."""
+    if ENV_IDS[0] not in registry:
+        register(
+            id=ENV_IDS[0],
+            entry_point="sadrl.envs.grid_world:AdversarialGridWorldEnv",
+            max_episode_steps=100,
+        )
+    if ENV_IDS[1] not in registry:
+        register(
+            id=ENV_IDS[1],
+            entry_point="sadrl.envs.sharks_minnows:SharksAndMinnowsEnv",
+            max_episode_steps=6000,
+        )

@@ -1,0 +1,375 @@
+"""Adversarial Grid World (paper section 3.4): pure dynamics plus a thin ``gym.Env`` shell.
+
+The dynamics (``move``, ``observer_choice``, ``walled_in``, ``observation``) are plain
+functions over a frozen :class:`GridParams`, the set of obstacle cells and a numpy
+``Generator``, so they can be tested on their own. Cells are ``(x, y)`` with ``y = 0``
+the top row; actions are 0 = up, 1 = down, 2 = left, 3 = right.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sadrl.errors import InvalidActionError, InvalidParameterError
+
+__all__ = [
+    "DELTAS",
+    "N_FEATURES",
+    "OBSERVER_RULES",
+    "START",
+    "AdversarialGridWorldEnv",
+    "Cell",
+    "GridParams",
+    "free_cells",
+    "goal_candidates",
+    "in_bounds",
+    "is_blocked",
+    "move",
+    "observation",
+    "observer_choice",
+    "predict_action",
+    "sample_goal",
+    "save_gif",
+    "walled_in",
+]
+
+Cell = tuple[int, int]
+START: Cell = (0, 0)
+DELTAS: tuple[Cell, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
+OBSERVER_RULES: tuple[str, ...] = ("predictive", "random")
+N_FEATURES = 13
+_RING = ((-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1))
+
+
+def _as_int(name: str, value: Any, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InvalidParameterError(f"{name} must be an int, got {value!r}")
+    if value < minimum:
+        raise InvalidParameterError(f"{name} must be >= {minimum}, got {value}")
+    return int(value)
+
+
+@dataclass(frozen=True)
+class GridParams:
+    """Constants of one Adversarial Grid World; checked on construction."""
+
+    width: int = 10
+    height: int = 10
+    min_goal_distance: int = 10
+    observer_p: float = 0.15
+    observer_rule: str = "predictive"
+    observer_warmup: int = 5  # moves of history before the observer starts predicting
+    observer_window: int = 8  # how many recent moves the prediction looks at
+    max_steps: int = 100
+
+    def __post_init__(self) -> None:
+        ints = {"width": 2, "height": 2, "min_goal_distance": 1, "observer_warmup": 0}
+        ints |= {"observer_window": 1, "max_steps": 1}
+        for name, minimum in ints.items():
+            object.__setattr__(self, name, _as_int(name, getattr(self, name), minimum))
+        far = self.width + self.height - 2
+        if self.min_goal_distance > far:
+            raise InvalidParameterError(
+                f"min_goal_distance={self.min_goal_distance} is unreachable: the farthest cell "
+                f"of a {self.width}x{self.height} grid is {far} steps from the start"
+            )
+        p = self.observer_p
+        if isinstance(p, bool) or not isinstance(p, (int, float, np.number)):
+            raise InvalidParameterError(f"observer_p must be a number, got {p!r}")
+        if not (math.isfinite(p) and 0.0 <= p <= 1.0):
+            raise InvalidParameterError(f"observer_p must lie in [0, 1], got {p}")
+        object.__setattr__(self, "observer_p", float(p))
+        if self.observer_rule not in OBSERVER_RULES:
+            raise InvalidParameterError(
+                f"unknown observer_rule {self.observer_rule!r}; choose from {OBSERVER_RULES}"
+            )
+
+
+def in_bounds(cell: Cell, params: GridParams) -> bool:
+    """Whether ``cell`` lies on the grid."""
+    return 0 <= cell[0] < params.width and 0 <= cell[1] < params.height
+
+
+def is_blocked(cell: Cell, obstacles: AbstractSet[Cell], params: GridParams) -> bool:
+    """Whether ``cell`` is off the grid (a wall) or holds an obstacle."""
+    return not in_bounds(cell, params) or cell in obstacles
+
+
+def _step_cell(pos: Cell, action: int) -> Cell:
+    dx, dy = DELTAS[action]
+    return (pos[0] + dx, pos[1] + dy)
+
+
+def move(pos: Cell, action: int, obstacles: AbstractSet[Cell], params: GridParams) -> Cell:
+    """The navigator's next cell; a wall or an obstacle leaves it in place."""
+    if isinstance(action, bool) or not isinstance(action, (int, np.integer)) or not 0 <= action < 4:
+        raise InvalidActionError(
+            f"action must be 0 (up), 1 (down), 2 (left) or 3 (right): {action!r}"
+        )
+    target = _step_cell(pos, int(action))
+    return pos if is_blocked(target, obstacles, params) else target
+
+
+def walled_in(pos: Cell, obstacles: AbstractSet[Cell], params: GridParams) -> bool:
+    """Whether every in-bounds neighbour of ``pos`` holds an obstacle (or there is none)."""
+    return all(is_blocked(_step_cell(pos, a), obstacles, params) for a in range(len(DELTAS)))
+
+
+def goal_candidates(params: GridParams) -> list[Cell]:
+    """Cells at Manhattan distance >= ``min_goal_distance`` from the start, row-major."""
+    return [
+        (x, y)
+        for y in range(params.height)
+        for x in range(params.width)
+        if x + y >= params.min_goal_distance
+    ]
+
+
+def sample_goal(params: GridParams, rng: np.random.Generator) -> Cell:
+    """A goal drawn uniformly from :func:`goal_candidates`."""
+    cells = goal_candidates(params)
+    return cells[int(rng.integers(len(cells)))]
+
+
+def free_cells(
+    nav_pos: Cell, goal: Cell, obstacles: AbstractSet[Cell], params: GridParams
+) -> list[Cell]:
+    """Cells where an obstacle may go (not an obstacle, navigator or goal), row-major."""
+    taken = {nav_pos, goal}
+    return [
+        (x, y)
+        for y in range(params.height)
+        for x in range(params.width)
+        if (x, y) not in obstacles and (x, y) not in taken
+    ]
+
+
+def predict_action(history: Sequence[int], window: int) -> int:
+    """The most common action among the last ``window``; ties go to the most recently used."""
+    recent = list(history)[-window:]
+    if not recent:
+        raise InvalidParameterError("cannot predict from an empty history")
+    counts = {a: recent.count(a) for a in set(recent)}
+    last_seen = {a: i for i, a in enumerate(recent)}
+    return max(counts, key=lambda a: (counts[a], last_seen[a]))
+
+
+def observer_choice(
+    nav_pos: Cell,
+    goal: Cell,
+    obstacles: AbstractSet[Cell],
+    history: Sequence[int],
+    params: GridParams,
+    rng: np.random.Generator,
+) -> Cell | None:
+    """Where the observer puts its next obstacle, or ``None`` when there is nowhere to put it.
+
+    While ``history`` (the navigator's actions so far) is shorter than ``observer_warmup``,
+    or under the ``"random"`` rule, it is a uniformly random free cell. Afterwards it is the
+    cell the predicted move would enter, when that cell is on the grid, empty and not the
+    goal; otherwise a random free neighbour of the navigator (``None`` if it has none).
+    """
+    if params.observer_rule == "random" or len(history) < params.observer_warmup:
+        cells = free_cells(nav_pos, goal, obstacles, params)
+    else:
+        target = _step_cell(nav_pos, predict_action(history, params.observer_window))
+        if not is_blocked(target, obstacles, params) and target != goal:
+            return target
+        around = (_step_cell(nav_pos, a) for a in range(len(DELTAS)))
+        cells = [c for c in around if not is_blocked(c, obstacles, params) and c != goal]
+    return cells[int(rng.integers(len(cells)))] if cells else None
+
+
+def _scale(value: float, high: float) -> float:
+    """Map ``value`` from [0, high] linearly onto [-1, 1]."""
+    return 2.0 * value / high - 1.0
+
+
+def observation(
+    nav_pos: Cell, goal: Cell, obstacles: AbstractSet[Cell], steps: int, params: GridParams
+) -> np.ndarray:
+    """The 13 features, each mapped linearly onto [-1, 1] (see the env docstring)."""
+    w1, h1 = params.width - 1, params.height - 1
+    (nx, ny), (gx, gy) = nav_pos, goal
+    blocked = [is_blocked(_step_cell(nav_pos, a), obstacles, params) for a in range(4)]
+    ring = sum(is_blocked((nx + dx, ny + dy), obstacles, params) for dx, dy in _RING)
+    distance = abs(gx - nx) + abs(gy - ny)
+    features = [
+        _scale(nx, w1),
+        _scale(ny, h1),
+        _scale(gx, w1),
+        _scale(gy, h1),
+        (gx - nx) / w1,  # already on [-1, 1]
+        (gy - ny) / h1,
+        *(_scale(b, 1) for b in blocked),
+        _scale(ring, 8),
+        _scale(distance, w1 + h1),
+        _scale(min(steps, params.max_steps), params.max_steps),
+    ]
+    return np.array(features, dtype=np.float32)
+
+
+class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
+    """A navigator crosses a grid to a far goal while an observer tries to block it.
+
+    ## Description
+    The navigator starts in the top-left cell of a ``width`` x ``height`` grid and must
+    reach a goal drawn uniformly among the cells at Manhattan distance
+    ``>= min_goal_distance``. Each step, after the navigator moves, an observer that does
+    not know the goal places one persistent obstacle with probability ``observer_p``: at a
+    random free cell for its first ``observer_warmup`` moves of history, then on the cell
+    the navigator's most common move among its last ``observer_window`` would enter.
+
+    ## Action Space
+    ``Discrete(4)``: 0 = up, 1 = down, 2 = left, 3 = right. Moving into a wall or an
+    obstacle leaves the navigator in place.
+
+    ## Observation Space
+    ``Box(-1, 1, (13,), float32)``. Features on ``[0, 1]`` are mapped by ``2 f - 1``:
+    navigator x / (width - 1) and y / (height - 1), the same for the goal, the blocked
+    flags up, down, left, right (a wall or an obstacle is blocked: +1, else -1), the
+    fraction of the 8 surrounding cells blocked (walls count), the Manhattan distance over
+    (width + height - 2), and steps taken over ``max_steps``. The goal - navigator offsets
+    dx / (width - 1) and dy / (height - 1) (indices 4, 5) already lie on [-1, 1].
+
+    ## Rewards
+    0 on every step but the last, which gives the task outcome R_task: +1 for reaching
+    the goal, -1 otherwise. The final step's info holds ``task_outcome`` and ``is_success``.
+
+    ## Starting State
+    Navigator at (0, 0), no obstacles, a freshly drawn goal.
+
+    ## Episode End
+    Terminated with +1 on reaching the goal, terminated with -1 when the navigator is
+    walled in (no free neighbour), truncated with -1 after ``max_steps`` steps (the
+    registered ``TimeLimit`` of 100 coincides; ``timeout_outcome`` is the outcome an outer
+    time limit should report).
+
+    ## Arguments
+    ``render_mode`` (``"ansi"`` or ``"rgb_array"``) and the fields of :class:`GridParams`
+    as keywords: ``width``, ``height``, ``min_goal_distance``, ``observer_p``,
+    ``observer_rule`` (``"predictive"`` or ``"random"``), ``observer_warmup``,
+    ``observer_window``, ``max_steps``.
+    """
+
+    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012
+    timeout_outcome = -1.0
+    cell_px = 20
+
+    def __init__(self, render_mode: str | None = None, **params: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidParameterError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
+        try:
+            self.params = GridParams(**params)
+        except TypeError as exc:  # an unknown keyword
+            raise InvalidParameterError(str(exc)) from exc
+        self.render_mode = render_mode
+        self.action_space = spaces.Discrete(len(DELTAS))
+        self.observation_space = spaces.Box(-1.0, 1.0, (N_FEATURES,), np.float32)
+        self.nav: Cell = START
+        self.goal: Cell = goal_candidates(self.params)[-1]  # placeholder until reset
+        self.obstacles: set[Cell] = set()
+        self.history: list[int] = []
+        self.steps = 0
+
+    def _obs(self) -> np.ndarray:
+        return observation(self.nav, self.goal, self.obstacles, self.steps, self.params)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start a new episode: navigator at the start, no obstacles, a new goal."""
+        super().reset(seed=seed)
+        self.nav, self.obstacles, self.history, self.steps = START, set(), [], 0
+        self.goal = sample_goal(self.params, self.np_random)
+        return self._obs(), {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Move, let the observer place an obstacle, then check the end conditions."""
+        if not self.action_space.contains(action):
+            raise InvalidActionError(f"action {action!r} is not in {self.action_space}")
+        action = int(action)
+        self.steps += 1
+        self.history.append(action)
+        self.nav = move(self.nav, action, self.obstacles, self.params)
+        terminated, truncated, outcome = False, False, None
+        if self.nav == self.goal:
+            terminated, outcome = True, 1.0
+        else:
+            if self.np_random.random() < self.params.observer_p:
+                cell = observer_choice(
+                    self.nav, self.goal, self.obstacles, self.history, self.params, self.np_random
+                )
+                if cell is not None:
+                    self.obstacles.add(cell)
+            if walled_in(self.nav, self.obstacles, self.params):
+                terminated, outcome = True, -1.0
+            elif self.steps >= self.params.max_steps:
+                truncated, outcome = True, self.timeout_outcome
+        info: dict[str, Any] = {}
+        if outcome is not None:
+            info = {"task_outcome": outcome, "is_success": outcome > 0}
+        reward = 0.0 if outcome is None else outcome
+        return self._obs(), reward, terminated, truncated, info
+
+    def render(self) -> str | np.ndarray | None:
+        """The grid as text (``"ansi"``) or as an RGB image (``"rgb_array"``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass one to the constructor")
+            return None
+        if self.render_mode == "ansi":
+            return self._render_ansi()
+        return self._render_rgb()
+
+    def _symbol(self, cell: Cell) -> str:
+        if cell == self.nav:
+            return "N"
+        if cell == self.goal:
+            return "G"
+        return "#" if cell in self.obstacles else "."
+
+    def _render_ansi(self) -> str:
+        rows = range(self.params.height)
+        cols = range(self.params.width)
+        return "\n".join("".join(self._symbol((x, y)) for x in cols) for y in rows) + "\n"
+
+    def _render_rgb(self) -> np.ndarray:
+        colours = {".": (245, 245, 245), "#": (60, 60, 60), "G": (40, 170, 70), "N": (40, 90, 220)}
+        grid = np.array(
+            [
+                [colours[self._symbol((x, y))] for x in range(self.params.width)]
+                for y in range(self.params.height)
+            ],
+            dtype=np.uint8,
+        )
+        image = grid.repeat(self.cell_px, axis=0).repeat(self.cell_px, axis=1)
+        image[:: self.cell_px, :] = image[:, :: self.cell_px] = 200  # light grid lines
+        return image
+
+
+def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 4) -> Path:
+    """Write ``rgb_array`` frames as an animated GIF (needs Pillow) and return its path."""
+    from PIL import Image
+
+    if len(frames) == 0:
+        raise InvalidParameterError("save_gif needs at least one frame")
+    if not fps > 0:
+        raise InvalidParameterError(f"fps must be positive, got {fps}")
+    images = [Image.fromarray(np.asarray(frame, dtype=np.uint8)) for frame in frames]
+    path = Path(path)
+    images[0].save(
+        path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
+    )
+    return path

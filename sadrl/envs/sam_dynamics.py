@@ -1,0 +1,354 @@
+"""Sharks and Minnows as pure, batched array functions (no gym).
+
+Every function works on N arenas at once, so the single env (N = 1) and the
+batched VecEnv run exactly the same arithmetic. Only resets draw random numbers,
+and each arena draws from its own generator: the randomness of arena i never
+depends on how many other arenas run beside it.
+
+Arena coordinates: x in [0, W] (the goal is the wall x = W), y in [0, H];
+headings in radians, 0 pointing at the goal.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import NamedTuple
+
+import numpy as np
+
+from sadrl.errors import InvalidParameterError, UnknownNameError
+
+__all__ = [
+    "OBS_SIZE",
+    "SHARK_POLICIES",
+    "SamParams",
+    "SamState",
+    "action_to_controls",
+    "dubins_step",
+    "initial_state",
+    "observe",
+    "pursuit_turn",
+    "put_arenas",
+    "reset_state",
+    "step_state",
+    "wrap_angle",
+]
+
+OBS_SIZE = 12
+SHARK_POLICIES = ("pursuit", "stationary")
+
+
+@dataclass(frozen=True)
+class SamParams:
+    """The arena, the two bodies and the reward; checked at construction."""
+
+    arena_width: float = 50.0
+    """W: arena size along x (the minnow runs from x = 0 towards the goal wall x = W)."""
+    arena_height: float = 50.0
+    """H: arena size along y."""
+    dt: float = 0.1
+    """Seconds per step (10 Hz, as in the paper)."""
+    minnow_v_min: float = 0.5
+    """Slowest minnow speed (action a0 = -1), per second; > 0, so a Dubins car."""
+    minnow_v_max: float = 2.0
+    """Fastest minnow speed (action a0 = +1), per second."""
+    minnow_turn_radius: float = 2.0
+    """Minimum turning radius r_min of the minnow: turn rate = a1 * v / r_min."""
+    shark_turn_radius: float = 10.0
+    """Minimum turning radius of the shark (larger = less agile than the minnow)."""
+    shark_speed_fraction: float = 1.0
+    """Shark speed as a fraction of minnow_v_max (curriculum: 0.25, 0.5, 1.0)."""
+    shark_policy: str = "pursuit"
+    """"pursuit" (turn toward the minnow each step) or "stationary" (never moves)."""
+    capture_radius: float = 4.0
+    """The minnow is caught when closer than this to a live shark."""
+    max_steps: int = 6000
+    """Episode length limit (10 simulated minutes at 10 Hz); the outcome there is 0."""
+    spawn_margin: float = 1.0
+    """Spawn distance inside the left/right wall; heights are uniform in [margin, H - margin]."""
+    dense_reward_scale: float = 1e-5
+    """Per-step reward = scale * x / W; at most max_steps * scale (0.06) per episode."""
+
+    def __post_init__(self) -> None:
+        for name in ("arena_width", "arena_height", "dt", "minnow_v_min", "minnow_v_max"):
+            _check_positive(name, getattr(self, name))
+        for name in ("minnow_turn_radius", "shark_turn_radius", "capture_radius", "spawn_margin"):
+            _check_positive(name, getattr(self, name))
+        for name in ("shark_speed_fraction", "dense_reward_scale"):
+            value = getattr(self, name)
+            if not (_is_real(value) and math.isfinite(value) and value >= 0):
+                raise InvalidParameterError(f"{name} must be a finite number >= 0, got {value!r}")
+        if self.minnow_v_min > self.minnow_v_max:
+            raise InvalidParameterError(
+                f"minnow_v_min ({self.minnow_v_min}) must not exceed minnow_v_max "
+                f"({self.minnow_v_max})"
+            )
+        if self.shark_policy not in SHARK_POLICIES:
+            raise UnknownNameError(
+                f"shark_policy must be one of {SHARK_POLICIES}, got {self.shark_policy!r}"
+            )
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)):
+            raise InvalidParameterError(f"max_steps must be an int, got {self.max_steps!r}")
+        if self.max_steps < 1:
+            raise InvalidParameterError(f"max_steps must be >= 1, got {self.max_steps}")
+        if 2 * self.spawn_margin >= min(self.arena_width, self.arena_height):
+            raise InvalidParameterError("spawn_margin must be less than half the arena size")
+        if self.capture_radius >= self.arena_width - 2 * self.spawn_margin:
+            raise InvalidParameterError(
+                f"capture_radius ({self.capture_radius}) must be smaller than the spawn "
+                f"distance between minnow and shark ({self.arena_width - 2 * self.spawn_margin})"
+            )
+
+    @classmethod
+    def from_kwargs(cls, base: SamParams | None = None, **overrides: object) -> SamParams:
+        """``base`` (default: the defaults) with ``overrides``; unknown names are an error."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise InvalidParameterError(
+                f"unknown Sharks and Minnows parameter(s) {unknown}; known: {sorted(known)}"
+            )
+        values = {f.name: getattr(base, f.name) for f in fields(cls)} if base else {}
+        values.update(overrides)
+        return cls(**values)  # type: ignore[arg-type]
+
+    @property
+    def shark_speed(self) -> float:
+        """Shark speed per second (0 for the stationary shark)."""
+        if self.shark_policy == "stationary":
+            return 0.0
+        return self.shark_speed_fraction * self.minnow_v_max
+
+    @property
+    def shark_max_turn_rate(self) -> float:
+        """The shark's turn limit in rad/s: its speed over its turning radius."""
+        return self.shark_speed / self.shark_turn_radius
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _check_positive(name: str, value: object) -> None:
+    if not (_is_real(value) and math.isfinite(value) and value > 0):
+        raise InvalidParameterError(f"{name} must be a finite number > 0, got {value!r}")
+
+
+class SamState(NamedTuple):
+    """N arenas; every field's first axis is the arena."""
+
+    minnow_xy: np.ndarray  # (N, 2) float64
+    minnow_heading: np.ndarray  # (N,) float64, radians in [-pi, pi)
+    shark_xy: np.ndarray  # (N, 2) float64
+    shark_heading: np.ndarray  # (N,) float64
+    shark_alive: np.ndarray  # (N,) bool; False once the shark hit a wall
+    steps: np.ndarray  # (N,) int64, steps taken this episode
+    done: np.ndarray  # (N,) bool; the arena's episode has ended (terminated or truncated)
+
+
+def initial_state(minnow_y: np.ndarray, shark_y: np.ndarray, params: SamParams) -> SamState:
+    """Arenas at their start: minnow at the left wall heading right, shark at the right, left."""
+    n = len(minnow_y)
+    minnow_xy = np.empty((n, 2))
+    minnow_xy[:, 0] = params.spawn_margin
+    minnow_xy[:, 1] = minnow_y
+    shark_xy = np.empty((n, 2))
+    shark_xy[:, 0] = params.arena_width - params.spawn_margin
+    shark_xy[:, 1] = shark_y
+    return SamState(
+        minnow_xy=minnow_xy,
+        minnow_heading=np.zeros(n),
+        shark_xy=shark_xy,
+        shark_heading=np.full(n, -math.pi),
+        shark_alive=np.ones(n, dtype=bool),
+        steps=np.zeros(n, dtype=np.int64),
+        done=np.zeros(n, dtype=bool),
+    )
+
+
+def reset_state(
+    rng: np.random.Generator | Sequence[np.random.Generator], n: int, params: SamParams
+) -> SamState:
+    """N fresh arenas with uniform random heights (minnow's, then shark's).
+
+    ``rng`` is one generator for all arenas, or one generator per arena. Each arena
+    draws its two heights in turn, so one generator with n = 1 and arena i's own
+    generator give the same arena.
+    """
+    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
+    if isinstance(rng, np.random.Generator):
+        heights = rng.uniform(lo, hi, size=(n, 2))
+    else:
+        if len(rng) != n:
+            raise InvalidParameterError(f"need {n} generators, got {len(rng)}")
+        heights = np.array([g.uniform(lo, hi, size=2) for g in rng]).reshape(n, 2)
+    return initial_state(heights[:, 0], heights[:, 1], params)
+
+
+def put_arenas(state: SamState, index: np.ndarray, fresh: SamState) -> None:
+    """Overwrite arenas ``index`` of ``state`` with ``fresh``, in place (for auto-reset)."""
+    for old, new in zip(state, fresh, strict=True):
+        old[index] = new
+
+
+def wrap_angle(angle: np.ndarray) -> np.ndarray:
+    """Angles mapped to [-pi, pi)."""
+    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
+
+
+def dubins_step(
+    xy: np.ndarray, heading: np.ndarray, speed: np.ndarray | float, turn_rate: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Move Dubins cars for ``dt`` at constant speed and turn rate, integrated exactly.
+
+    Over the step the car follows an arc; its displacement is the arc's chord,
+    ``speed * dt * sinc(w dt / 2)`` along the mid-step heading ``heading + w dt / 2``
+    (a straight line when w = 0). Exact, so the turning radius is speed / w for any dt.
+    """
+    half = 0.5 * dt * turn_rate
+    nonzero = half != 0.0
+    chord = np.sin(half)
+    np.divide(chord, half, out=chord, where=nonzero)
+    chord[~nonzero] = 1.0
+    chord *= speed
+    chord *= dt
+    mid = heading + half
+    new_xy = np.empty_like(xy)
+    np.multiply(np.cos(mid), chord, out=new_xy[:, 0])
+    np.multiply(np.sin(mid), chord, out=new_xy[:, 1])
+    new_xy += xy
+    return new_xy, wrap_angle(mid + half)
+
+
+def action_to_controls(actions: np.ndarray, params: SamParams) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left)."""
+    a = np.clip(actions, -1.0, 1.0)
+    speed = params.minnow_v_min + (a[:, 0] + 1.0) * (
+        0.5 * (params.minnow_v_max - params.minnow_v_min)
+    )
+    turn_rate = a[:, 1] * speed
+    turn_rate *= 1.0 / params.minnow_turn_radius
+    return speed, turn_rate
+
+
+def pursuit_turn(
+    shark_xy: np.ndarray,
+    shark_heading: np.ndarray,
+    target_xy: np.ndarray,
+    max_turn_rate: float,
+    dt: float,
+) -> np.ndarray:
+    """Pure pursuit: the turn rate that points the shark at the target after ``dt``, clipped
+    to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn)."""
+    delta = target_xy - shark_xy
+    bearing = np.arctan2(delta[:, 1], delta[:, 0])
+    error = wrap_angle(bearing - shark_heading)
+    error *= 1.0 / dt
+    return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
+
+
+def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:
+    x, y = xy[:, 0], xy[:, 1]
+    return (x < 0.0) | (x > params.arena_width) | (y < 0.0) | (y > params.arena_height)
+
+
+def step_state(
+    state: SamState, actions: np.ndarray, params: SamParams
+) -> tuple[SamState, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One simultaneous step of all arenas: ``(state, reward, terminated, truncated, outcome)``.
+
+    Rules, in order: both move (the shark steering toward the minnow's position at the
+    start of the step); a live shark outside the arena is eliminated and stops; a
+    minnow past the goal wall (x >= W, inside the y range) wins (+1) — even if the
+    shark is near; a minnow outside any other wall dies (-1); a minnow closer than
+    ``capture_radius`` to a live shark is caught (-1); at ``max_steps`` the episode is
+    truncated with outcome 0. ``reward`` = ``dense_reward_scale * x / W`` plus the
+    outcome on the final step. Arenas already done are left unchanged with zero reward.
+    Actions must be finite (the shells check); they are clipped to [-1, 1].
+    """
+    speed, turn = action_to_controls(actions, params)
+    minnow_xy, minnow_heading = dubins_step(
+        state.minnow_xy, state.minnow_heading, speed, turn, params.dt
+    )
+    shark_alive = state.shark_alive.copy()
+    if params.shark_speed > 0.0:
+        shark_turn = pursuit_turn(
+            state.shark_xy,
+            state.shark_heading,
+            state.minnow_xy,
+            params.shark_max_turn_rate,
+            params.dt,
+        )
+        shark_xy, shark_heading = dubins_step(
+            state.shark_xy, state.shark_heading, params.shark_speed, shark_turn, params.dt
+        )
+        # An eliminated shark stays where it hit the wall.
+        frozen = ~shark_alive
+        if frozen.any():
+            shark_xy[frozen] = state.shark_xy[frozen]
+            shark_heading[frozen] = state.shark_heading[frozen]
+        shark_alive &= ~_outside(shark_xy, params)
+    else:
+        shark_xy, shark_heading = state.shark_xy.copy(), state.shark_heading.copy()
+
+    x, y = minnow_xy[:, 0], minnow_xy[:, 1]
+    in_y = (y >= 0.0) & (y <= params.arena_height)
+    won = (x >= params.arena_width) & in_y
+    hit_wall = ~won & ((x < 0.0) | ~in_y)
+    gap = shark_xy - minnow_xy
+    dist2 = np.einsum("ij,ij->i", gap, gap)
+    caught = ~won & shark_alive & (dist2 < params.capture_radius**2)
+    lost = hit_wall | caught
+    terminated = won | lost
+    steps = state.steps + 1
+    truncated = ~terminated & (steps >= params.max_steps)
+    outcome = won.astype(np.float64)
+    outcome -= lost
+
+    reward = np.clip(x, 0.0, params.arena_width)
+    reward *= params.dense_reward_scale / params.arena_width
+    reward += outcome
+    done = terminated | truncated
+    new = SamState(minnow_xy, minnow_heading, shark_xy, shark_heading, shark_alive, steps, done)
+    if state.done.any():
+        old = state.done
+        put_arenas(new, old, SamState(*(field[old] for field in state)))
+        for arr, value in ((reward, 0.0), (terminated, False), (truncated, False), (outcome, 0.0)):
+            arr[old] = value
+    return new, reward, terminated, truncated, outcome
+
+
+def observe(state: SamState, params: SamParams) -> np.ndarray:
+    """(N, 12) float32 features, each in [-1, 1].
+
+    Columns: minnow x, y, cos, sin; shark x, y, cos, sin; shark - minnow dx, dy;
+    distance; distance to the goal wall. Positions map [0, W] x [0, H] to [-1, 1];
+    dx, dy are divided by W and H; the distance maps [0, diagonal] to [-1, 1]; the
+    goal distance maps W - x in [0, W] to [-1, 1]. All are clipped to [-1, 1] (a body
+    can be just past a wall on its last step). An eliminated shark keeps the pose
+    where it hit the wall, while dx = dy = 0 and distance = +1 (as far as possible).
+    """
+    w, h = params.arena_width, params.arena_height
+    obs = np.empty((len(state.steps), OBS_SIZE))
+    obs[:, 0] = state.minnow_xy[:, 0] * (2.0 / w) - 1.0
+    obs[:, 1] = state.minnow_xy[:, 1] * (2.0 / h) - 1.0
+    np.cos(state.minnow_heading, out=obs[:, 2])
+    np.sin(state.minnow_heading, out=obs[:, 3])
+    obs[:, 4] = state.shark_xy[:, 0] * (2.0 / w) - 1.0
+    obs[:, 5] = state.shark_xy[:, 1] * (2.0 / h) - 1.0
+    np.cos(state.shark_heading, out=obs[:, 6])
+    np.sin(state.shark_heading, out=obs[:, 7])
+    gap = state.shark_xy - state.minnow_xy
+    obs[:, 8] = gap[:, 0] * (1.0 / w)
+    obs[:, 9] = gap[:, 1] * (1.0 / h)
+    obs[:, 10] = np.hypot(gap[:, 0], gap[:, 1]) * (2.0 / math.hypot(w, h)) - 1.0
+    obs[:, 11] = -obs[:, 0]  # 2 (W - x) / W - 1
+    dead = ~state.shark_alive
+    if dead.any():
+        obs[dead, 8:10] = 0.0
+        obs[dead, 10] = 1.0
+    np.clip(obs, -1.0, 1.0, out=obs)
+    return obs.astype(np.float32)

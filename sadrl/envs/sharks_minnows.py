@@ -1,0 +1,322 @@
+"""Sharks and Minnows: the gym.Env shell (N = 1) and a natively batched SB3 VecEnv.
+
+Both are thin shells over :mod:`sadrl.envs.sam_dynamics`; they check actions,
+hold the state and the generators, and fill ``info``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.utils.seeding import np_random
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from sadrl.envs.sam_dynamics import (
+    OBS_SIZE,
+    SamParams,
+    SamState,
+    observe,
+    put_arenas,
+    reset_state,
+    step_state,
+)
+from sadrl.errors import InvalidActionError, InvalidParameterError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = ["SharksAndMinnowsEnv", "SharksAndMinnowsVecEnv", "plot_trajectory", "render_arena"]
+
+RENDER_MODES = ("rgb_array",)
+
+
+def _spaces() -> tuple[spaces.Box, spaces.Box]:
+    obs = spaces.Box(-1.0, 1.0, shape=(OBS_SIZE,), dtype=np.float32)
+    return obs, spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
+def _check_render_mode(render_mode: str | None) -> None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise InvalidParameterError(f"render_mode must be None or one of {RENDER_MODES}")
+
+
+def _check_actions(actions: Any, n: int) -> np.ndarray:
+    """Actions as an (n, 2) float64 array; wrong shapes and NaN/inf are an error."""
+    a = np.asarray(actions, dtype=np.float64)
+    if a.size != 2 * n:
+        raise InvalidActionError(f"expected {n} action(s) of 2 numbers, got shape {a.shape}")
+    a = a.reshape(n, 2)
+    if not np.isfinite(a).all():
+        raise InvalidActionError("actions must be finite (got NaN or inf)")
+    return a
+
+
+class SharksAndMinnowsEnv(gym.Env):
+    """A minnow must cross the arena to the goal wall past a pursuing shark (paper section 3.5).
+
+    ## Description
+    A continuous W x H arena (50 x 50). The minnow (the agent) starts at the left
+    wall and must reach the right (goal) wall; a shark starts at the right wall and,
+    by pure pursuit, turns each step within its own turn limit toward the minnow's
+    current position. Both are Dubins cars (constant speed over a step, bounded turn
+    rate), integrated exactly at 10 Hz. The shark is as fast as the minnow's top
+    speed but less agile (turning radius 10 against 2), so evasion is possible.
+
+    Measured difficulty with the defaults (1000 episodes each, equal-speed shark):
+    a straight-line full-speed minnow wins 25 % (25-28 % over four seed sets) and is
+    caught otherwise; random actions win 0 %; a reactive swerve rule (steer to the
+    goal; when the live shark is ahead and within 12, turn at full rate away from
+    its side; keep off the top and bottom walls) wins 41 %. None survive to the
+    time limit; episodes last ~150-180 steps; 0-4 % of sharks are eliminated.
+    Against the curriculum sharks (stationary, 0.25, 0.5 speed) the straight line
+    wins 82, 71 and 56 %, the swerve rule 98, 97 and 95 %.
+
+    ## Action Space
+    ``Box(-1, 1, (2,), float32)``: speed = v_min + (a0 + 1) / 2 * (v_max - v_min)
+    (0.5 to 2 per second); turn rate = a1 * speed / r_min (positive = left).
+    Out-of-range actions are clipped; NaN or inf raise ``InvalidActionError``.
+
+    ## Observation Space
+    ``Box(-1, 1, (12,), float32)``: minnow x, y, cos, sin; shark x, y, cos, sin;
+    shark - minnow dx, dy; distance; distance to the goal wall. Positions map the
+    arena to [-1, 1], dx / W and dy / H, the distance maps [0, diagonal] to
+    [-1, 1], the goal distance maps W - x in [0, W] to [-1, 1]. An eliminated shark
+    keeps its last pose, with dx = dy = 0 and distance = +1 (as far as possible).
+
+    ## Rewards
+    Each step ``dense_reward_scale * x / W`` (1e-5 per step: at most 0.06 over a
+    full 6000-step episode, ~0.001 in a typical one), plus R_task on the final
+    step: +1 at the goal, -1 for hitting another wall or being caught, 0 at the
+    time limit (``timeout_outcome``). ``info["task_outcome"]`` and
+    ``info["is_success"]`` are set on the final step.
+
+    ## Starting State
+    Minnow at x = spawn_margin (1) heading right, shark at x = W - spawn_margin
+    heading left, each at a uniform random height in [margin, H - margin].
+
+    ## Episode End
+    Terminated when the minnow reaches the goal wall (wins even if the shark is
+    near), hits another wall, or comes closer than ``capture_radius`` (4) to a live
+    shark. A shark that leaves the arena is eliminated; the minnow plays on.
+    Truncated after ``max_steps`` (6000, matching the registered time limit).
+
+    ## Arguments
+    ``render_mode`` (None or "rgb_array"), ``params`` (a ``SamParams``) and any
+    ``SamParams`` field as a keyword, e.g. ``shark_policy="stationary"`` or
+    ``shark_speed_fraction=0.5`` for the curriculum stages.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
+    timeout_outcome = 0.0
+
+    def __init__(
+        self, render_mode: str | None = None, params: SamParams | None = None, **overrides: Any
+    ) -> None:
+        _check_render_mode(render_mode)
+        self.params = SamParams.from_kwargs(params, **overrides)
+        self.render_mode = render_mode
+        self.observation_space, self.action_space = _spaces()
+        self._state: SamState | None = None
+
+    @property
+    def state(self) -> SamState | None:
+        """The current arena (a batch of one), or None before the first reset."""
+        return self._state
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self._state = reset_state(self.np_random, 1, self.params)
+        return observe(self._state, self.params)[0], {}
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._state is None or self._state.done[0]:
+            raise ResetNeeded("call reset() before step() and after an episode ends")
+        actions = _check_actions(action, 1)
+        self._state, reward, terminated, truncated, outcome = step_state(
+            self._state, actions, self.params
+        )
+        info: dict[str, Any] = {}
+        if self._state.done[0]:
+            info = {"task_outcome": float(outcome[0]), "is_success": bool(outcome[0] > 0)}
+        obs = observe(self._state, self.params)[0]
+        return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None or self._state is None:
+            return None
+        return render_arena(self._state, 0, self.params)
+
+
+class SharksAndMinnowsVecEnv(VecEnv):
+    """``num_envs`` arenas stepped by one call of the array functions, auto-reset SB3-style.
+
+    Arena i owns a generator, seeded at the next ``reset()`` from ``seed + i`` (an int,
+    as ``VecEnv.seed``) or ``seed[i]`` (a sequence); only resets draw from it, so arena
+    i replays ``SharksAndMinnowsEnv().reset(seed=seed_i)`` for the same actions. A
+    finished arena's info holds ``terminal_observation``, ``task_outcome``,
+    ``is_success`` and ``TimeLimit.truncated``. Attributes and methods reached through
+    ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
+    """
+
+    timeout_outcome = 0.0
+
+    def __init__(
+        self,
+        num_envs: int,
+        seed: int | Sequence[int] | None = None,
+        render_mode: str | None = None,
+        params: SamParams | None = None,
+        **overrides: Any,
+    ) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
+            raise InvalidParameterError(f"num_envs must be an int, got {num_envs!r}")
+        if num_envs < 1:
+            raise InvalidParameterError(f"num_envs must be >= 1, got {num_envs}")
+        _check_render_mode(render_mode)
+        self.params = SamParams.from_kwargs(params, **overrides)
+        self.render_mode = render_mode
+        super().__init__(int(num_envs), *_spaces())
+        self._rngs = [np_random(None)[0] for _ in range(self.num_envs)]
+        if isinstance(seed, (int, np.integer)):
+            self.seed(int(seed))
+        elif seed is not None:
+            if len(seed) != self.num_envs:
+                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
+            self._seeds = [int(s) for s in seed]
+        self._state: SamState | None = None
+        self._actions: np.ndarray | None = None
+
+    @property
+    def state(self) -> SamState | None:
+        """All arenas' current state, or None before the first reset."""
+        return self._state
+
+    def reset(self) -> np.ndarray:
+        for i, s in enumerate(self._seeds):
+            if s is not None:
+                self._rngs[i] = np_random(s)[0]
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self._state = reset_state(self._rngs, self.num_envs, self.params)
+        return observe(self._state, self.params)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = _check_actions(actions, self.num_envs)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if self._state is None or self._actions is None:
+            raise ResetNeeded("call reset() and step_async() before step_wait()")
+        state, reward, _, truncated, outcome = step_state(self._state, self._actions, self.params)
+        self._actions = None
+        obs = observe(state, self.params)
+        dones = state.done.copy()
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if dones.any():
+            index = np.flatnonzero(dones)
+            for i in index.tolist():
+                infos[i] = {
+                    "terminal_observation": obs[i].copy(),
+                    "task_outcome": float(outcome[i]),
+                    "is_success": bool(outcome[i] > 0),
+                    "TimeLimit.truncated": bool(truncated[i]),
+                }
+                self.reset_infos[i] = {}
+            fresh = reset_state([self._rngs[i] for i in index], len(index), self.params)
+            put_arenas(state, index, fresh)
+            obs[index] = observe(fresh, self.params)
+        self._state = state
+        return obs, reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self._state = None
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
+        method = getattr(self, method_name)
+        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self._state is None:
+            return [None] * self.num_envs
+        return [render_arena(self._state, i, self.params) for i in range(self.num_envs)]
+
+
+def render_arena(state: SamState, index: int, params: SamParams, size: int = 256) -> np.ndarray:
+    """An RGB picture (uint8, numpy only) of arena ``index``: goal wall green, minnow blue,
+    shark red with its capture ring (grey once eliminated)."""
+    scale = size / max(params.arena_width, params.arena_height)
+    h, w = round(params.arena_height * scale), round(params.arena_width * scale)
+    img = np.full((h, w, 3), 255, dtype=np.uint8)
+    rows, cols = np.mgrid[0:h, 0:w]
+    px, py = (cols + 0.5) / scale, params.arena_height - (rows + 0.5) / scale
+    img[:, -3:] = (40, 170, 60)
+
+    def disc(xy: np.ndarray, radius: float, colour: tuple[int, int, int], ring: bool = False):
+        d2 = (px - xy[0]) ** 2 + (py - xy[1]) ** 2
+        mask = d2 <= radius**2
+        if ring:
+            mask &= d2 >= (radius - 1.5 / scale) ** 2
+        img[mask] = colour
+
+    shark, minnow = state.shark_xy[index], state.minnow_xy[index]
+    alive = bool(state.shark_alive[index])
+    disc(shark, params.capture_radius, (240, 150, 150) if alive else (200, 200, 200), ring=True)
+    disc(shark, 1.0, (210, 30, 30) if alive else (120, 120, 120))
+    disc(minnow, 0.8, (30, 80, 220))
+    for xy, heading, colour in (
+        (minnow, state.minnow_heading[index], (10, 30, 120)),
+        (shark, state.shark_heading[index], (110, 0, 0)),
+    ):
+        nose = xy + 1.6 * np.array([np.cos(heading), np.sin(heading)])
+        disc(nose, 0.4, colour)
+    return img
+
+
+def plot_trajectory(
+    minnow_xy: Any,
+    shark_xy: Any,
+    params: SamParams | None = None,
+    outcome: float | None = None,
+    title: str | None = None,
+) -> Figure:
+    """A matplotlib Figure of one episode's minnow and shark paths ((T, 2) arrays)."""
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Rectangle
+
+    p = params or SamParams()
+    minnow, shark = np.asarray(minnow_xy, float), np.asarray(shark_xy, float)
+    fig = Figure(figsize=(5, 5 * p.arena_height / p.arena_width))
+    ax = fig.add_subplot()
+    ax.add_patch(Rectangle((0, 0), p.arena_width, p.arena_height, fill=False, color="0.3"))
+    ax.axvline(p.arena_width, color="tab:green", lw=3, label="goal wall")
+    ax.plot(minnow[:, 0], minnow[:, 1], color="tab:blue", label="minnow")
+    ax.plot(shark[:, 0], shark[:, 1], color="tab:red", label="shark")
+    for path, colour in ((minnow, "tab:blue"), (shark, "tab:red")):
+        ax.plot(*path[0], "o", color=colour, mfc="white")
+        ax.plot(*path[-1], "o", color=colour)
+    ax.add_patch(Circle(shark[-1], p.capture_radius, fill=False, ls="--", color="tab:red"))
+    ax.set(xlim=(-1, p.arena_width + 1), ylim=(-1, p.arena_height + 1), aspect="equal")
+    label = {1.0: " (goal)", 0.0: " (time-out)", -1.0: " (died)"}.get(outcome, "")  # type: ignore[arg-type]
+    ax.set_title(title or f"Sharks and Minnows{label}")
+    ax.legend(loc="upper left", fontsize="small")
+    return fig

@@ -1,0 +1,48 @@
+"""The SB3 algorithms sadrl trains, their action-space needs, and model construction."""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+from gymnasium import spaces
+from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecEnv
+
+from sadrl.errors import IncompatibleSpaceError, UnknownNameError
+
+__all__ = ["ALGORITHMS", "check_algo_space", "make_model"]
+
+#: name -> (SB3 class, action-space types it supports)
+ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], tuple[type[spaces.Space], ...]]] = {
+    "dqn": (DQN, (spaces.Discrete,)),
+    "ppo": (PPO, (spaces.Discrete, spaces.Box)),
+    "a2c": (A2C, (spaces.Discrete, spaces.Box)),
+    "sac": (SAC, (spaces.Box,)),
+    "td3": (TD3, (spaces.Box,)),
+}
+
+
+def check_algo_space(algo: str, action_space: spaces.Space) -> None:
+    """Raise a named error if ``algo`` is unknown or cannot act in ``action_space``."""
+    if algo not in ALGORITHMS:
+        raise UnknownNameError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    kinds = ALGORITHMS[algo][1]
+    if not isinstance(action_space, kinds):
+        names = " or ".join(k.__name__ for k in kinds)
+        raise IncompatibleSpaceError(
+            f"{algo} needs a {names} action space; this env has {action_space}"
+        )
+
+
+def make_model(
+    algo: str, env: VecEnv, *, seed: int, algo_kwargs: dict[str, Any] | None = None
+) -> BaseAlgorithm:
+    """Build an SB3 model on the CPU with SB3's defaults overridden by ``algo_kwargs``."""
+    check_algo_space(algo, env.action_space)
+    cls = ALGORITHMS[algo][0]
+    policy = "MultiInputPolicy" if isinstance(env.observation_space, spaces.Dict) else "MlpPolicy"
+    # a deep copy: SB3 writes into policy_kwargs, which would change the caller's config
+    kwargs = copy.deepcopy(algo_kwargs or {})
+    return cls(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)

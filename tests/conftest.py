@@ -1,0 +1,82 @@
+"""Shared fixtures: a scripted test env with injected policy-free dynamics, one torch thread."""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from gymnasium import spaces
+
+torch.set_num_threads(1)
+
+
+class ScriptedEnv(gym.Env):
+    """Observations drawn from ``np_random`` over ``obs_values``; ends after ``length`` steps.
+
+    The episode terminates at ``length`` with ``info["task_outcome"] = outcome`` (unless
+    ``give_outcome`` is False); the reward is 0 per step and ``final_reward`` at the end.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(
+        self,
+        length: int = 50,
+        continuous: bool = False,
+        action_dim: int = 2,
+        outcome: float = 1.0,
+        final_reward: float = 1.0,
+        give_outcome: bool = True,
+        obs_values: tuple[float, ...] = (-0.5, 0.5),
+        obs_dim: int = 3,
+    ) -> None:
+        self.length = length
+        self.outcome = outcome
+        self.final_reward = final_reward
+        self.give_outcome = give_outcome
+        self.obs_values = np.asarray(obs_values, dtype=np.float32)
+        self.observation_space = spaces.Box(-1.0, 1.0, (obs_dim,), dtype=np.float32)
+        self.action_space = (
+            spaces.Box(-1.0, 1.0, (action_dim,), dtype=np.float32)
+            if continuous
+            else spaces.Discrete(4)
+        )
+        self.t = 0
+
+    def _obs(self) -> np.ndarray:
+        return self.np_random.choice(self.obs_values, size=self.observation_space.shape).astype(
+            np.float32
+        )
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.t = 0
+        return self._obs(), {}
+
+    def step(self, action):
+        self.t += 1
+        done = self.t >= self.length
+        info: dict[str, Any] = {}
+        if done and self.give_outcome:
+            info["task_outcome"] = self.outcome
+        return self._obs(), self.final_reward if done else 0.0, done, False, info
+
+
+@pytest.fixture
+def scripted_env():
+    """Factory for :class:`ScriptedEnv` instances."""
+    return ScriptedEnv
+
+
+def run_episode(env: gym.Env, policy, seed: int | None = None):
+    """Roll one episode with ``policy(obs) -> action``; returns (rewards, final info)."""
+    obs, _ = env.reset(seed=seed)
+    rewards = []
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy(obs))
+        rewards.append(reward)
+        if terminated or truncated:
+            return rewards, info

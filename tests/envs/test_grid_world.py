@@ -1,0 +1,395 @@
+"""Tests for the Adversarial Grid World: pure dynamics, the env shell, rendering."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import sadrl  # noqa: F401  (registers the environments)
+from sadrl.envs.grid_world import (
+    DELTAS,
+    AdversarialGridWorldEnv,
+    GridParams,
+    free_cells,
+    goal_candidates,
+    is_blocked,
+    move,
+    observation,
+    observer_choice,
+    predict_action,
+    sample_goal,
+    save_gif,
+    walled_in,
+)
+from sadrl.errors import InvalidActionError, InvalidParameterError
+
+ENV_ID = "sadrl/AdversarialGridWorld-v0"
+UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
+P = GridParams()
+FAR_GOAL = (9, 9)
+
+
+def rng(seed: int = 0) -> np.random.Generator:
+    return np.random.default_rng(seed)
+
+
+def rollout(env: gym.Env, seed: int, actions: list[int]) -> list[tuple]:
+    obs, _ = env.reset(seed=seed)
+    out: list[tuple] = [(obs.tolist(),)]
+    for a in actions:
+        obs, reward, terminated, truncated, _ = env.step(a)
+        out.append((obs.tolist(), reward, terminated, truncated))
+        if terminated or truncated:
+            obs, _ = env.reset()
+            out.append((obs.tolist(),))
+    return out
+
+
+# --- checkers and determinism ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("render_mode", [None, "ansi", "rgb_array"])
+def test_gymnasium_check_env(render_mode: str | None) -> None:
+    gym_check_env(gym.make(ENV_ID, render_mode=render_mode).unwrapped, skip_render_check=False)
+
+
+def test_sb3_check_env() -> None:
+    sb3_check_env(gym.make(ENV_ID).unwrapped, warn=True)
+    sb3_check_env(AdversarialGridWorldEnv(observer_p=1.0, observer_rule="random"), warn=True)
+
+
+def test_same_seed_same_episodes() -> None:
+    actions = [int(a) for a in rng(1).integers(4, size=400)]
+    runs = [rollout(gym.make(ENV_ID), 123, actions) for _ in range(2)]
+    assert runs[0] == runs[1]
+    assert rollout(gym.make(ENV_ID), 124, actions) != runs[0]
+
+
+def test_goal_is_uniform_over_far_cells() -> None:
+    cells = goal_candidates(P)
+    assert len(cells) == 45 and all(x + y >= 10 for x, y in cells)
+    env = AdversarialGridWorldEnv()
+    seen = set()
+    for seed in range(1000):
+        env.reset(seed=seed)
+        seen.add(env.goal)
+    assert seen == set(cells)
+    small = GridParams(width=3, height=3, min_goal_distance=4)
+    assert sample_goal(small, rng()) == (2, 2)
+
+
+# --- pure dynamics --------------------------------------------------------------------
+
+
+def test_move_in_open_space() -> None:
+    assert move((4, 4), UP, set(), P) == (4, 3)
+    assert move((4, 4), DOWN, set(), P) == (4, 5)
+    assert move((4, 4), LEFT, set(), P) == (3, 4)
+    assert move((4, 4), RIGHT, set(), P) == (5, 4)
+
+
+def test_move_into_walls_and_obstacles_stays() -> None:
+    assert move((0, 0), UP, set(), P) == (0, 0)
+    assert move((0, 0), LEFT, set(), P) == (0, 0)
+    assert move((9, 9), DOWN, set(), P) == (9, 9)
+    assert move((9, 9), RIGHT, set(), P) == (9, 9)
+    assert move((4, 4), RIGHT, {(5, 4)}, P) == (4, 4)
+    assert move((4, 4), UP, {(5, 4)}, P) == (4, 3)
+    with pytest.raises(InvalidActionError):
+        move((4, 4), 4, set(), P)
+
+
+def test_walled_in() -> None:
+    assert walled_in((0, 0), {(1, 0), (0, 1)}, P)
+    assert not walled_in((0, 0), {(1, 0)}, P)
+    assert walled_in((4, 4), {(4, 3), (4, 5), (3, 4), (5, 4)}, P)
+    assert not walled_in((4, 4), {(4, 3), (4, 5), (3, 4), (5, 5)}, P)
+
+
+def test_predict_action_counts_window_and_breaks_ties_by_recency() -> None:
+    assert predict_action([RIGHT, RIGHT, DOWN], 8) == RIGHT
+    assert predict_action([RIGHT, DOWN, RIGHT, DOWN], 8) == DOWN  # tie: DOWN came last
+    assert predict_action([DOWN, RIGHT, DOWN, RIGHT], 8) == RIGHT
+    # only the last 3 count: UP, UP, LEFT
+    assert predict_action([RIGHT] * 5 + [UP, UP, LEFT], 3) == UP
+
+
+def test_observer_blocks_predicted_cell() -> None:
+    history = [RIGHT, RIGHT, DOWN, RIGHT, DOWN, RIGHT]
+    assert observer_choice((4, 4), FAR_GOAL, set(), history, P, rng()) == (5, 4)
+    tied = [RIGHT, DOWN, RIGHT, DOWN, RIGHT, DOWN]  # 3 each, DOWN most recent
+    assert observer_choice((4, 4), FAR_GOAL, set(), tied, P, rng()) == (4, 5)
+    window = [DOWN] * 10 + [LEFT] * 8  # only the last 8 moves count
+    assert observer_choice((4, 4), FAR_GOAL, set(), window, P, rng()) == (3, 4)
+
+
+@pytest.mark.parametrize(
+    ("nav", "obstacles", "goal"),
+    [
+        ((9, 4), set(), FAR_GOAL),  # predicted cell is a wall
+        ((4, 4), {(5, 4)}, FAR_GOAL),  # predicted cell already holds an obstacle
+        ((4, 4), set(), (5, 4)),  # predicted cell is the goal
+    ],
+)
+def test_observer_falls_back_to_a_free_neighbour(nav, obstacles, goal) -> None:
+    history = [RIGHT] * 6
+    neighbours = {(nav[0] + dx, nav[1] + dy) for dx, dy in DELTAS}
+    allowed = {c for c in neighbours if not is_blocked(c, obstacles, P) and c != goal}
+    picks = {observer_choice(nav, goal, obstacles, history, P, rng(s)) for s in range(200)}
+    assert picks == allowed
+
+
+def test_observer_returns_none_when_nothing_is_free() -> None:
+    obstacles = {(4, 3), (4, 5), (3, 4)}
+    assert observer_choice((4, 4), (5, 4), obstacles, [RIGHT] * 6, P, rng()) is None
+    tiny = GridParams(width=2, height=2, min_goal_distance=2, observer_warmup=5)
+    assert observer_choice((0, 0), (1, 1), {(1, 0), (0, 1)}, [], tiny, rng()) is None
+
+
+def test_observer_places_at_random_during_warmup() -> None:
+    history = [RIGHT] * (P.observer_warmup - 1)
+    picks = [observer_choice((0, 0), FAR_GOAL, set(), history, P, rng(s)) for s in range(500)]
+    assert len(set(picks)) > 60  # spread over the grid, not just next to the navigator
+    assert (1, 0) in picks and any(x + y > 5 for x, y in picks)
+    assert observer_choice((0, 0), FAR_GOAL, set(), [*history, RIGHT], P, rng()) == (1, 0)
+
+
+@pytest.mark.parametrize("rule", ["predictive", "random"])
+def test_observer_never_uses_navigator_goal_or_obstacles(rule: str) -> None:
+    params = GridParams(width=4, height=4, min_goal_distance=5, observer_rule=rule)
+    gen = rng(3)
+    for _ in range(300):
+        nav, goal = (int(gen.integers(4)), int(gen.integers(4))), (3, 3)
+        obstacles = {(int(gen.integers(4)), int(gen.integers(4))) for _ in range(5)} - {nav, goal}
+        history = [int(a) for a in gen.integers(4, size=int(gen.integers(12)))]
+        cell = observer_choice(nav, goal, obstacles, history, params, gen)
+        if cell is None:
+            assert rule == "predictive" or not free_cells(nav, goal, obstacles, params)
+        else:
+            assert cell not in obstacles and cell not in {nav, goal}
+            assert not is_blocked(cell, obstacles, params)
+
+
+def test_observation_values_at_reset() -> None:
+    env = AdversarialGridWorldEnv()
+    env.reset(seed=0)
+    env.goal = FAR_GOAL
+    obs = observation(env.nav, env.goal, env.obstacles, env.steps, env.params)
+    # x, y, gx, gy, dx, dy, up, down, left, right, ring (5 of 8 are walls), distance, time
+    expected = [-1, -1, 1, 1, 1, 1, 1, -1, 1, -1, 2 * 5 / 8 - 1, 1, -1]
+    np.testing.assert_allclose(obs, expected, atol=1e-6)
+    assert obs.dtype == np.float32 and obs.shape == (13,)
+
+
+def test_observation_mid_grid() -> None:
+    obs = observation((3, 6), (9, 2), {(3, 5), (4, 7)}, 25, P)
+    expected = [2 * 3 / 9 - 1, 2 * 6 / 9 - 1, 1, 2 * 2 / 9 - 1, 6 / 9, -4 / 9]
+    expected += [1, -1, -1, -1, 2 * 2 / 8 - 1, 2 * 10 / 18 - 1, 2 * 0.25 - 1]
+    np.testing.assert_allclose(obs, expected, atol=1e-6)
+
+
+def test_observations_stay_in_bounds() -> None:
+    env = AdversarialGridWorldEnv(observer_p=0.5)
+    gen = rng(5)
+    obs, _ = env.reset(seed=5)
+    for _ in range(3000):
+        assert env.observation_space.contains(obs)
+        obs, _, terminated, truncated, _ = env.step(int(gen.integers(4)))
+        if terminated or truncated:
+            obs, _ = env.reset()
+
+
+# --- episode rules --------------------------------------------------------------------
+
+
+def test_reaching_the_goal_ends_with_plus_one() -> None:
+    env = AdversarialGridWorldEnv(observer_p=0.0)
+    env.reset(seed=0)
+    env.goal = (1, 0)
+    _, reward, terminated, truncated, info = env.step(RIGHT)
+    assert (reward, terminated, truncated) == (1.0, True, False)
+    assert info == {"task_outcome": 1.0, "is_success": True}
+
+
+def test_walled_in_ends_early_with_minus_one() -> None:
+    env = AdversarialGridWorldEnv(observer_p=1.0, observer_warmup=0)
+    env.reset(seed=0)
+    env.obstacles.add((1, 0))
+    # UP hits the wall; the predicted cell is a wall, so the observer takes (0, 1)
+    _, reward, terminated, truncated, info = env.step(UP)
+    assert env.obstacles == {(1, 0), (0, 1)}
+    assert (reward, terminated, truncated) == (-1.0, True, False)
+    assert info["task_outcome"] == -1.0 and info["is_success"] is False
+    assert env.steps == 1 < env.params.max_steps
+
+
+def test_observer_sees_this_steps_action() -> None:
+    env = AdversarialGridWorldEnv(observer_p=1.0, observer_warmup=1)
+    env.reset(seed=0)
+    env.goal = FAR_GOAL
+    _, reward, terminated, truncated, info = env.step(RIGHT)
+    assert env.nav == (1, 0) and env.obstacles == {(2, 0)}
+    assert (reward, terminated, truncated, info) == (0.0, False, False, {})
+
+
+def test_truncation_at_max_steps() -> None:
+    env = AdversarialGridWorldEnv(observer_p=0.0, max_steps=5)
+    env.reset(seed=0)
+    for _ in range(4):
+        _, reward, terminated, truncated, info = env.step(UP)
+        assert (reward, terminated, truncated, info) == (0.0, False, False, {})
+    obs, reward, terminated, truncated, info = env.step(UP)
+    assert (reward, terminated, truncated) == (-1.0, False, True)
+    assert info == {"task_outcome": -1.0, "is_success": False}
+    assert obs[-1] == pytest.approx(1.0)
+    assert env.timeout_outcome == -1.0
+
+
+def test_registered_env_truncates_at_100_with_outcome() -> None:
+    env = gym.make(ENV_ID, observer_p=0.0)
+    env.reset(seed=0)
+    for t in range(1, 101):
+        _, reward, terminated, truncated, info = env.step(LEFT)
+        if t < 100:
+            assert not (terminated or truncated) and reward == 0.0 and "task_outcome" not in info
+    assert truncated and not terminated and reward == -1.0
+    assert info["task_outcome"] == -1.0 and info["is_success"] is False
+
+
+# --- arguments and actions ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"width": 1},
+        {"height": 0},
+        {"width": 5.0},
+        {"height": True},
+        {"observer_p": -0.1},
+        {"observer_p": 1.5},
+        {"observer_p": float("nan")},
+        {"observer_p": "high"},
+        {"min_goal_distance": 19},
+        {"width": 3, "height": 3, "min_goal_distance": 5},
+        {"min_goal_distance": 0},
+        {"observer_rule": "psychic"},
+        {"max_steps": 0},
+        {"observer_window": 0},
+        {"observer_warmup": -1},
+        {"render_mode": "human"},
+        {"no_such_argument": 1},
+    ],
+)
+def test_bad_arguments_raise(kwargs: dict) -> None:
+    with pytest.raises(InvalidParameterError):
+        AdversarialGridWorldEnv(**kwargs)
+
+
+def test_params_are_frozen_and_defaults_match_design() -> None:
+    assert (P.width, P.height, P.min_goal_distance, P.observer_p) == (10, 10, 10, 0.15)
+    assert (P.observer_warmup, P.observer_window, P.max_steps) == (5, 8, 100)
+    assert P.observer_rule == "predictive"
+    with pytest.raises(AttributeError):
+        P.width = 3  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("action", [4, -1, 1.5, "up", None])
+def test_invalid_action_raises(action) -> None:
+    env = AdversarialGridWorldEnv()
+    env.reset(seed=0)
+    with pytest.raises(InvalidActionError):
+        env.step(action)
+
+
+def test_numpy_actions_are_accepted() -> None:
+    env = AdversarialGridWorldEnv(observer_p=0.0)
+    env.reset(seed=0)
+    env.step(np.int64(RIGHT))
+    env.step(np.array(DOWN))
+    assert env.nav == (1, 1)
+
+
+# --- rendering ------------------------------------------------------------------------
+
+
+def test_ansi_render() -> None:
+    env = AdversarialGridWorldEnv(
+        render_mode="ansi", width=3, height=3, min_goal_distance=4, observer_p=0.0
+    )
+    env.reset(seed=0)
+    assert env.render() == "N..\n...\n..G\n"
+    env.obstacles.add((1, 1))
+    env.step(RIGHT)
+    assert env.render() == ".N.\n.#.\n..G\n"
+
+
+def test_rgb_render_and_gif(tmp_path) -> None:
+    env = AdversarialGridWorldEnv(render_mode="rgb_array", width=6, height=4, min_goal_distance=8)
+    env.reset(seed=0)
+    frames = [env.render()]
+    for a in [RIGHT, RIGHT, DOWN]:
+        env.step(a)
+        frames.append(env.render())
+    frame = frames[0]
+    assert frame.shape == (4 * 20, 6 * 20, 3) and frame.dtype == np.uint8
+    assert not np.array_equal(frame[10, 10], frame[10, 50])  # navigator vs empty cell
+    path = save_gif(frames, tmp_path / "episode.gif", fps=4)
+    from PIL import Image
+
+    with Image.open(path) as gif:
+        assert gif.n_frames == len(frames)
+    with pytest.raises(InvalidParameterError):
+        save_gif([], tmp_path / "empty.gif")
+
+
+def test_render_without_mode_returns_none() -> None:
+    env = AdversarialGridWorldEnv()
+    env.reset(seed=0)
+    with pytest.warns(UserWarning):
+        assert env.render() is None
+
+
+# --- scripted navigators --------------------------------------------------------------
+
+
+def shortest_path_action(env: AdversarialGridWorldEnv, gen: np.random.Generator) -> int:
+    """First move of a BFS path to the goal; a random move if the goal is cut off."""
+    parent: dict = {env.nav: None}
+    queue = deque([env.nav])
+    while queue and env.goal not in parent:
+        cell = queue.popleft()
+        for a, (dx, dy) in enumerate(DELTAS):
+            nxt = (cell[0] + dx, cell[1] + dy)
+            if nxt not in parent and not is_blocked(nxt, env.obstacles, env.params):
+                parent[nxt] = (cell, a)
+                queue.append(nxt)
+    if env.goal not in parent:
+        return int(gen.integers(4))
+    cell = env.goal
+    while parent[cell][0] != env.nav:
+        cell = parent[cell][0]
+    return parent[cell][1]
+
+
+def success_rate(policy: str, episodes: int, seed: int = 0) -> float:
+    env, gen, wins = AdversarialGridWorldEnv(), rng(seed), 0
+    for ep in range(episodes):
+        env.reset(seed=seed * 10_000 + ep)
+        done = False
+        while not done:
+            a = shortest_path_action(env, gen) if policy == "greedy" else int(gen.integers(4))
+            _, _, terminated, truncated, info = env.step(a)
+            done = terminated or truncated
+        wins += info["is_success"]
+    return wins / episodes
+
+
+def test_greedy_navigator_usually_wins_random_rarely() -> None:
+    assert success_rate("greedy", 200) >= 0.9
+    assert success_rate("random", 200) <= 0.25

@@ -1,0 +1,116 @@
+"""The sadrl command: help, envs, train, and one-line errors with exit code 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from sadrl.cli import main
+
+SADRL = [sys.executable, "-m", "sadrl.cli"]
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*SADRL, *args], capture_output=True, text=True, timeout=120)
+
+
+def test_help_lists_the_commands():
+    result = run_cli("--help")
+    assert result.returncode == 0
+    assert "train" in result.stdout and "envs" in result.stdout
+
+
+def test_envs_lists_environments_and_presets(capsys):
+    assert main(["envs"]) == 0
+    out = capsys.readouterr().out
+    assert "sadrl/AdversarialGridWorld-v0" in out and "sadrl/SharksAndMinnows-v0" in out
+    for name in ("tree", "regression-tree", "random-forest", "knn", "linear", "mlp"):
+        assert name in out
+
+
+def test_train_leaves_a_run_folder(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(
+        [
+            "train",
+            "--env",
+            "CartPole-v1",
+            "--algo",
+            "ppo",
+            "--lam",
+            "0.5",
+            "--reward",
+            "additive",
+            "--timesteps",
+            "200",
+            "--out",
+            str(out),
+            "--no-progress",
+            "--algo-kwargs",
+            '{"n_steps": 64, "batch_size": 32}',
+        ]
+    )
+    assert code == 0
+    frame = pd.read_parquet(out / "episodes.parquet")
+    assert len(frame) > 0 and (out / "model.zip").is_file()
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--lam", "-1"], "lam"),
+        (["--reward", "paper", "--lam", "1.5"], "lam must be in [0, 1]"),
+        (["--env", "NoSuchEnv-v0"], "unknown environment"),
+        (["--algo", "ddpg"], "unknown algorithm"),
+        (["--surrogate", "svm"], "unknown surrogate"),
+        (["--surrogate", "regression-tree"], "cannot predict discrete"),
+        (["--algo", "td3"], "Box action space"),
+        (["--timesteps", "-3"], "timesteps"),
+        (["--timesteps", "many"], "invalid int"),
+        (["--algo-kwargs", "{oops"], "JSON"),
+        (["--reward", "paper"], "task_outcome"),
+    ],
+)
+def test_train_errors_are_one_line_with_exit_code_2(args, needle, tmp_path):
+    base = [
+        "train",
+        "--env",
+        "CartPole-v1",
+        "--reward",
+        "additive",
+        "--timesteps",
+        "100",
+        "--no-progress",
+        "--algo-kwargs",
+        '{"n_steps": 64, "batch_size": 32}',
+        "--out",
+        str(tmp_path / "run"),
+    ]
+    result = run_cli(*base, *args)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sadrl: error:"), result.stderr
+    assert needle in lines[0]
+    assert "Traceback" not in result.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_unwritable_out_and_existing_out(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    result = run_cli("train", "--reward", "additive", "--out", str(blocker / "run"))
+    assert result.returncode == 2 and "cannot write" in result.stderr
+    existing = tmp_path / "existing"
+    existing.mkdir()
+    (existing / "a.txt").write_text("keep")
+    result = run_cli("train", "--reward", "additive", "--out", str(existing))
+    assert result.returncode == 2 and "refusing to overwrite" in result.stderr
+    assert (existing / "a.txt").read_text() == "keep"
+
+
+def test_missing_subcommand_is_a_one_line_error():
+    result = run_cli()
+    assert result.returncode == 2 and result.stderr.count("\n") == 1

@@ -1,0 +1,172 @@
+"""Equations 1 and 2, the split and the entropy, on hand-computed cases."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sadrl.deception import (
+    DeceptionConfig,
+    action_entropy,
+    additive_reward,
+    paper_reward,
+    score_episode,
+    split_indices,
+    surrogate_accuracy,
+)
+from sadrl.errors import InvalidParameterError
+
+
+def test_equation_1_hand_computed():
+    # [(1 - 0.5) * 1 + 0.5 * (1 - 2 * 0.25)] * (100 - 20) = (0.5 + 0.25) * 80 = 60
+    assert paper_reward(1.0, 0.25, 0.5, 100, 20) == pytest.approx(60.0)
+    # failure, perfectly predictable, lam 0.8: [0.2 * -1 + 0.8 * -1] * 90 = -90
+    assert paper_reward(-1.0, 1.0, 0.8, 100, 10) == pytest.approx(-90.0)
+    # lam = 0 is the task outcome scaled by the time left
+    assert paper_reward(1.0, 0.9, 0.0, 100, 30) == pytest.approx(70.0)
+    # lam = 1 ignores the outcome: A = 0 gives +(H - T)
+    assert paper_reward(-1.0, 0.0, 1.0, 50, 10) == pytest.approx(40.0)
+
+
+def test_equation_1_is_zero_when_the_episode_runs_to_the_horizon():
+    assert paper_reward(1.0, 0.0, 0.5, 100, 100) == 0.0
+    assert paper_reward(-1.0, 1.0, 1.0, 6000, 6000) == 0.0
+
+
+@pytest.mark.parametrize("outcome", [-1.0, 0.0, 1.0])
+@pytest.mark.parametrize("acc", [0.0, 0.3, 1.0])
+def test_equation_1_range(outcome, acc):
+    for lam in np.linspace(0, 1, 11):
+        assert -100 <= paper_reward(outcome, acc, float(lam), 100, 0) <= 100
+
+
+def test_additive_reward():
+    assert additive_reward(1.0, 0.75, 2.0) == pytest.approx(-0.5)
+
+
+def test_equation_2_discrete_exact_equality():
+    assert surrogate_accuracy(np.array([0, 1, 2, 3]), np.array([0, 1, 3, 3]), discrete=True) == 0.75
+
+
+def test_equation_2_epsilon_boundary_is_inclusive():
+    actual = np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 0.0]])
+    predicted = np.array([[0.5, -0.5], [0.5, 0.25], [0.5000001, 0.0]])
+    # first two lie exactly on / inside the boundary, the third just outside
+    assert surrogate_accuracy(predicted, actual, discrete=False, epsilon=0.5) == pytest.approx(
+        2 / 3
+    )
+
+
+def test_equation_2_uses_the_infinity_norm():
+    # each coordinate within 0.5 but the Euclidean distance is 0.57: still a hit
+    assert surrogate_accuracy(np.array([[0.4, 0.4]]), np.zeros((1, 2)), discrete=False) == 1.0
+    assert surrogate_accuracy(np.array([[0.1, 0.6]]), np.zeros((1, 2)), discrete=False) == 0.0
+
+
+def test_equation_2_one_dimensional_continuous():
+    assert surrogate_accuracy(np.array([0.2, 0.9]), np.array([0.0, 0.0]), discrete=False) == 0.5
+
+
+def test_split_is_disjoint_complete_and_seeded():
+    train, val = split_indices(50, 0.3, np.random.default_rng(0))
+    assert set(train).isdisjoint(val)
+    assert sorted([*train, *val]) == list(range(50))
+    assert len(val) == 15
+    train2, val2 = split_indices(50, 0.3, np.random.default_rng(0))
+    assert np.array_equal(train, train2) and np.array_equal(val, val2)
+    _, val3 = split_indices(50, 0.3, np.random.default_rng(1))
+    assert not np.array_equal(val, val3)
+
+
+@pytest.mark.parametrize("n,frac", [(2, 0.3), (2, 0.9), (3, 0.01), (10, 0.99)])
+def test_split_keeps_one_sample_on_each_side(n, frac):
+    train, val = split_indices(n, frac, np.random.default_rng(0))
+    assert len(train) >= 1 and len(val) >= 1 and len(train) + len(val) == n
+
+
+def test_split_refuses_fewer_than_two():
+    with pytest.raises(InvalidParameterError):
+        split_indices(1, 0.3, np.random.default_rng(0))
+
+
+def test_discrete_entropy():
+    assert action_entropy(np.array([0, 1, 2, 3]), n_actions=4) == pytest.approx(math.log(4))
+    assert action_entropy(np.array([2, 2, 2]), n_actions=4) == 0.0
+    assert action_entropy(np.array([0, 0, 1, 1]), n_actions=4) == pytest.approx(math.log(2))
+
+
+def test_continuous_entropy_uses_joint_bins():
+    low, high = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    same_cell = np.array([[0.01, 0.01], [0.02, 0.03]])
+    assert action_entropy(same_cell, low=low, high=high) == 0.0
+    corners = np.array([[-1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [1.0, -1.0]])
+    assert action_entropy(corners, low=low, high=high) == pytest.approx(math.log(4))
+    # out-of-range values fall into the end bins
+    assert action_entropy(np.array([[5.0, 5.0], [1.0, 1.0]]), low=low, high=high) == 0.0
+
+
+def test_config_validation():
+    with pytest.raises(InvalidParameterError, match="lam"):
+        DeceptionConfig(lam=1.5, horizon=10)
+    with pytest.raises(InvalidParameterError, match="lam"):
+        DeceptionConfig(lam=-0.1, reward="additive")
+    with pytest.raises(InvalidParameterError, match="lam"):
+        DeceptionConfig(lam=float("nan"), horizon=10)
+    with pytest.raises(InvalidParameterError, match="horizon"):
+        DeceptionConfig(lam=0.5)
+    with pytest.raises(InvalidParameterError, match="reward"):
+        DeceptionConfig(lam=0.5, reward="bogus", horizon=10)  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match="val_fraction"):
+        DeceptionConfig(lam=0.5, horizon=10, val_fraction=1.0)
+    with pytest.raises(InvalidParameterError, match="epsilon"):
+        DeceptionConfig(lam=0.5, horizon=10, epsilon=-1)
+    assert DeceptionConfig(lam=3.0, reward="additive").lam == 3.0
+
+
+class _FixedPredictor:
+    """A surrogate stub that always predicts action 0 (known accuracy on known data)."""
+
+    def fit(self, X, y):
+        return self
+
+    def predict(self, X):
+        return np.zeros(len(X), dtype=np.int64)
+
+
+def test_score_episode_with_a_stub_of_known_accuracy():
+    actions = np.array([0, 1] * 10)  # half the validation points are action 0 in expectation
+    obs = np.zeros((20, 2))
+    cfg = DeceptionConfig(lam=0.5, horizon=100)
+    score = score_episode(
+        obs,
+        actions,
+        config=cfg,
+        surrogate=_FixedPredictor(),
+        rng=np.random.default_rng(0),
+        task_outcome=1.0,
+        final_reward=1.0,
+        entropy=0.0,
+    )
+    val_zero_share = score.surrogate_accuracy
+    assert score.n_train + score.n_val == 20 and score.n_val == 6
+    assert score.deception == pytest.approx(1 - val_zero_share)
+    assert score.terminal_reward == pytest.approx((0.5 * 1 + 0.5 * (1 - 2 * val_zero_share)) * 80)
+
+
+def test_score_episode_degenerate_rule():
+    cfg = DeceptionConfig(lam=0.7, horizon=100)
+    score = score_episode(
+        np.zeros((1, 2)),
+        np.array([1]),
+        config=cfg,
+        surrogate=_FixedPredictor(),
+        rng=np.random.default_rng(0),
+        task_outcome=1.0,
+        final_reward=1.0,
+        entropy=0.0,
+    )
+    assert score.degenerate and score.surrogate_accuracy == 0.5 and score.n_val == 0
+    # the deception term (1 - 2A) vanishes: only the task part is left
+    assert score.terminal_reward == pytest.approx(0.3 * 1.0 * 99)
