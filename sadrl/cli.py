@@ -94,6 +94,86 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}"
+        ) from None
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sadrl.sweep import grid, run_sweep
+    from sadrl.training import TrainConfig
+
+    base = config_from_args(TrainConfig, args)
+    result = run_sweep(
+        grid(base, args.lams, args.seeds),
+        args.out,
+        eval_episodes=args.eval_episodes,
+        workers=args.workers,
+        progress=not args.no_progress,
+    )
+    print(
+        f"sweep: {len(result.completed)} run(s) done, {len(result.skipped)} already finished, "
+        f"{len(result.failed)} failed ({result.seconds:.0f} s)"
+    )
+    for name, error in result.failed.items():
+        print(f"sadrl: error: run {name} failed: {error.splitlines()[0]}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from sadrl.analysis import find_runs
+    from sadrl.evaluation import evaluate_run
+
+    runs = [run for root in args.runs for run in find_runs(root)]
+    if not runs:
+        raise SadrlError(f"no finished run folders under {', '.join(args.runs)}")
+    for run in runs:
+        print(f"evaluated: {evaluate_run(run, args.episodes, deterministic=not args.stochastic)}")
+    return 0
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from sadrl.reproduce import reproduce
+
+    report = reproduce(
+        args.experiment, args.preset, args.out, workers=args.workers, progress=not args.no_progress
+    )
+    print(f"report: {report}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from sadrl.io import read_json
+    from sadrl.reproduce import experiment
+
+    meta_path = Path(args.out) / "reproduce.json"
+    if not meta_path.is_file():
+        raise SadrlError(f"{args.out} is not a reproduction folder (no reproduce.json)")
+    meta = read_json(meta_path)
+    exp = experiment(meta["experiment"])
+    seconds = sum(i["seconds"] for i in meta["invocations"])
+    command = meta.get("command", f"sadrl reproduce {meta['experiment']} --out {args.out}")
+    print(
+        f"report: {exp.write_report(Path(args.out), exp.PRESETS[meta['preset']], seconds, command)}"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``sadrl`` argument parser with all subcommands."""
     from sadrl.training.config import TrainConfig
@@ -112,6 +192,36 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--out", required=True, help="run folder to create (must not exist)")
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     train.set_defaults(func=_cmd_train)
+
+    sweep = sub.add_parser("sweep", help="train a grid of λ x seed runs on local workers")
+    add_config_arguments(sweep, TrainConfig, skip={"lam", "seed"})
+    sweep.add_argument("--lams", type=_floats, required=True, help="comma-separated λ values")
+    sweep.add_argument("--seeds", type=_ints, default=[0], help="comma-separated seeds")
+    sweep.add_argument("--eval-episodes", type=int, default=0, help="evaluate each run after it")
+    sweep.add_argument("--out", required=True, help="sweep folder (runs go to OUT/runs/)")
+    sweep.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    sweep.set_defaults(func=_cmd_sweep)
+
+    evaluate = sub.add_parser("evaluate", help="evaluate finished runs on common episodes")
+    evaluate.add_argument("runs", nargs="+", help="run folders or folders holding them")
+    evaluate.add_argument("--episodes", type=int, default=100, help="episodes per model")
+    evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
+    evaluate.set_defaults(func=_cmd_evaluate)
+
+    from sadrl.reproduce import EXPERIMENTS
+
+    repro = sub.add_parser("reproduce", help="sweep, evaluate, analyse and report a domain")
+    repro.add_argument("experiment", choices=list(EXPERIMENTS), help="which domain")
+    repro.add_argument("--preset", default="smoke", choices=["smoke", "demo", "quick", "paper"])
+    repro.add_argument("--out", required=True, help="output folder (resumes if it exists)")
+    repro.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    repro.set_defaults(func=_cmd_reproduce)
+
+    report = sub.add_parser("report", help="rewrite the report of a reproduction folder")
+    report.add_argument("out", help="a folder made by sadrl reproduce")
+    report.set_defaults(func=_cmd_report)
     return parser
 
 

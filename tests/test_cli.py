@@ -114,3 +114,19 @@ def test_unwritable_out_and_existing_out(tmp_path):
 def test_missing_subcommand_is_a_one_line_error():
     result = run_cli()
     assert result.returncode == 2 and result.stderr.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["reproduce", "chess", "--out", "x"], "invalid choice"),
+        (["reproduce", "agw", "--preset", "huge", "--out", "x"], "invalid choice"),
+        (["evaluate", "/nonexistent/runs"], "no finished run folders"),
+        (["report", "/nonexistent/out"], "not a reproduction folder"),
+        (["sweep", "--lams", "0,x", "--out", "x"], "comma-separated numbers"),
+    ],
+)
+def test_other_commands_fail_with_one_line(args, needle):
+    result = run_cli(*args)
+    assert result.returncode == 2
+    assert result.stderr.count("\n") == 1 and needle in result.stderr, result.stderr

@@ -30,6 +30,9 @@ class TrainConfig:
     )
     reward: str = field(default="paper", metadata=_help("terminal reward: paper or additive"))
     timesteps: int = field(default=10_000, metadata=_help("environment steps to train for"))
+    episodes: int | None = field(
+        default=None, metadata=_help("stop after this many episodes (timesteps is then a cap)")
+    )
     seed: int = field(default=0, metadata=_help("seed of env, surrogate and torch"))
     n_envs: int = field(default=1, metadata=_help("number of parallel envs (DummyVecEnv)"))
     epsilon: float = field(default=0.5, metadata=_help("equation-2 tolerance, continuous"))
@@ -51,6 +54,14 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidParameterError(f"{name} must be a positive integer, got {value!r}")
+        if self.episodes is not None and (
+            isinstance(self.episodes, bool)
+            or not isinstance(self.episodes, int)
+            or self.episodes < 1
+        ):
+            raise InvalidParameterError(
+                f"episodes must be a positive integer, got {self.episodes!r}"
+            )
         if not isinstance(self.lam, (int, float)) or not math.isfinite(self.lam):
             raise InvalidParameterError(f"lam must be a finite number, got {self.lam!r}")
 

@@ -75,7 +75,7 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
         model = make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
         model.learn(
             total_timesteps=config.timesteps,
-            callback=SadrlCallback(recorder),
+            callback=SadrlCallback(recorder, max_episodes=config.episodes),
             progress_bar=progress_bar,
         )
         model.save(tmp / "model.zip")

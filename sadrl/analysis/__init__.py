@@ -1,0 +1,15 @@
+"""Analysis: run folders → one tidy table → statistics → figures. Never trains."""
+
+from __future__ import annotations
+
+from sadrl.analysis.load import find_runs, load_episodes
+from sadrl.analysis.stats import categorize, mean_ci, rolling_mean, summarize_by_lam
+
+__all__ = [
+    "categorize",
+    "find_runs",
+    "load_episodes",
+    "mean_ci",
+    "rolling_mean",
+    "summarize_by_lam",
+]

@@ -1,0 +1,103 @@
+"""Statistics over episode tables: intervals across seeds, rolling means, categories.
+
+Pure functions: DataFrames in, DataFrames (or numbers) out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+__all__ = [
+    "CATEGORIES",
+    "categorize",
+    "mean_ci",
+    "per_run_means",
+    "rolling_mean",
+    "summarize_by_lam",
+]
+
+#: The paper's four episode categories (Figure 4), in plotting order.
+CATEGORIES: tuple[str, ...] = (
+    "good and deceptive",
+    "good but predictable",
+    "bad yet deceptive",
+    "bad and predictable",
+)
+
+
+def mean_ci(
+    values: Sequence[float] | np.ndarray, confidence: float = 0.95
+) -> tuple[float, float, float]:
+    """Mean and Student-t ``confidence`` interval of ``values`` (NaN bounds for one value)."""
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    if len(x) == 0:
+        return (np.nan, np.nan, np.nan)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return (mean, np.nan, np.nan)
+    sem = float(x.std(ddof=1) / np.sqrt(len(x)))
+    if sem == 0.0:
+        return (mean, mean, mean)
+    half = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * sem)
+    return (mean, mean - half, mean + half)
+
+
+def rolling_mean(
+    frame: pd.DataFrame, columns: Sequence[str], window: int, by: str = "run_id"
+) -> pd.DataFrame:
+    """Per-run trailing rolling means of ``columns`` over ``window`` episodes.
+
+    Returns a copy of ``frame`` with ``<column>_roll`` added; the first ``window - 1``
+    episodes of each run have no full window and are NaN.
+    """
+    out = frame.sort_values([by, "episode"]).copy()
+    for col in columns:
+        values = out[col].astype(float)
+        out[f"{col}_roll"] = values.groupby(out[by]).transform(
+            lambda s: s.rolling(window, min_periods=window).mean()
+        )
+    return out
+
+
+def categorize(success: pd.Series, deception: pd.Series, threshold: float) -> pd.Series:
+    """The Figure 4 category of each episode: success x (deception > threshold)."""
+    good = success.astype(bool).to_numpy()
+    deceptive = (deception.astype(float) > threshold).to_numpy()
+    labels = np.where(
+        good,
+        np.where(deceptive, CATEGORIES[0], CATEGORIES[1]),
+        np.where(deceptive, CATEGORIES[2], CATEGORIES[3]),
+    )
+    return pd.Series(labels, index=success.index, name="category")
+
+
+def per_run_means(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
+    """One row per run: λ, seed and the mean of each column over the run's episodes."""
+    cols = {c: frame[c].astype(float) for c in columns}
+    data = pd.DataFrame(
+        {"run_id": frame["run_id"], "lam": frame["lam"], "seed": frame["seed"], **cols}
+    )
+    return data.groupby(["run_id", "lam", "seed"], as_index=False)[list(columns)].mean()
+
+
+def summarize_by_lam(
+    frame: pd.DataFrame, columns: Sequence[str], confidence: float = 0.95
+) -> pd.DataFrame:
+    """Per λ: each column's mean over runs (one value per seed) with its interval.
+
+    Columns of the result: ``lam``, ``n_seeds``, and ``<col>``, ``<col>_lo``,
+    ``<col>_hi`` for every column.
+    """
+    runs = per_run_means(frame, columns)
+    rows = []
+    for lam, group in runs.groupby("lam"):
+        row: dict[str, float] = {"lam": float(lam), "n_seeds": len(group)}
+        for col in columns:
+            row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
+        rows.append(row)
+    return pd.DataFrame(rows)

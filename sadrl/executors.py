@@ -1,0 +1,105 @@
+"""Executors: where a sweep's tasks run. Local worker processes by default.
+
+An executor only maps a picklable function over picklable items and yields each
+``(item, outcome)`` as it finishes; it knows nothing about training. A distributed
+engine (Ray, Dask, a cluster queue) can be added by implementing :class:`Executor`.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Any, Generic, Protocol, TypeVar
+
+from sadrl.errors import InvalidParameterError
+
+__all__ = ["Executor", "LocalExecutor", "Outcome", "SerialExecutor", "make_executor"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class Outcome(Generic[R]):
+    """A task's result, or the error it raised (as text: it crossed a process boundary)."""
+
+    result: R | None = None
+    error: str | None = None
+
+    @property
+    def ok(self) -> bool:
+        """True when the task finished without raising."""
+        return self.error is None
+
+
+def _call(fn: Callable[[T], R], item: T) -> Outcome[R]:
+    try:
+        return Outcome(result=fn(item))
+    except Exception as err:  # reported per task; the sweep goes on with the others
+        return Outcome(error=f"{type(err).__name__}: {err}\n{traceback.format_exc()}")
+
+
+def _init_worker() -> None:
+    # one torch thread per process: two were never faster here, and 3x slower when busy
+    import torch
+
+    torch.set_num_threads(1)
+
+
+class Executor(Protocol):
+    """Runs ``fn`` on each item and yields ``(item, Outcome)`` in completion order."""
+
+    def map_unordered(
+        self, fn: Callable[[T], R], items: Iterable[T]
+    ) -> Iterator[tuple[T, Outcome[R]]]: ...
+
+
+class SerialExecutor:
+    """Runs every task in this process, one after another (tests, debugging)."""
+
+    def map_unordered(
+        self, fn: Callable[[T], R], items: Iterable[T]
+    ) -> Iterator[tuple[T, Outcome[R]]]:
+        """Yield each item's outcome as soon as it is computed."""
+        _init_worker()
+        for item in items:
+            yield item, _call(fn, item)
+
+
+class LocalExecutor:
+    """A pool of local worker processes (spawned, one torch thread each)."""
+
+    def __init__(self, workers: int | None = None) -> None:
+        workers = workers or os.cpu_count() or 1
+        if workers < 1:
+            raise InvalidParameterError(f"workers must be >= 1, got {workers}")
+        self.workers = workers
+
+    def map_unordered(
+        self, fn: Callable[[T], R], items: Iterable[T]
+    ) -> Iterator[tuple[T, Outcome[R]]]:
+        """Submit all items and yield each outcome as its worker finishes."""
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(
+            self.workers, mp_context=context, initializer=_init_worker
+        ) as pool:
+            pending: dict[Future[Outcome[R]], T] = {pool.submit(_call, fn, it): it for it in items}
+            try:
+                while pending:
+                    done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                    for future in done:
+                        yield pending.pop(future), future.result()
+            except BaseException:
+                for future in pending:
+                    future.cancel()
+                raise
+
+
+def make_executor(workers: int | None = None) -> Any:
+    """``SerialExecutor`` for one worker, else a :class:`LocalExecutor` (default: all cores)."""
+    workers = workers or os.cpu_count() or 1
+    return SerialExecutor() if workers == 1 else LocalExecutor(workers)

@@ -1,0 +1,19 @@
+"""Experiment presets: the sweep grid and budgets of a reproduction at one scale."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["Preset"]
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One scale of a reproduction (``smoke``, ``demo``, ``quick``, ``paper``)."""
+
+    name: str
+    lams: tuple[float, ...]
+    seeds: tuple[int, ...]
+    episodes: int
+    eval_episodes: int
+    note: str = ""

@@ -1,0 +1,99 @@
+"""Sweeps: a grid of run configs trained (and evaluated) by an executor, resumably.
+
+Each task is one run folder under ``<out>/runs/``. A run folder only appears,
+complete, when its training ends (see :func:`sadrl.training.train`), and its
+evaluation file is written atomically, so a sweep that is killed and started again
+skips what is finished and redoes only what was cut short.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from sadrl.evaluation import EVAL_FILE, evaluate_run
+from sadrl.executors import Executor, make_executor
+from sadrl.training.config import TrainConfig
+from sadrl.training.run import is_finished_run, run_name, train
+
+__all__ = ["RunTask", "SweepResult", "grid", "run_sweep", "run_task"]
+
+
+@dataclass(frozen=True)
+class RunTask:
+    """One run of a sweep: its config, its folder and how many evaluation episodes follow."""
+
+    config: TrainConfig
+    run_dir: Path
+    eval_episodes: int = 0
+
+    def is_done(self) -> bool:
+        """True when training and (if asked) evaluation are both finished."""
+        if not is_finished_run(self.run_dir):
+            return False
+        return self.eval_episodes == 0 or (self.run_dir / EVAL_FILE).is_file()
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did: runs found finished, runs completed now, and failures."""
+
+    skipped: list[str] = field(default_factory=list)
+    completed: list[str] = field(default_factory=list)
+    failed: dict[str, str] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+def grid(base: TrainConfig, lams: Sequence[float], seeds: Sequence[int]) -> list[TrainConfig]:
+    """Every (λ, seed) combination of ``base``, λ-major."""
+    return [base.replace(lam=float(lam), seed=int(seed)) for lam in lams for seed in seeds]
+
+
+def run_task(task: RunTask) -> str:
+    """Train the run if its folder is missing, then evaluate it if asked; returns its name."""
+    if not is_finished_run(task.run_dir):
+        train(task.config, task.run_dir)
+    if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
+        evaluate_run(task.run_dir, task.eval_episodes)
+    return task.run_dir.name
+
+
+def run_sweep(
+    configs: Sequence[TrainConfig],
+    out: Path | str,
+    *,
+    eval_episodes: int = 0,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> SweepResult:
+    """Run every config into ``<out>/runs/<run name>/``, skipping finished runs."""
+    runs = Path(out) / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    tasks = [RunTask(c, runs / run_name(c), eval_episodes) for c in configs]
+    result = SweepResult(skipped=[t.run_dir.name for t in tasks if t.is_done()])
+    todo = [t for t in tasks if not t.is_done()]
+    executor = executor or make_executor(workers)
+    start = time.perf_counter()
+    columns = (
+        TextColumn("sweep"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("{task.description}"),
+    )
+    with Progress(*columns, disable=not progress, transient=False) as bar:
+        job = bar.add_task("", total=len(tasks), completed=len(result.skipped))
+        for task, outcome in executor.map_unordered(run_task, todo):
+            name = task.run_dir.name
+            if outcome.ok:
+                result.completed.append(name)
+            else:
+                result.failed[name] = outcome.error or "failed"
+            bar.update(job, advance=1, description=name)
+    result.seconds = time.perf_counter() - start
+    return result

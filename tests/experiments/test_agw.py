@@ -1,0 +1,132 @@
+"""The grid-world experiment: claims on fixtures with known answers, and the smoke preset."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sadrl.experiments.agw import PRESETS, analyze, configs
+
+
+def _fixture(success_of, deception_of, lams=(0.0, 0.4, 0.8, 1.0), seeds=(0, 1, 2), n=200):
+    rng = np.random.default_rng(0)
+    rows = []
+    for lam in lams:
+        for seed in seeds:
+            for ep in range(n):
+                dec = float(np.clip(deception_of(lam) + rng.normal(0, 0.05), 0, 1))
+                rows.append(
+                    {
+                        "run_id": f"l{lam}s{seed}",
+                        "lam": lam,
+                        "seed": seed,
+                        "episode": ep,
+                        "success": bool(rng.random() < success_of(lam)),
+                        "deception": dec,
+                        "surrogate_accuracy": 1 - dec,
+                        "length": 20,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def test_claims_supported_when_the_data_shows_them():
+    # success stays high up to 0.8 then drops; deception rises with λ
+    train = _fixture(lambda lam: 0.95 if lam <= 0.8 else 0.2, lambda lam: 0.1 + 0.6 * lam)
+    result = analyze(train, train)
+    verdicts = [c.supported for c in result["claims"]]
+    assert verdicts == [True, True, True], [c.evidence for c in result["claims"]]
+
+
+def test_claims_not_supported_when_lambda_changes_nothing():
+    train = _fixture(lambda lam: 0.9, lambda lam: 0.3)
+    verdicts = [c.supported for c in analyze(train, train)["claims"]]
+    assert verdicts[0] is False and verdicts[2] is False
+
+
+def test_paper_preset_is_the_papers_scale():
+    paper = PRESETS["paper"]
+    assert len(paper.lams) == 9 and len(paper.seeds) >= 5 and paper.episodes >= 3000
+    cfgs = configs(paper)
+    assert len(cfgs) == 45 and {c.algo for c in cfgs} == {"dqn"}
+    assert cfgs[0].algo_kwargs["learning_rate"] == 1e-3
+    assert cfgs[0].algo_kwargs["policy_kwargs"] == {"net_arch": [64, 64]}
+
+
+def test_reproduce_smoke(tmp_path):
+    out = tmp_path / "agw"
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sadrl.cli",
+            "reproduce",
+            "agw",
+            "--preset",
+            "smoke",
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert result.returncode == 0, result.stderr
+    report = (out / "report.md").read_text()
+    for needle in ("## The paper's claims", "accuracy falls as λ rises", "Figure 4", "random"):
+        assert needle in report
+    for fig in ("fig3_tradeoff.png", "fig4_categories.png", "fig5_paths.png"):
+        assert (out / "figures" / fig).stat().st_size > 10_000
+    summary = pd.read_csv(out / "summary.csv")
+    assert sorted(summary["lam"]) == [0.0, 0.8, 1.0]
+    # a second invocation resumes: nothing is retrained and the report is rewritten
+    again = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sadrl.cli",
+            "reproduce",
+            "agw",
+            "--preset",
+            "smoke",
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert again.returncode == 0
+    wrong = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sadrl.cli",
+            "reproduce",
+            "agw",
+            "--preset",
+            "quick",
+            "--out",
+            str(out),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert wrong.returncode == 2 and "at preset smoke" in wrong.stderr
+
+
+@pytest.mark.slow
+def test_reproduce_quick_baseline_learns(tmp_path):
+    from sadrl.reproduce import reproduce
+
+    reproduce("agw", "quick", tmp_path, progress=False)
+    summary = pd.read_csv(tmp_path / "summary.csv")
+    assert summary.set_index("lam").loc[0.0, "success_eval"] > 0.8
