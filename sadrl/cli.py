@@ -54,6 +54,15 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[s
         if f.name in skip:
             continue
         default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        if hints[f.name] is bool:
+            parser.add_argument(
+                "--" + f.name.replace("_", "-"),
+                dest=f.name,
+                action=argparse.BooleanOptionalAction,
+                default=default,
+                help=f.metadata.get("help", ""),
+            )
+            continue
         parser.add_argument(
             "--" + f.name.replace("_", "-"),
             dest=f.name,
@@ -167,7 +176,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
     meta = read_json(meta_path)
     exp = experiment(meta["experiment"])
     seconds = sum(i["seconds"] for i in meta["invocations"])
-    command = meta.get("command", f"sadrl reproduce {meta['experiment']} --out {args.out}")
+    command = meta.get(
+        "command",
+        f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {args.out}",
+    )
     print(
         f"report: {exp.write_report(Path(args.out), exp.PRESETS[meta['preset']], seconds, command)}"
     )

@@ -1,14 +1,17 @@
 """Evaluate trained models: N fresh episodes through the same SAD-RL wrapper.
 
-Every model of a sweep is evaluated on the same episode seeds, so differences
-between models are not differences between start states.
+Every model is evaluated on the same episode seeds (``EVAL_SEED + k`` for episode
+k), so differences between models are not differences between start states. Envs
+with a native batched VecEnv run all N episodes side by side, one per arena.
 """
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 import torch
 
@@ -16,13 +19,45 @@ from sadrl.io import atomic_write_parquet, read_json
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import ALGORITHMS
 from sadrl.training.config import TrainConfig
-from sadrl.training.factory import make_env
+from sadrl.training.factory import make_env, make_native_vec_env
 
-__all__ = ["EVAL_FILE", "EVAL_SEED", "evaluate_model", "evaluate_run"]
+__all__ = ["EVAL_FILE", "EVAL_SEED", "evaluate_model", "evaluate_run", "load_run_model"]
 
 EVAL_FILE = "eval_episodes.parquet"
 #: First episode seed of every evaluation (far from the training seeds).
 EVAL_SEED = 1_000_000
+
+
+def _single_env_episodes(model: Any, config: TrainConfig, episodes: int, deterministic: bool):
+    env = make_env(config)()
+    try:
+        for k in range(episodes):
+            obs, _ = env.reset(seed=EVAL_SEED + k)
+            while True:
+                action, _ = model.predict(obs, deterministic=deterministic)
+                obs, _, terminated, truncated, info = env.step(action)
+                if terminated or truncated:
+                    yield info
+                    break
+    finally:
+        env.close()
+
+
+def _batched_episodes(model: Any, config: TrainConfig, episodes: int, deterministic: bool):
+    """One episode per arena of the native VecEnv; arena k replays seed EVAL_SEED + k."""
+    venv = make_native_vec_env(config, episodes, seed=EVAL_SEED)
+    finals: list[dict[str, Any] | None] = [None] * episodes
+    finished = np.zeros(episodes, dtype=bool)
+    obs = venv.reset()
+    try:
+        while not finished.all():
+            actions, _ = model.predict(obs, deterministic=deterministic)
+            obs, _, dones, infos = venv.step(actions)
+            for i in np.flatnonzero(dones & ~finished):
+                finals[i], finished[i] = infos[i], True
+    finally:
+        venv.close()
+    yield from finals
 
 
 def evaluate_model(
@@ -35,7 +70,6 @@ def evaluate_model(
     checkpoint: int | None = None,
 ) -> pd.DataFrame:
     """Run ``episodes`` episodes of ``model`` on ``config``'s wrapped env; one row each."""
-    env = make_env(config)()
     recorder = EpisodeRecorder(
         run_id=run_id,
         env=config.env,
@@ -45,27 +79,43 @@ def evaluate_model(
         phase="eval",
         checkpoint=checkpoint,
     )
-    try:
-        for k in range(episodes):
-            obs, _ = env.reset(seed=EVAL_SEED + k)
-            while True:
-                action, _ = model.predict(obs, deterministic=deterministic)
-                obs, _, terminated, truncated, info = env.step(action)
-                if terminated or truncated:
-                    recorder.add(info)
-                    break
-    finally:
-        env.close()
+    source = _batched_episodes if config.vec_env == "native" else _single_env_episodes
+    for info in source(model, config, episodes, deterministic):
+        recorder.add(info)
     return recorder.to_frame()
 
 
-def evaluate_run(run_dir: Path | str, episodes: int, *, deterministic: bool = True) -> Path:
-    """Evaluate a finished run folder's final model; writes ``eval_episodes.parquet`` there."""
+def load_run_model(run_dir: Path, name: str = "model.zip") -> tuple[TrainConfig, Any]:
+    """A run folder's config and one of its saved models (CPU)."""
+    config = TrainConfig.from_dict(read_json(run_dir / "config.json"))
+    return config, ALGORITHMS[config.algo][0].load(run_dir / name, device="cpu")
+
+
+def evaluate_run(
+    run_dir: Path | str,
+    episodes: int,
+    *,
+    deterministic: bool = True,
+    checkpoints: bool = False,
+) -> Path:
+    """Evaluate a finished run's final model, or every checkpoint; writes ``eval_episodes``."""
     torch.set_num_threads(1)
     run_dir = Path(run_dir)
-    config = TrainConfig.from_dict(read_json(run_dir / "config.json"))
-    model = ALGORITHMS[config.algo][0].load(run_dir / "model.zip", device="cpu")
-    frame = evaluate_model(
-        model, config, episodes, deterministic=deterministic, run_id=run_dir.name
-    )
-    return atomic_write_parquet(run_dir / EVAL_FILE, frame)
+    names = ["model.zip"]
+    if checkpoints:
+        names = sorted(p.relative_to(run_dir).as_posix() for p in run_dir.glob("checkpoints/*.zip"))
+    frames = []
+    for name in names:
+        config, model = load_run_model(run_dir, name)
+        match = re.search(r"ckpt(\d+)", name)
+        frames.append(
+            evaluate_model(
+                model,
+                config,
+                episodes,
+                deterministic=deterministic,
+                run_id=run_dir.name,
+                checkpoint=int(match.group(1)) if match else None,
+            )
+        )
+    return atomic_write_parquet(run_dir / EVAL_FILE, pd.concat(frames, ignore_index=True))

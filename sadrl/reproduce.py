@@ -13,13 +13,14 @@ from pathlib import Path
 from types import ModuleType
 
 from sadrl.errors import OutputError, SadrlError, UnknownNameError
+from sadrl.executors import make_executor
 from sadrl.io import atomic_write_json, read_json
 from sadrl.sweep import run_sweep
 
 __all__ = ["EXPERIMENTS", "SweepFailedError", "experiment", "reproduce"]
 
 #: experiment name -> module path (a module with PRESETS, configs() and write_report())
-EXPERIMENTS: dict[str, str] = {"agw": "sadrl.experiments.agw"}
+EXPERIMENTS: dict[str, str] = {"agw": "sadrl.experiments.agw", "sam": "sadrl.experiments.sam"}
 
 
 class SweepFailedError(SadrlError, RuntimeError):
@@ -70,8 +71,17 @@ def reproduce(
     meta["command"] = command
     p = exp.PRESETS[preset]
     start = time.perf_counter()
+    executor = make_executor(workers)
+    if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
+        exp.prepare(out, p, executor=executor, progress=progress)
     result = run_sweep(
-        exp.configs(p), out, eval_episodes=p.eval_episodes, workers=workers, progress=progress
+        exp.configs(p, out),
+        out,
+        eval_episodes=p.eval_episodes,
+        eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
+        deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
+        executor=executor,
+        progress=progress,
     )
     if result.failed:
         first = next(iter(result.failed.values())).splitlines()[0]

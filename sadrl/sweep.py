@@ -30,6 +30,8 @@ class RunTask:
     config: TrainConfig
     run_dir: Path
     eval_episodes: int = 0
+    eval_checkpoints: bool = False
+    deterministic: bool = True
 
     def is_done(self) -> bool:
         """True when training and (if asked) evaluation are both finished."""
@@ -58,7 +60,12 @@ def run_task(task: RunTask) -> str:
     if not is_finished_run(task.run_dir):
         train(task.config, task.run_dir)
     if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
-        evaluate_run(task.run_dir, task.eval_episodes)
+        evaluate_run(
+            task.run_dir,
+            task.eval_episodes,
+            deterministic=task.deterministic,
+            checkpoints=task.eval_checkpoints,
+        )
     return task.run_dir.name
 
 
@@ -67,6 +74,8 @@ def run_sweep(
     out: Path | str,
     *,
     eval_episodes: int = 0,
+    eval_checkpoints: bool = False,
+    deterministic: bool = True,
     executor: Executor | None = None,
     workers: int | None = None,
     progress: bool = True,
@@ -74,7 +83,10 @@ def run_sweep(
     """Run every config into ``<out>/runs/<run name>/``, skipping finished runs."""
     runs = Path(out) / "runs"
     runs.mkdir(parents=True, exist_ok=True)
-    tasks = [RunTask(c, runs / run_name(c), eval_episodes) for c in configs]
+    tasks = [
+        RunTask(c, runs / run_name(c), eval_episodes, eval_checkpoints, deterministic)
+        for c in configs
+    ]
     result = SweepResult(skipped=[t.run_dir.name for t in tasks if t.is_done()])
     todo = [t for t in tasks if not t.is_done()]
     executor = executor or make_executor(workers)

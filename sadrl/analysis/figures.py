@@ -17,7 +17,12 @@ from sadrl.analysis.stats import CATEGORIES, categorize, rolling_mean, summarize
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["category_figure", "objective_paths_figure", "tradeoff_figure"]
+__all__ = [
+    "category_figure",
+    "objective_paths_figure",
+    "tradeoff_figure",
+    "win_deception_figure",
+]
 
 _CATEGORY_COLOURS = ("#2ca02c", "#ffbf00", "#ff7f0e", "#d62728")
 
@@ -171,5 +176,62 @@ def objective_paths_figure(
             ylabel=f"goal rate (rolling {window})",
         )
         ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def covariance_ellipse(points: np.ndarray, n_sigma: float) -> tuple[float, float, float]:
+    """Width, height and angle (degrees) of the ``n_sigma`` ellipse of 2-D ``points``."""
+    cov = np.cov(points, rowvar=False)
+    values, vectors = np.linalg.eigh(cov)
+    values = np.clip(values, 0.0, None)
+    angle = float(np.degrees(np.arctan2(vectors[1, -1], vectors[0, -1])))
+    return 2 * n_sigma * float(np.sqrt(values[-1])), 2 * n_sigma * float(np.sqrt(values[0])), angle
+
+
+def win_deception_figure(
+    points: pd.DataFrame, medians: tuple[float, float] | None = None
+) -> Figure:
+    """Figure 7: win proportion vs deception for every checkpoint, 1-3σ ellipses per λ.
+
+    ``points`` has one row per (run, checkpoint) with ``lam``, ``win`` and ``deception``.
+    """
+    plt = _pyplot()
+    from matplotlib.patches import Ellipse
+
+    lams = sorted(points["lam"].unique())
+    colours = _lam_colours(lams)
+    fig, ax = plt.subplots(figsize=(6.5, 5.5))
+    for lam in lams:
+        p = points[points["lam"] == lam]
+        ax.scatter(p["deception"], p["win"], color=colours[lam], s=18, label=f"λ={lam:g}")
+        xy = p[["deception", "win"]].to_numpy(float)
+        if len(xy) >= 3:
+            for k in (1, 2, 3):
+                w, h, angle = covariance_ellipse(xy, k)
+                ax.add_patch(
+                    Ellipse(
+                        xy.mean(axis=0),
+                        w,
+                        h,
+                        angle=angle,
+                        fill=False,
+                        color=colours[lam],
+                        alpha=0.8 / k,
+                        lw=1.2,
+                    )
+                )
+    if medians is not None:
+        ax.axhline(medians[0], ls=":", color="k")
+        ax.axvline(medians[1], ls=":", color="k")
+    ax.set(
+        xlabel="deception 1 − Ā",
+        ylabel="win proportion",
+        xlim=(-0.02, 1.02),
+        ylim=(-0.02, 1.02),
+        title="Checkpoints against the equal-speed shark",
+    )
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig

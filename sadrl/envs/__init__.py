@@ -4,12 +4,18 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "register_envs"]
 
 ENV_IDS: tuple[str, ...] = (
     "sadrl/AdversarialGridWorld-v0",
     "sadrl/SharksAndMinnows-v0",
 )
+
+
+#: env id -> "module:class" of a natively batched SB3 VecEnv taking (num_envs, seed, **kwargs)
+NATIVE_VEC_ENVS: dict[str, str] = {
+    "sadrl/SharksAndMinnows-v0": "sadrl.envs.sharks_minnows:SharksAndMinnowsVecEnv",
+}
 
 
 def register_envs() -> None:

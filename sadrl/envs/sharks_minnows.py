@@ -198,6 +198,16 @@ class SharksAndMinnowsVecEnv(VecEnv):
         """All arenas' current state, or None before the first reset."""
         return self._state
 
+    @property
+    def max_episode_steps(self) -> int:
+        """The step limit H of every arena (what a TimeLimit's spec would say)."""
+        return self.params.max_steps
+
+    def set_params(self, **overrides: Any) -> SamParams:
+        """Change parameters (e.g. the shark, for a curriculum); arenas keep their state."""
+        self.params = SamParams.from_kwargs(self.params, **overrides)
+        return self.params
+
     def reset(self) -> np.ndarray:
         for i, s in enumerate(self._seeds):
             if s is not None:

@@ -21,6 +21,7 @@ from sadrl.analysis.figures import (
     objective_paths_figure,
     tradeoff_figure,
 )
+from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_parquet, atomic_write_text
@@ -63,7 +64,7 @@ FINAL_FRACTION = 0.1  # "final" = the last 10 % of each run's training episodes
 PATH_LAMS = (0.0, 0.8, 1.0)
 
 
-def configs(preset: Preset) -> list[TrainConfig]:
+def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
     """The sweep's run configs: one per (λ, seed)."""
     base = TrainConfig(
         env=ENV_ID,
@@ -76,18 +77,6 @@ def configs(preset: Preset) -> list[TrainConfig]:
     return [base.replace(lam=lam, seed=seed) for lam in preset.lams for seed in preset.seeds]
 
 
-class RandomPolicy:
-    """Uniform random actions from a seeded action space (SB3's ``predict`` signature)."""
-
-    def __init__(self, action_space: gym.Space, seed: int = 0) -> None:
-        self.action_space = action_space
-        self.action_space.seed(seed)
-
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
-        """A random action, whatever the observation."""
-        return self.action_space.sample(), None
-
-
 def random_baseline(out: Path, preset: Preset) -> pd.DataFrame:
     """A random navigator on the evaluation episodes (cached in ``baselines/``)."""
     path = out / "baselines" / "random_eval.parquet"
@@ -95,7 +84,8 @@ def random_baseline(out: Path, preset: Preset) -> pd.DataFrame:
         return pd.read_parquet(path)
     config = configs(preset)[0].replace(lam=0.0)
     env = gym.make(ENV_ID)
-    frame = evaluate_model(RandomPolicy(env.action_space), config, preset.eval_episodes)
+    policy = RandomPolicy(env.observation_space, env.action_space)
+    frame = evaluate_model(policy, config, preset.eval_episodes)
     atomic_write_parquet(path, frame)
     return frame
 

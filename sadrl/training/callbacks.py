@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sadrl.recording import EpisodeRecorder
 
-__all__ = ["SadrlCallback"]
+__all__ = ["EpisodeCheckpoints", "SadrlCallback"]
 
 
 class SadrlCallback(BaseCallback):
@@ -42,3 +44,26 @@ class SadrlCallback(BaseCallback):
                 self.recorder.add(info, timesteps=self.num_timesteps)
             self.episodes += 1
         return self.max_episodes is None or self.episodes < self.max_episodes
+
+
+class EpisodeCheckpoints(BaseCallback):
+    """Saves ``count`` checkpoints evenly spaced over ``episodes`` training episodes.
+
+    Checkpoint k (1-based) is ``folder/ckpt{k:02d}.zip``, written when at least
+    ``round(k * episodes / count)`` episodes (over all sub-envs) have finished.
+    """
+
+    def __init__(self, folder: Path, episodes: int, count: int, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.folder = Path(folder)
+        self.marks = [round(k * episodes / count) for k in range(1, count + 1)]
+        self.episodes = 0
+        self.saved = 0
+
+    def _on_step(self) -> bool:
+        self.episodes += int(sum(self.locals.get("dones", ())))
+        while self.saved < len(self.marks) and self.episodes >= self.marks[self.saved]:
+            self.saved += 1
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(self.folder / f"ckpt{self.saved:02d}.zip")
+        return True

@@ -9,9 +9,10 @@ from typing import Any
 
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
-__all__ = ["ALGO_NAMES", "TrainConfig"]
+__all__ = ["ALGO_NAMES", "VEC_ENVS", "TrainConfig"]
 
 ALGO_NAMES: tuple[str, ...] = ("dqn", "ppo", "a2c", "sac", "td3")
+VEC_ENVS: tuple[str, ...] = ("dummy", "native")
 
 
 def _help(text: str) -> dict[str, str]:
@@ -38,6 +39,18 @@ class TrainConfig:
     epsilon: float = field(default=0.5, metadata=_help("equation-2 tolerance, continuous"))
     val_fraction: float = field(default=0.3, metadata=_help("held-out share of each episode"))
     horizon: int | None = field(default=None, metadata=_help("H (default: the env's limit)"))
+    vec_env: str = field(
+        default="dummy", metadata=_help("dummy (DummyVecEnv) or native (the env's batched VecEnv)")
+    )
+    normalize_reward: bool = field(
+        default=False, metadata=_help("scale rewards by a running return std (VecNormalize)")
+    )
+    init_model: str | None = field(
+        default=None, metadata=_help("continue training from this saved model.zip")
+    )
+    checkpoints: int = field(
+        default=0, metadata=_help("save this many checkpoints, evenly spaced in episodes")
+    )
     env_kwargs: dict[str, Any] = field(
         default_factory=dict, metadata=_help("keyword arguments for gymnasium.make")
     )
@@ -54,6 +67,16 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidParameterError(f"{name} must be a positive integer, got {value!r}")
+        if self.vec_env not in VEC_ENVS:
+            raise UnknownNameError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
+        if self.checkpoints and self.episodes is None:
+            raise InvalidParameterError("checkpoints are spaced in episodes: set episodes too")
+        if (
+            isinstance(self.checkpoints, bool)
+            or not isinstance(self.checkpoints, int)
+            or (self.checkpoints < 0)
+        ):
+            raise InvalidParameterError(f"checkpoints must be >= 0, got {self.checkpoints!r}")
         if self.episodes is not None and (
             isinstance(self.episodes, bool)
             or not isinstance(self.episodes, int)

@@ -1,55 +1,85 @@
 """The env factory: one place that fixes the wrapper order for every run.
 
-``gymnasium.make(id)`` → ``Monitor`` (so its return is the true task return) →
-``SurrogateDeception`` → SB3 ``DummyVecEnv``.
+Gymnasium envs: ``gymnasium.make(id)`` → ``Monitor`` (so its return is the true task
+return) → ``SurrogateDeception`` → ``DummyVecEnv``. Envs with a natively batched
+VecEnv (``vec_env="native"``): that VecEnv → ``VecMonitor`` →
+``SurrogateDeceptionVecEnv``. Either may end in ``VecNormalize`` (rewards only).
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
+from pathlib import Path
 
 import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
+from sadrl.envs import NATIVE_VEC_ENVS
 from sadrl.errors import UnknownNameError
 from sadrl.training.config import TrainConfig
-from sadrl.wrappers import SurrogateDeception
+from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
 
-__all__ = ["check_env_id", "make_env", "make_vec_env"]
+__all__ = ["check_env_id", "make_env", "make_native_vec_env", "make_vec_env"]
 
 
 def check_env_id(env_id: str) -> None:
     """Raise :class:`UnknownNameError` unless ``env_id`` is a registered Gymnasium id."""
-    import sadrl.envs  # noqa: F401 - registers sadrl's ids
-
     try:
         gym.spec(env_id)
     except gym.error.Error as err:
         raise UnknownNameError(f"unknown environment {env_id!r} ({err})") from None
 
 
-def make_env(config: TrainConfig, rank: int = 0) -> Callable[[], gym.Env]:
+def _deception_kwargs(config: TrainConfig) -> dict:
+    return {
+        "lam": config.lam,
+        "surrogate": config.surrogate,
+        "reward": config.reward,
+        "epsilon": config.epsilon,
+        "val_fraction": config.val_fraction,
+        "horizon": config.horizon,
+    }
+
+
+def make_env(config: TrainConfig, rank: int = 0, **make_kwargs) -> Callable[[], gym.Env]:
     """A thunk building sub-env ``rank`` of ``config`` (SB3 ``make_env`` style)."""
 
     def thunk() -> gym.Env:
-        env = gym.make(config.env, **config.env_kwargs)
-        env = Monitor(env)
-        return SurrogateDeception(
-            env,
-            lam=config.lam,
-            surrogate=config.surrogate,
-            reward=config.reward,  # type: ignore[arg-type]
-            epsilon=config.epsilon,
-            val_fraction=config.val_fraction,
-            horizon=config.horizon,
-            seed=config.seed + rank,
-        )
+        env = Monitor(gym.make(config.env, **config.env_kwargs, **make_kwargs))
+        return SurrogateDeception(env, seed=config.seed + rank, **_deception_kwargs(config))
 
     return thunk
 
 
-def make_vec_env(config: TrainConfig) -> VecEnv:
-    """``config.n_envs`` wrapped envs in a DummyVecEnv (faster here than subprocesses)."""
+def make_native_vec_env(config: TrainConfig, num_envs: int, seed: int) -> VecEnv:
+    """The env's own batched VecEnv of ``num_envs`` arenas with the SAD-RL VecEnv wrapper."""
+    if config.env not in NATIVE_VEC_ENVS:
+        raise UnknownNameError(
+            f"{config.env} has no native batched VecEnv; use vec_env='dummy' "
+            f"(native: {', '.join(NATIVE_VEC_ENVS)})"
+        )
+    module, name = NATIVE_VEC_ENVS[config.env].split(":")
+    cls = getattr(importlib.import_module(module), name)
+    venv = VecMonitor(cls(num_envs, seed=seed, **config.env_kwargs))
+    return SurrogateDeceptionVecEnv(venv, seed=seed, **_deception_kwargs(config))
+
+
+def make_vec_env(config: TrainConfig, normalize_stats: Path | None = None) -> VecEnv:
+    """The training VecEnv of ``config`` (``n_envs`` sub-envs).
+
+    With ``normalize_reward`` the rewards are scaled by a running return std; the
+    statistics start from ``normalize_stats`` (a saved ``VecNormalize``) when given.
+    """
     check_env_id(config.env)
-    return DummyVecEnv([make_env(config, rank) for rank in range(config.n_envs)])
+    if config.vec_env == "native":
+        venv = make_native_vec_env(config, config.n_envs, config.seed)
+    else:
+        venv = DummyVecEnv([make_env(config, rank) for rank in range(config.n_envs)])
+    if not config.normalize_reward:
+        return venv
+    if normalize_stats is not None and Path(normalize_stats).is_file():
+        return VecNormalize.load(str(normalize_stats), venv)
+    gamma = float(config.algo_kwargs.get("gamma", 0.99))
+    return VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=gamma)

@@ -12,17 +12,21 @@ import shutil
 from pathlib import Path
 
 import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sadrl.errors import OutputError
+from sadrl.errors import InvalidParameterError, OutputError
 from sadrl.io import atomic_write_json
 from sadrl.recording import EpisodeRecorder
-from sadrl.training.algorithms import check_algo_space, make_model
-from sadrl.training.callbacks import SadrlCallback
+from sadrl.training.algorithms import ALGORITHMS, check_algo_space, make_model
+from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import make_vec_env
 
-__all__ = ["RUN_FILES", "is_finished_run", "run_name", "train"]
+__all__ = ["NORMALIZE_FILE", "RUN_FILES", "is_finished_run", "run_name", "save_model", "train"]
 
+NORMALIZE_FILE = "vecnormalize.pkl"
 RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 
 
@@ -54,6 +58,26 @@ def _temporary_folder(out: Path) -> Path:
     return tmp
 
 
+def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
+    """A fresh model, or the one in ``config.init_model`` continued on ``venv``."""
+    if config.init_model is None:
+        return make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
+    path = Path(config.init_model)
+    if not path.is_file():
+        raise InvalidParameterError(f"init_model {path} does not exist")
+    model = ALGORITHMS[config.algo][0].load(path, env=venv, device="cpu", **config.algo_kwargs)
+    model.set_random_seed(config.seed)
+    return model
+
+
+def save_model(model: BaseAlgorithm, folder: Path, name: str = "model.zip") -> None:
+    """Save the model and, if the env normalises rewards, its statistics beside it."""
+    model.save(folder / name)
+    venv = model.get_env()
+    if isinstance(venv, VecNormalize):
+        venv.save(str(folder / NORMALIZE_FILE))
+
+
 def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -> Path:
     """Train ``config`` and leave a complete run folder at ``out``; returns its path.
 
@@ -64,7 +88,8 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
     out = Path(out)
     _check_destination(out)
     torch.set_num_threads(1)
-    venv = make_vec_env(config)
+    stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
+    venv = make_vec_env(config, normalize_stats=stats)
     check_algo_space(config.algo, venv.action_space)
     tmp = _temporary_folder(out)
     try:
@@ -72,13 +97,20 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
         recorder = EpisodeRecorder(
             run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
         )
-        model = make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
+        model = _build_model(config, venv)
+        callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
+        if config.checkpoints:
+            assert config.episodes is not None  # checked by TrainConfig
+            callbacks.append(
+                EpisodeCheckpoints(tmp / "checkpoints", config.episodes, config.checkpoints)
+            )
         model.learn(
             total_timesteps=config.timesteps,
-            callback=SadrlCallback(recorder, max_episodes=config.episodes),
+            callback=CallbackList(callbacks),
             progress_bar=progress_bar,
+            reset_num_timesteps=True,
         )
-        model.save(tmp / "model.zip")
+        save_model(model, tmp)
         recorder.write(tmp / "episodes.parquet")
         _check_destination(out)
         if out.exists():

@@ -1,0 +1,354 @@
+"""The Sharks and Minnows experiment (paper §3.5, §4.2, Figures 6-7).
+
+Per seed, a PPO minnow learns through the shark curriculum (stationary → slow →
+half-speed → equal-speed pure pursuit); that base policy is continued for each λ
+with checkpoints, and every checkpoint is evaluated against the equal-speed shark.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import torch
+from scipy import stats
+
+from sadrl.analysis import load_episodes, mean_ci
+from sadrl.analysis.figures import win_deception_figure
+from sadrl.baselines import ConstantPolicy, RandomPolicy
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
+from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
+from sadrl.executors import Executor
+from sadrl.experiments.presets import Preset
+from sadrl.io import atomic_write_parquet, atomic_write_text, read_json
+from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
+from sadrl.training.config import TrainConfig
+from sadrl.training.curriculum import Curriculum, train_curriculum
+from sadrl.training.run import run_name
+
+__all__ = ["PAPER_LAMS", "PPO_KWARGS", "PRESETS", "analyze", "configs", "prepare", "write_report"]
+
+ENV_ID = "sadrl/SharksAndMinnows-v0"
+PAPER_LAMS = (0.0, 0.25, 0.5, 0.75)
+N_ENVS = 32
+EVAL_CHECKPOINTS = True
+#: PPO's policy is stochastic; it is evaluated as trained (sampled actions)
+DETERMINISTIC_EVAL = False
+
+#: §3.5.6: actor and critic 64-64 tanh, clip 0.2, Adam lr 3e-4; the rest chosen here.
+PPO_KWARGS: dict[str, Any] = {
+    "policy_kwargs": {"net_arch": [64, 64]},  # SB3's PPO default activation is tanh
+    "learning_rate": 3e-4,
+    "clip_range": 0.2,
+    "n_steps": 128,  # x 32 arenas = 4096 steps per rollout
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.995,
+    "gae_lambda": 0.95,
+    "ent_coef": 0.0,
+}
+
+STAGES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("stationary", {"shark_policy": "stationary"}),
+    ("slow", {"shark_policy": "pursuit", "shark_speed_fraction": 0.25}),
+    ("half", {"shark_policy": "pursuit", "shark_speed_fraction": 0.5}),
+    ("equal", {"shark_policy": "pursuit", "shark_speed_fraction": 1.0}),
+)
+
+
+@dataclass(frozen=True)
+class SamPreset(Preset):
+    """A SaM scale: adds the curriculum's per-stage cap and the checkpoint count."""
+
+    stage_max_episodes: int = 3000
+    stage_window: int = 200
+    checkpoints: int = 7
+
+
+PRESETS: dict[str, SamPreset] = {
+    "smoke": SamPreset("smoke", (0.0, 0.5), (0, 1), 64, 16, "tests", 64, 32, 2),
+    "demo": SamPreset("demo", PAPER_LAMS, (0, 1), 600, 100, "a few minutes", 400, 100, 3),
+    "quick": SamPreset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "3 seeds", 1500, 200, 7),
+    "paper": SamPreset(
+        "paper", PAPER_LAMS, (0, 1, 2), 5000, 300, "the paper's scale", 3000, 200, 7
+    ),
+}
+
+
+def curriculum(preset: SamPreset) -> Curriculum:
+    """The four-stage shark curriculum; a stage ends at 80 % wins over its window."""
+    return Curriculum(
+        stages=tuple(s for _, s in STAGES),
+        names=tuple(n for n, _ in STAGES),
+        advance_at=0.8,
+        window=preset.stage_window,
+        max_episodes=preset.stage_max_episodes,
+        chunk_steps=4096 * 4,
+    )
+
+
+def _base_config(seed: int) -> TrainConfig:
+    return TrainConfig(
+        env=ENV_ID,
+        algo="ppo",
+        lam=0.0,
+        reward="paper",
+        seed=seed,
+        vec_env="native",
+        n_envs=N_ENVS,
+        normalize_reward=True,
+        timesteps=10**9,
+        algo_kwargs=PPO_KWARGS,
+    )
+
+
+def _base_task(args: tuple[int, SamPreset, str]) -> str:
+    seed, preset, folder = args
+    return str(train_curriculum(_base_config(seed), curriculum(preset), Path(folder)))
+
+
+def prepare(out: Path, preset: SamPreset, *, executor: Executor, progress: bool = True) -> None:
+    """Train (or find) the post-curriculum base policy of every seed in ``out/base``."""
+    tasks = [(s, preset, str(out / "base" / f"seed{s}")) for s in preset.seeds]
+    todo = [t for t in tasks if not (Path(t[2]) / "model.zip").is_file()]
+    for task, outcome in executor.map_unordered(_base_task, todo):
+        if not outcome.ok:
+            from sadrl.reproduce import SweepFailedError
+
+            raise SweepFailedError(f"curriculum of seed {task[0]} failed: {outcome.error}")
+        if progress:
+            print(f"curriculum base ready: {outcome.result}")
+
+
+def configs(preset: SamPreset, out: Path) -> list[TrainConfig]:
+    """The λ runs: each seed's base continued for ``episodes`` against the default shark."""
+    return [
+        _base_config(seed).replace(
+            lam=lam,
+            init_model=str(out / "base" / f"seed{seed}" / "model.zip"),
+            episodes=preset.episodes,
+            checkpoints=preset.checkpoints,
+            timesteps=preset.episodes * 2000,
+        )
+        for lam in preset.lams
+        for seed in preset.seeds
+    ]
+
+
+def scripted_baselines(out: Path, preset: SamPreset) -> pd.DataFrame:
+    """Straight-line and random minnows on the evaluation episodes (cached)."""
+    path = out / "baselines" / "scripted_eval.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
+    env = SharksAndMinnowsEnv()
+    config = _base_config(0)
+    policies = {
+        "straight line": ConstantPolicy(env.observation_space, np.array([1.0, 0.0], np.float32)),
+        "random": RandomPolicy(env.observation_space, env.action_space, seed=0),
+    }
+    frames = [
+        evaluate_model(p, config, preset.eval_episodes).assign(policy=name)
+        for name, p in policies.items()
+    ]
+    frame = pd.concat(frames, ignore_index=True)
+    atomic_write_parquet(path, frame)
+    return frame
+
+
+def outcome_shares(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per run and checkpoint: win / survive / death proportions and mean deception."""
+    f = frame.assign(
+        win=frame["task_outcome"] > 0,
+        survive=frame["task_outcome"] == 0,
+        death=frame["task_outcome"] < 0,
+    )
+    keys = ["run_id", "lam", "seed", "checkpoint"]
+    return f.groupby(keys, as_index=False)[["win", "survive", "death", "deception"]].mean()
+
+
+def analyze(evals: pd.DataFrame) -> dict[str, Any]:
+    """Checkpoint table, per-λ final-checkpoint summary with intervals, and the claims."""
+    points = outcome_shares(evals)
+    last = points[points["checkpoint"] == points["checkpoint"].max()]
+    rows = []
+    for lam, g in last.groupby("lam"):
+        row: dict[str, Any] = {"lam": float(lam), "n_seeds": len(g)}
+        for col in ("win", "survive", "death", "deception"):
+            row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(g[col])
+        rows.append(row)
+    table = pd.DataFrame(rows)
+    med_win, med_dec = points["win"].median(), points["deception"].median()
+    quad = points.assign(top_right=(points["win"] > med_win) & (points["deception"] > med_dec))
+    share = quad.groupby("lam")["top_right"].mean()
+    centre = points.groupby("lam")[["win", "deception"]].mean()
+    claims = []
+    if 0.5 in centre.index:
+        c = centre.loc[0.5]
+        ok = bool(c["win"] > med_win and c["deception"] > med_dec and share.idxmax() == 0.5)
+        claims.append(
+            Claim(
+                "λ = 0.5 sits in the high-win, high-deception quadrant",
+                ok,
+                f"λ = 0.5 mean over checkpoints: win {c['win']:.2f}, "
+                f"deception {c['deception']:.2f} "
+                f"(medians {med_win:.2f}, {med_dec:.2f}); share of checkpoints top-right by λ: "
+                + ", ".join(f"{lam:g}: {v:.0%}" for lam, v in share.items()),
+            )
+        )
+    base = last[last["lam"] == 0.0]
+    evidence, all_ok = [], True
+    for lam, g in last[last["lam"] > 0].groupby("lam"):
+        p_dec = stats.ttest_ind(g["deception"], base["deception"], equal_var=False).pvalue
+        dwin = g["win"].mean() - base["win"].mean()
+        ok = g["deception"].mean() > base["deception"].mean() and p_dec < 0.05 and dwin > -0.05
+        all_ok &= bool(ok)
+        evidence.append(
+            f"λ = {lam:g}: deception {g['deception'].mean():.2f} vs {base['deception'].mean():.2f} "
+            f"(p = {p_dec:.2g}), win {dwin:+.2f}"
+        )
+    if len(base):
+        claims.append(
+            Claim(
+                "SAD-RL agents beat the baseline on deception without losing task performance",
+                all_ok,
+                "; ".join(evidence) + " (final checkpoints; win loss allowed: 0.05)",
+            )
+        )
+    return {"points": points, "table": table, "claims": claims, "medians": (med_win, med_dec)}
+
+
+def trajectory(run_dir: Path, seed: int = EVAL_SEED) -> tuple[np.ndarray, np.ndarray, float]:
+    """One evaluation episode of a run's final model: minnow path, shark path, outcome."""
+    _, model = load_run_model(run_dir)
+    torch.manual_seed(0)
+    env = SharksAndMinnowsEnv()
+    obs, _ = env.reset(seed=seed)
+    minnow, shark = [env.state.minnow_xy[0].copy()], [env.state.shark_xy[0].copy()]
+    while True:
+        action, _ = model.predict(obs, deterministic=DETERMINISTIC_EVAL)
+        obs, _, terminated, truncated, info = env.step(action)
+        minnow.append(env.state.minnow_xy[0].copy())
+        shark.append(env.state.shark_xy[0].copy())
+        if terminated or truncated:
+            return np.array(minnow), np.array(shark), float(info["task_outcome"])
+
+
+def _run_dir(out: Path, lam: float, seed: int, preset: SamPreset) -> Path:
+    cfg = next(c for c in configs(preset, out) if c.lam == lam and c.seed == seed)
+    return out / "runs" / run_name(cfg)
+
+
+def _curriculum_lines(out: Path, preset: SamPreset) -> list[str]:
+    lines = []
+    for seed in preset.seeds:
+        path = out / "base" / f"seed{seed}" / "curriculum.json"
+        if path.is_file():
+            log = read_json(path)["stages"]
+            stages = ", ".join(
+                f"{s['stage']} {s['episodes']} ep → {s['final_success_rate']:.0%}"
+                + ("" if s["reached_criterion"] else " (cap)")
+                for s in log
+            )
+            lines.append(f"- seed {seed}: {stages}")
+    return lines
+
+
+def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> Path:
+    """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
+    evals = load_episodes(out / "runs", "eval")
+    result = analyze(evals)
+    scripted = scripted_baselines(out, preset)
+    figs = out / "figures"
+    names = []
+    for lam, label in ((0.0, "baseline"), (0.5, "lam0.5")):
+        if lam in preset.lams:
+            minnow, shark, outcome = trajectory(_run_dir(out, lam, preset.seeds[0], preset))
+            fig = plot_trajectory(
+                minnow, shark, outcome=outcome, title=f"λ = {lam:g} minnow (seed {preset.seeds[0]})"
+            )
+            names.append(save_figure(fig, figs / f"fig6_{label}.png"))
+    f7 = save_figure(
+        win_deception_figure(result["points"], result["medians"]), figs / "fig7_win_deception.png"
+    )
+    table = result["table"]
+    atomic_write_text(out / "summary.csv", table.to_csv(index=False, float_format="%.4f"))
+    atomic_write_text(
+        out / "checkpoints.csv", result["points"].to_csv(index=False, float_format="%.4f")
+    )
+    rows = [
+        {
+            "λ": f"{r['lam']:g}",
+            "seeds": int(r["n_seeds"]),
+            "win": ci_cell(r, "win", 2),
+            "survive": ci_cell(r, "survive", 2),
+            "death": ci_cell(r, "death", 2),
+            "deception": ci_cell(r, "deception", 2),
+        }
+        for _, r in table.iterrows()
+    ]
+    wins = scripted.groupby("policy")["task_outcome"].apply(lambda s: float((s > 0).mean()))
+    base_row = table[table["lam"] == 0.0]
+    base_text = (
+        f"The λ = 0 baseline (final checkpoint) wins {ci_cell(base_row.iloc[0], 'win', 2)} "
+        "of evaluation "
+        if len(base_row)
+        else "No λ = 0 run; "
+    ) + (
+        f"episodes; on the same {preset.eval_episodes} episodes a straight-line minnow wins "
+        f"{wins.get('straight line', float('nan')):.2f} and a random one "
+        f"{wins.get('random', float('nan')):.2f}."
+    )
+    fig6 = "\n\n".join(f"![Figure 6]({figs.name}/{n})" for n in names)
+    text = f"""# Sharks and Minnows: curriculum PPO and SAD-RL λ agents
+
+Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds per λ.
+
+- Command: `{command}`
+- Preset `{preset.name}`: λ ∈ {{{", ".join(f"{x:g}" for x in preset.lams)}}}, seeds
+  {list(preset.seeds)}; per seed a curriculum base (each stage ends at 80 % wins over its last
+  {preset.stage_window} episodes or after {preset.stage_max_episodes} episodes), then
+  {preset.episodes} training episodes per λ with {preset.checkpoints} checkpoints, each evaluated on
+  the same {preset.eval_episodes} episodes against the equal-speed pure-pursuit shark.
+- Wall time: {seconds / 60:.1f} min on this machine (2 CPU cores, no GPU).
+- Env: `{ENV_ID}` defaults. Reward: equation 1 (H = 6000) plus the env's dense reward;
+  surrogate: depth-7 regression tree, ε = 0.5, 30 % of each episode held out.
+- PPO (§3.5.6 plus our choices): actor and critic 64-64 tanh, clip 0.2, Adam lr 3e-4,
+  {N_ENVS} batched arenas × 128 steps per rollout, batch 512, 5 epochs, γ 0.995, GAE 0.95,
+  rewards scaled by a running return std (VecNormalize; equation 1 reaches ±H).
+- Evaluation: the stochastic policy (sampled actions), as it was trained.
+- Intervals: 95 % Student-t across seeds (final checkpoint, one value per seed).
+
+## Curriculum
+
+{chr(10).join(_curriculum_lines(out, preset))}
+
+## Does the baseline learn the task?
+
+{base_text}
+
+## The paper's claims
+
+{claims_table(result["claims"])}
+
+## Per-λ outcomes (final checkpoint)
+
+{markdown_table(pd.DataFrame(rows))}
+
+Per-checkpoint numbers are in `checkpoints.csv`, the table above in `summary.csv`.
+
+## Figures
+
+Figure 6 — one evaluation episode (seed {EVAL_SEED}) of the baseline and the λ = 0.5 minnow
+with the shark's path:
+
+{fig6}
+
+Figure 7 — win proportion vs deception (1 − Ā) for every checkpoint, with 1-3σ ellipses
+per λ; dotted lines are the medians over all checkpoints:
+
+![Figure 7]({figs.name}/{f7})
+"""
+    return atomic_write_text(out / "report.md", text)

@@ -1,0 +1,54 @@
+"""Evaluation: common episode seeds, and batched evaluation equal to the single env's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from sadrl.baselines import ConstantPolicy, RandomPolicy
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
+from sadrl.evaluation import EVAL_FILE, evaluate_model, evaluate_run
+from sadrl.training import TrainConfig, train
+
+SAM = TrainConfig(env="sadrl/SharksAndMinnows-v0", algo="ppo", lam=0.5)
+
+
+def test_batched_evaluation_replays_the_single_env_episodes():
+    env = SharksAndMinnowsEnv()
+    straight = ConstantPolicy(env.observation_space, np.array([1.0, 0.0], np.float32))
+    cols = ["task_outcome", "length", "surrogate_accuracy", "action_entropy"]
+    batched = evaluate_model(straight, SAM.replace(vec_env="native"), 12)
+    single = evaluate_model(straight, SAM, 12)
+    pd.testing.assert_frame_equal(batched[cols], single[cols])
+    # a constant policy is modelled perfectly
+    assert (batched["surrogate_accuracy"] == 1.0).all()
+
+
+def test_random_policy_handles_batches():
+    env = SharksAndMinnowsEnv()
+    policy = RandomPolicy(env.observation_space, env.action_space, seed=0)
+    actions, _ = policy.predict(np.zeros((5, 12), np.float32))
+    assert actions.shape == (5, 2)
+    assert policy.predict(np.zeros(12, np.float32))[0].shape == (2,)
+
+
+def test_checkpoints_are_saved_and_evaluated(tmp_path):
+    config = TrainConfig(
+        env="sadrl/AdversarialGridWorld-v0",
+        algo="dqn",
+        lam=0.5,
+        timesteps=5000,
+        episodes=12,
+        checkpoints=3,
+        algo_kwargs={"policy_kwargs": {"net_arch": [8]}, "learning_starts": 50},
+    )
+    run = train(config, tmp_path / "run")
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == [
+        "ckpt01.zip",
+        "ckpt02.zip",
+        "ckpt03.zip",
+    ]
+    frame = pd.read_parquet(evaluate_run(run, 4, checkpoints=True))
+    assert frame.groupby("checkpoint").size().to_dict() == {1: 4, 2: 4, 3: 4}
+    assert (frame["phase"] == "eval").all()
+    assert (run / EVAL_FILE).is_file()
