@@ -149,6 +149,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     runs = [run for root in args.runs for run in find_runs(root)]
     if not runs:
         raise SadrlError(f"no finished run folders under {', '.join(args.runs)}")
+    if args.gif:
+        from sadrl.evaluation import record_gif
+
+        print(f"gif: {record_gif(runs[0], args.gif)}")
+        return 0
     for run in runs:
         print(f"evaluated: {evaluate_run(run, args.episodes, deterministic=not args.stochastic)}")
     return 0
@@ -219,6 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("runs", nargs="+", help="run folders or folders holding them")
     evaluate.add_argument("--episodes", type=int, default=100, help="episodes per model")
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
+    evaluate.add_argument("--gif", help="instead, save one episode of the first run as a GIF")
     evaluate.set_defaults(func=_cmd_evaluate)
 
     from sadrl.reproduce import EXPERIMENTS

@@ -21,7 +21,14 @@ from sadrl.training.algorithms import ALGORITHMS
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import make_env, make_native_vec_env
 
-__all__ = ["EVAL_FILE", "EVAL_SEED", "evaluate_model", "evaluate_run", "load_run_model"]
+__all__ = [
+    "EVAL_FILE",
+    "EVAL_SEED",
+    "evaluate_model",
+    "evaluate_run",
+    "load_run_model",
+    "record_gif",
+]
 
 EVAL_FILE = "eval_episodes.parquet"
 #: First episode seed of every evaluation (far from the training seeds).
@@ -119,3 +126,24 @@ def evaluate_run(
             )
         )
     return atomic_write_parquet(run_dir / EVAL_FILE, pd.concat(frames, ignore_index=True))
+
+
+def record_gif(
+    run_dir: Path | str, path: Path | str, *, seed: int = EVAL_SEED, fps: float = 8
+) -> Path:
+    """Play one episode of a run's final model with ``rgb_array`` rendering; save a GIF."""
+    from sadrl.rendering import save_gif
+
+    run_dir = Path(run_dir)
+    config, model = load_run_model(run_dir)
+    env = make_env(config, render_mode="rgb_array")()
+    obs, _ = env.reset(seed=seed)
+    frames = [env.render()]
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, _ = env.step(action)
+        frames.append(env.render())
+        if terminated or truncated:
+            break
+    env.close()
+    return save_gif(frames, path, fps=fps)

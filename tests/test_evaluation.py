@@ -7,7 +7,7 @@ import pandas as pd
 
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
-from sadrl.evaluation import EVAL_FILE, evaluate_model, evaluate_run
+from sadrl.evaluation import EVAL_FILE, evaluate_model, evaluate_run, record_gif
 from sadrl.training import TrainConfig, train
 
 SAM = TrainConfig(env="sadrl/SharksAndMinnows-v0", algo="ppo", lam=0.5)
@@ -52,3 +52,8 @@ def test_checkpoints_are_saved_and_evaluated(tmp_path):
     assert frame.groupby("checkpoint").size().to_dict() == {1: 4, 2: 4, 3: 4}
     assert (frame["phase"] == "eval").all()
     assert (run / EVAL_FILE).is_file()
+
+    from PIL import Image
+
+    gif = Image.open(record_gif(run, tmp_path / "episode.gif"))
+    assert gif.format == "GIF" and gif.n_frames >= 2

@@ -12,7 +12,6 @@ import math
 from collections.abc import Sequence
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -20,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sadrl.errors import InvalidActionError, InvalidParameterError
+from sadrl.rendering import save_gif
 
 __all__ = [
     "DELTAS",
@@ -357,19 +357,3 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         image = grid.repeat(self.cell_px, axis=0).repeat(self.cell_px, axis=1)
         image[:: self.cell_px, :] = image[:, :: self.cell_px] = 200  # light grid lines
         return image
-
-
-def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 4) -> Path:
-    """Write ``rgb_array`` frames as an animated GIF (needs Pillow) and return its path."""
-    from PIL import Image
-
-    if len(frames) == 0:
-        raise InvalidParameterError("save_gif needs at least one frame")
-    if not fps > 0:
-        raise InvalidParameterError(f"fps must be positive, got {fps}")
-    images = [Image.fromarray(np.asarray(frame, dtype=np.uint8)) for frame in frames]
-    path = Path(path)
-    images[0].save(
-        path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
-    )
-    return path
