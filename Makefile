@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all lint bench clean
+.PHONY: demo test test-all lint clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -15,8 +15,8 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/sadrl train --env CartPole-v1 --algo ppo --lam 0.5 --reward additive \
-		--timesteps 20000 --seed 0 --out runs/demo-$$(date +%Y%m%d-%H%M%S)
+	$(BIN)/sadrl reproduce agw --preset demo --out runs/demo-agw
+	@echo "open runs/demo-agw/report.md"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -80,3 +82,9 @@ def run_episode(env: gym.Env, policy, seed: int | None = None):
         rewards.append(reward)
         if terminated or truncated:
             return rewards, info
+
+
+def run_sadrl(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[str]:
+    """Run the ``sadrl`` command in a fresh interpreter and capture its output."""
+    cmd = [sys.executable, "-m", "sadrl.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)

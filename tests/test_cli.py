@@ -2,19 +2,11 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pandas as pd
 import pytest
+from conftest import run_sadrl as run_cli
 
 from sadrl.cli import main
-
-SADRL = [sys.executable, "-m", "sadrl.cli"]
-
-
-def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*SADRL, *args], capture_output=True, text=True, timeout=120)
 
 
 def test_help_lists_the_commands():

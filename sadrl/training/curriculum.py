@@ -8,8 +8,6 @@ under a temporary name and renamed when complete.
 
 from __future__ import annotations
 
-import os
-import shutil
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +18,7 @@ import pandas as pd
 import torch
 
 from sadrl.errors import InvalidParameterError
-from sadrl.io import atomic_write_json, atomic_write_parquet
+from sadrl.io import atomic_write_json, atomic_write_parquet, building_folder
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import make_model
 from sadrl.training.callbacks import SadrlCallback
@@ -71,55 +69,49 @@ def train_curriculum(config: TrainConfig, curriculum: Curriculum, out: Path | st
     if (out / "model.zip").is_file():
         return out
     torch.set_num_threads(1)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    shutil.rmtree(tmp, ignore_errors=True)
-    tmp.mkdir(parents=True)
     venv = make_vec_env(config)
     native = venv.unwrapped  # the batched env itself, under the wrappers
     try:
-        model = make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
-        log = []
-        frames = []
-        for k, stage in enumerate(curriculum.stages):
-            name = curriculum.names[k] if curriculum.names else f"stage{k}"
-            native.set_params(**stage)
-            recorder = EpisodeRecorder(
-                run_id=out.name,
-                env=config.env,
-                algo=config.algo,
-                lam=config.lam,
-                seed=config.seed,
-                phase=f"curriculum:{name}",
-            )
-            start = model.num_timesteps
-            while True:
-                model.learn(
-                    curriculum.chunk_steps,
-                    callback=SadrlCallback(recorder),
-                    reset_num_timesteps=False,
+        with building_folder(out) as tmp:
+            model = make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
+            log = []
+            frames = []
+            for k, stage in enumerate(curriculum.stages):
+                name = curriculum.names[k] if curriculum.names else f"stage{k}"
+                native.set_params(**stage)
+                recorder = EpisodeRecorder(
+                    run_id=out.name,
+                    env=config.env,
+                    algo=config.algo,
+                    lam=config.lam,
+                    seed=config.seed,
+                    phase=f"curriculum:{name}",
                 )
-                successes = [bool(r["success"]) for r in recorder.rows]
-                if should_advance(successes, curriculum):
-                    break
-            window = successes[-curriculum.window :]
-            log.append(
-                {
-                    "stage": name,
-                    "params": stage,
-                    "episodes": len(successes),
-                    "timesteps": model.num_timesteps - start,
-                    "final_success_rate": float(np.mean(window)),
-                    "reached_criterion": float(np.mean(window)) >= curriculum.advance_at,
-                }
-            )
-            frames.append(recorder.to_frame())
-        save_model(model, tmp)
-        atomic_write_parquet(tmp / "episodes.parquet", pd.concat(frames, ignore_index=True))
-        atomic_write_json(tmp / "curriculum.json", {"stages": log, "config": config.to_dict()})
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+                start = model.num_timesteps
+                while True:
+                    model.learn(
+                        curriculum.chunk_steps,
+                        callback=SadrlCallback(recorder),
+                        reset_num_timesteps=False,
+                    )
+                    successes = [bool(r["success"]) for r in recorder.rows]
+                    if should_advance(successes, curriculum):
+                        break
+                window = successes[-curriculum.window :]
+                log.append(
+                    {
+                        "stage": name,
+                        "params": stage,
+                        "episodes": len(successes),
+                        "timesteps": model.num_timesteps - start,
+                        "final_success_rate": float(np.mean(window)),
+                        "reached_criterion": float(np.mean(window)) >= curriculum.advance_at,
+                    }
+                )
+                frames.append(recorder.to_frame())
+            save_model(model, tmp)
+            atomic_write_parquet(tmp / "episodes.parquet", pd.concat(frames, ignore_index=True))
+            atomic_write_json(tmp / "curriculum.json", {"stages": log, "config": config.to_dict()})
     finally:
         venv.close()
     return out

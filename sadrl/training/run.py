@@ -7,8 +7,6 @@ the end, so a run folder that exists is complete: ``config.json``,
 
 from __future__ import annotations
 
-import os
-import shutil
 from pathlib import Path
 
 import torch
@@ -16,8 +14,8 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sadrl.errors import InvalidParameterError, OutputError
-from sadrl.io import atomic_write_json
+from sadrl.errors import InvalidParameterError
+from sadrl.io import atomic_write_json, building_folder, check_destination
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import ALGORITHMS, check_algo_space, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
@@ -40,22 +38,6 @@ def is_finished_run(path: Path | str) -> bool:
     """True when ``path`` is a complete run folder."""
     path = Path(path)
     return all((path / name).is_file() for name in RUN_FILES)
-
-
-def _check_destination(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise OutputError(f"{out} already exists and is not empty; refusing to overwrite it")
-
-
-def _temporary_folder(out: Path) -> Path:
-    for stale in out.parent.glob(f".{out.name}.tmp-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
-    try:
-        tmp.mkdir(parents=True)
-    except OSError as err:
-        raise OutputError(f"cannot write to {out.parent}: {err.strerror or err}") from None
-    return tmp
 
 
 def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
@@ -86,39 +68,32 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
     before any training starts.
     """
     out = Path(out)
-    _check_destination(out)
+    check_destination(out)
     torch.set_num_threads(1)
     stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
     venv = make_vec_env(config, normalize_stats=stats)
     check_algo_space(config.algo, venv.action_space)
-    tmp = _temporary_folder(out)
     try:
-        atomic_write_json(tmp / "config.json", config.to_dict())
-        recorder = EpisodeRecorder(
-            run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
-        )
-        model = _build_model(config, venv)
-        callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
-        if config.checkpoints:
-            assert config.episodes is not None  # checked by TrainConfig
-            callbacks.append(
-                EpisodeCheckpoints(tmp / "checkpoints", config.episodes, config.checkpoints)
+        with building_folder(out) as tmp:
+            atomic_write_json(tmp / "config.json", config.to_dict())
+            recorder = EpisodeRecorder(
+                run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
             )
-        model.learn(
-            total_timesteps=config.timesteps,
-            callback=CallbackList(callbacks),
-            progress_bar=progress_bar,
-            reset_num_timesteps=True,
-        )
-        save_model(model, tmp)
-        recorder.write(tmp / "episodes.parquet")
-        _check_destination(out)
-        if out.exists():
-            out.rmdir()
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+            model = _build_model(config, venv)
+            callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
+            if config.checkpoints:
+                assert config.episodes is not None  # checked by TrainConfig
+                callbacks.append(
+                    EpisodeCheckpoints(tmp / "checkpoints", config.episodes, config.checkpoints)
+                )
+            model.learn(
+                total_timesteps=config.timesteps,
+                callback=CallbackList(callbacks),
+                progress_bar=progress_bar,
+                reset_num_timesteps=True,
+            )
+            save_model(model, tmp)
+            recorder.write(tmp / "episodes.parquet")
     finally:
         venv.close()
     return out

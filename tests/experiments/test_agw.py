@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run_sadrl
 
 from sadrl.experiments.agw import PRESETS, analyze, configs
 
@@ -59,22 +57,8 @@ def test_paper_preset_is_the_papers_scale():
 
 def test_reproduce_smoke(tmp_path):
     out = tmp_path / "agw"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sadrl.cli",
-            "reproduce",
-            "agw",
-            "--preset",
-            "smoke",
-            "--out",
-            str(out),
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    result = run_sadrl(
+        "reproduce", "agw", "--preset", "smoke", "--out", str(out), "--no-progress", timeout=600
     )
     assert result.returncode == 0, result.stderr
     report = (out / "report.md").read_text()
@@ -85,40 +69,12 @@ def test_reproduce_smoke(tmp_path):
     summary = pd.read_csv(out / "summary.csv")
     assert sorted(summary["lam"]) == [0.0, 0.8, 1.0]
     # a second invocation resumes: nothing is retrained and the report is rewritten
-    again = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sadrl.cli",
-            "reproduce",
-            "agw",
-            "--preset",
-            "smoke",
-            "--out",
-            str(out),
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=600,
+    again = run_sadrl(
+        "reproduce", "agw", "--preset", "smoke", "--out", str(out), "--no-progress", timeout=600
     )
     assert again.returncode == 0
-    wrong = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sadrl.cli",
-            "reproduce",
-            "agw",
-            "--preset",
-            "quick",
-            "--out",
-            str(out),
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
+    wrong = run_sadrl(
+        "reproduce", "agw", "--preset", "quick", "--out", str(out), "--no-progress", timeout=60
     )
     assert wrong.returncode == 2 and "at preset smoke" in wrong.stderr
 

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run_sadrl
 
 from sadrl.analysis.figures import covariance_ellipse, win_deception_figure
 from sadrl.experiments.sam import PRESETS, analyze, configs, outcome_shares
@@ -80,22 +78,8 @@ def test_paper_preset_is_the_papers_scale(tmp_path):
 
 def test_reproduce_smoke(tmp_path):
     out = tmp_path / "sam"
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sadrl.cli",
-            "reproduce",
-            "sam",
-            "--preset",
-            "smoke",
-            "--out",
-            str(out),
-            "--no-progress",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=900,
+    result = run_sadrl(
+        "reproduce", "sam", "--preset", "smoke", "--out", str(out), "--no-progress", timeout=900
     )
     assert result.returncode == 0, result.stderr
     report = (out / "report.md").read_text()
