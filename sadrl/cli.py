@@ -159,6 +159,34 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_analyze_entropy(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import pandas as pd
+
+    from sadrl.analysis import load_episodes
+    from sadrl.analysis.entropy import entropy_correlations
+    from sadrl.report import markdown_table
+
+    evals = load_episodes(args.runs, "eval")
+    if evals.empty:
+        raise SadrlError(f"no evaluation episodes under {args.runs} (run sadrl evaluate first)")
+    corr = entropy_correlations(evals, entropy=args.entropy, n_boot=args.bootstrap)
+    print(markdown_table(corr.round(4)))
+    control = next(
+        (
+            p / "entropy_control.parquet"
+            for p in (Path(args.runs), Path(args.runs).parent)
+            if (p / "entropy_control.parquet").is_file()
+        ),
+        None,
+    )
+    if control is not None:
+        print("\nentropy-matched control:")
+        print(markdown_table(pd.read_parquet(control).round(4)))
+    return 0
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sadrl.reproduce import reproduce
 
@@ -226,6 +254,16 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
     evaluate.add_argument("--gif", help="instead, save one episode of the first run as a GIF")
     evaluate.set_defaults(func=_cmd_evaluate)
+
+    analyze = sub.add_parser("analyze", help="statistics over finished runs")
+    analyses = analyze.add_subparsers(dest="analysis", required=True, parser_class=_Parser)
+    entropy = analyses.add_parser("entropy", help="entropy vs deception correlations (§4.3)")
+    entropy.add_argument("runs", help="a folder holding run folders with evaluations")
+    entropy.add_argument(
+        "--entropy", default="action_entropy", choices=["action_entropy", "policy_entropy"]
+    )
+    entropy.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples")
+    entropy.set_defaults(func=_cmd_analyze_entropy)
 
     from sadrl.reproduce import EXPERIMENTS
 

@@ -27,6 +27,7 @@ __all__ = [
     "evaluate_model",
     "evaluate_run",
     "load_run_model",
+    "policy_entropy",
     "record_gif",
 ]
 
@@ -35,16 +36,35 @@ EVAL_FILE = "eval_episodes.parquet"
 EVAL_SEED = 1_000_000
 
 
+def policy_entropy(model: Any, obs: np.ndarray) -> np.ndarray | None:
+    """Entropy of the policy's action distribution at each observation (None if it has none).
+
+    Defined for SB3's stochastic policies (PPO, A2C: ``get_distribution``); DQN's greedy
+    policy and scripted policies have none.
+    """
+    policy = getattr(model, "policy", None)
+    if policy is None or not hasattr(policy, "get_distribution"):
+        return None
+    with torch.no_grad():
+        tensor, _ = policy.obs_to_tensor(obs)
+        entropy = policy.get_distribution(tensor).entropy()
+    return entropy.cpu().numpy().reshape(-1)
+
+
 def _single_env_episodes(model: Any, config: TrainConfig, episodes: int, deterministic: bool):
     env = make_env(config)()
     try:
         for k in range(episodes):
             obs, _ = env.reset(seed=EVAL_SEED + k)
+            entropies: list[float] = []
             while True:
+                ent = policy_entropy(model, obs)
+                if ent is not None:
+                    entropies.append(float(ent[0]))
                 action, _ = model.predict(obs, deterministic=deterministic)
                 obs, _, terminated, truncated, info = env.step(action)
                 if terminated or truncated:
-                    yield info
+                    yield info, (float(np.mean(entropies)) if entropies else None)
                     break
     finally:
         env.close()
@@ -55,16 +75,25 @@ def _batched_episodes(model: Any, config: TrainConfig, episodes: int, determinis
     venv = make_native_vec_env(config, episodes, seed=EVAL_SEED)
     finals: list[dict[str, Any] | None] = [None] * episodes
     finished = np.zeros(episodes, dtype=bool)
+    entropy_sum = np.zeros(episodes)
+    steps = np.zeros(episodes)
+    measured = False
     obs = venv.reset()
     try:
         while not finished.all():
+            ent = policy_entropy(model, obs)
+            if ent is not None:
+                measured = True
+                entropy_sum += np.where(finished, 0.0, ent)
+            steps += ~finished
             actions, _ = model.predict(obs, deterministic=deterministic)
             obs, _, dones, infos = venv.step(actions)
             for i in np.flatnonzero(dones & ~finished):
                 finals[i], finished[i] = infos[i], True
     finally:
         venv.close()
-    yield from finals
+    for i, info in enumerate(finals):
+        yield info, (float(entropy_sum[i] / steps[i]) if measured else None)
 
 
 def evaluate_model(
@@ -87,8 +116,8 @@ def evaluate_model(
         checkpoint=checkpoint,
     )
     source = _batched_episodes if config.vec_env == "native" else _single_env_episodes
-    for info in source(model, config, episodes, deterministic):
-        recorder.add(info)
+    for info, entropy in source(model, config, episodes, deterministic):
+        recorder.add(info, policy_entropy=entropy)
     return recorder.to_frame()
 
 

@@ -33,6 +33,7 @@ COLUMNS: tuple[str, ...] = (
     "terminal_reward",
     "return",
     "action_entropy",
+    "policy_entropy",
     "env_return",
     "env_reward",
     "horizon",
@@ -57,8 +58,18 @@ class EpisodeRecorder:
     def __len__(self) -> int:
         return len(self.rows)
 
-    def add(self, info: dict[str, Any], *, timesteps: int | None = None) -> dict[str, Any]:
-        """Record the episode whose final ``info`` (with ``info["sadrl"]``) is given."""
+    def add(
+        self,
+        info: dict[str, Any],
+        *,
+        timesteps: int | None = None,
+        policy_entropy: float | None = None,
+    ) -> dict[str, Any]:
+        """Record the episode whose final ``info`` (with ``info["sadrl"]``) is given.
+
+        ``policy_entropy`` is the mean entropy of a stochastic policy's action
+        distribution along the episode, where the caller measured it.
+        """
         fig = info["sadrl"]
         success = info.get("is_success")
         row = {
@@ -75,6 +86,7 @@ class EpisodeRecorder:
             "terminal_reward": fig["terminal_reward"],
             "return": fig.get("episode_return"),
             "action_entropy": fig["action_entropy"],
+            "policy_entropy": policy_entropy,
             "env_return": fig.get("env_return"),
             "env_reward": fig["env_reward"],
             "horizon": fig["horizon"],
@@ -88,7 +100,14 @@ class EpisodeRecorder:
     def to_frame(self) -> pd.DataFrame:
         """The rows as a DataFrame with the :data:`COLUMNS` order (empty but typed if none)."""
         frame = pd.DataFrame(self.rows, columns=list(COLUMNS))
-        return frame.astype({"success": "boolean", "checkpoint": "Int64", "horizon": "Int64"})
+        return frame.astype(
+            {
+                "success": "boolean",
+                "checkpoint": "Int64",
+                "horizon": "Int64",
+                "policy_entropy": float,
+            }
+        )
 
     def write(self, path: Path | str) -> Path:
         """Write the rows to a Parquet file atomically."""

@@ -44,9 +44,13 @@ def ci_cell(row: pd.Series, column: str, digits: int = 3) -> str:
 
 def markdown_table(frame: pd.DataFrame) -> str:
     """A GitHub-flavoured Markdown table of ``frame`` (values formatted as they are)."""
-    header = "| " + " | ".join(str(c) for c in frame.columns) + " |"
+
+    def cell(value: object) -> str:
+        return str(value).replace("|", "\\|")  # a literal pipe would end the cell
+
+    header = "| " + " | ".join(cell(c) for c in frame.columns) + " |"
     rule = "|" + "|".join("---" for _ in frame.columns) + "|"
-    rows = ["| " + " | ".join(str(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    rows = ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
     return "\n".join([header, rule, *rows])
 
 

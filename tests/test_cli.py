@@ -115,6 +115,7 @@ def test_missing_subcommand_is_a_one_line_error():
         (["reproduce", "agw", "--preset", "huge", "--out", "x"], "invalid choice"),
         (["evaluate", "/nonexistent/runs"], "no finished run folders"),
         (["report", "/nonexistent/out"], "not a reproduction folder"),
+        (["analyze", "entropy", "/nonexistent/runs"], "no evaluation episodes"),
         (["sweep", "--lams", "0,x", "--out", "x"], "comma-separated numbers"),
     ],
 )

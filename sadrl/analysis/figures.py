@@ -102,7 +102,12 @@ def tradeoff_figure(frame: pd.DataFrame, window: int = 50, final_fraction: float
     axes[1].set(
         xlabel="training episode", ylabel=f"deception 1 − A (rolling {window})", ylim=(-0.02, 1.02)
     )
-    ax.set(xlabel="deception (final episodes)", ylabel="goal rate (final episodes)")
+    ax.set(
+        xlabel="deception (final episodes)",
+        ylabel="goal rate (final episodes)",
+        xlim=(-0.02, 1.02),
+        ylim=(-0.02, 1.02),
+    )
     axes[0].legend(fontsize=7, ncol=2)
     for a in axes:
         a.grid(alpha=0.3)

@@ -29,4 +29,8 @@ def load_episodes(root: Path | str, phase: str = "train") -> pd.DataFrame:
     frames = [pd.read_parquet(run / name) for run in find_runs(root) if (run / name).is_file()]
     if not frames:
         return pd.DataFrame(columns=list(COLUMNS))
-    return pd.concat(frames, ignore_index=True)
+    frame = pd.concat(frames, ignore_index=True)
+    for col in COLUMNS:  # tables written before a column existed read it as missing
+        if col not in frame:
+            frame[col] = float("nan")
+    return frame

@@ -62,7 +62,7 @@ def test_reproduce_smoke(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     report = (out / "report.md").read_text()
-    for needle in ("## The paper's claims", "accuracy falls as λ rises", "Figure 4", "random"):
+    for needle in ("## The paper's claims", "accuracy falls as λ rises", "Figure 4", "§4.3"):
         assert needle in report
     for fig in ("fig3_tradeoff.png", "fig4_categories.png", "fig5_paths.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000

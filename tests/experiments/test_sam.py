@@ -83,7 +83,7 @@ def test_reproduce_smoke(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     report = (out / "report.md").read_text()
-    for needle in ("## The paper's claims", "straight-line minnow", "## Curriculum", "Figure 7"):
+    for needle in ("## The paper's claims", "straight-line minnow", "## Curriculum", "§4.3"):
         assert needle in report
     for fig in ("fig6_baseline.png", "fig6_lam0.5.png", "fig7_win_deception.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000
