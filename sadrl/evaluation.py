@@ -105,7 +105,13 @@ def evaluate_model(
     run_id: str | None = None,
     checkpoint: int | None = None,
 ) -> pd.DataFrame:
-    """Run ``episodes`` episodes of ``model`` on ``config``'s wrapped env; one row each."""
+    """Run ``episodes`` episodes of ``model`` on ``config``'s wrapped env; one row each.
+
+    Sampled actions (``deterministic=False``) draw from torch's global generator, which
+    is seeded here so that an evaluation is reproducible.
+    """
+    if not deterministic:
+        torch.manual_seed(EVAL_SEED + (checkpoint or 0))
     recorder = EpisodeRecorder(
         run_id=run_id,
         env=config.env,

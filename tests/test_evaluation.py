@@ -57,3 +57,26 @@ def test_checkpoints_are_saved_and_evaluated(tmp_path):
 
     gif = Image.open(record_gif(run, tmp_path / "episode.gif"))
     assert gif.format == "GIF" and gif.n_frames >= 2
+
+
+def test_stochastic_evaluation_is_reproducible_and_measures_policy_entropy(tmp_path):
+    config = TrainConfig(
+        env="sadrl/SharksAndMinnows-v0",
+        algo="ppo",
+        lam=0.5,
+        vec_env="native",
+        n_envs=4,
+        timesteps=256,
+        algo_kwargs={"n_steps": 64, "batch_size": 64, "policy_kwargs": {"net_arch": [8]}},
+    )
+    run = train(config, tmp_path / "ppo")
+    from sadrl.evaluation import load_run_model
+
+    cfg, model = load_run_model(run)
+    a = evaluate_model(model, cfg, 6, deterministic=False)
+    b = evaluate_model(model, cfg, 6, deterministic=False)
+    pd.testing.assert_frame_equal(a, b)
+    # PPO's Gaussian has a state-independent std: its entropy is log(2πe σ²)/2 per dimension
+    log_std = model.policy.log_std.detach().numpy()
+    expected = float(np.sum(0.5 * np.log(2 * np.pi * np.e) + log_std))
+    assert np.allclose(a["policy_entropy"], expected, atol=1e-5)
