@@ -68,7 +68,7 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[s
             dest=f.name,
             type=_converter(hints[f.name]),
             default=default,
-            help=f"{f.metadata.get('help', '')} (default: {default})",
+            help=f.metadata.get("help", "") + ("" if default is None else f" (default: {default})"),
         )
 
 

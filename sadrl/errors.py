@@ -8,6 +8,7 @@ __all__ = [
     "InvalidParameterError",
     "MissingTaskOutcomeError",
     "OutputError",
+    "RunFailedError",
     "SadrlError",
     "UnknownNameError",
 ]
@@ -39,3 +40,7 @@ class MissingTaskOutcomeError(SadrlError, RuntimeError):
 
 class OutputError(SadrlError, OSError):
     """An output folder cannot be written, or writing would overwrite existing results."""
+
+
+class RunFailedError(SadrlError, RuntimeError):
+    """Some runs of a sweep (or a curriculum) raised; a report would be incomplete."""

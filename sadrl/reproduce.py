@@ -12,19 +12,15 @@ import time
 from pathlib import Path
 from types import ModuleType
 
-from sadrl.errors import OutputError, SadrlError, UnknownNameError
+from sadrl.errors import OutputError, RunFailedError, UnknownNameError
 from sadrl.executors import make_executor
 from sadrl.io import atomic_write_json, read_json
 from sadrl.sweep import run_sweep
 
-__all__ = ["EXPERIMENTS", "SweepFailedError", "experiment", "reproduce"]
+__all__ = ["EXPERIMENTS", "experiment", "reproduce"]
 
 #: experiment name -> module path (a module with PRESETS, configs() and write_report())
 EXPERIMENTS: dict[str, str] = {"agw": "sadrl.experiments.agw", "sam": "sadrl.experiments.sam"}
-
-
-class SweepFailedError(SadrlError, RuntimeError):
-    """Some runs of a sweep raised; the report would be incomplete."""
 
 
 def experiment(name: str) -> ModuleType:
@@ -85,7 +81,7 @@ def reproduce(
     )
     if result.failed:
         first = next(iter(result.failed.values())).splitlines()[0]
-        raise SweepFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+        raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
     meta["invocations"].append(
         {"seconds": time.perf_counter() - start, "runs_completed": len(result.completed)}
     )

@@ -20,6 +20,7 @@ from sadrl.analysis import load_episodes, mean_ci
 from sadrl.analysis.figures import win_deception_figure
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
+from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.entropy_control import entropy_section, run_control
@@ -117,9 +118,7 @@ def prepare(out: Path, preset: SamPreset, *, executor: Executor, progress: bool 
     todo = [t for t in tasks if not (Path(t[2]) / "model.zip").is_file()]
     for task, outcome in executor.map_unordered(_base_task, todo):
         if not outcome.ok:
-            from sadrl.reproduce import SweepFailedError
-
-            raise SweepFailedError(f"curriculum of seed {task[0]} failed: {outcome.error}")
+            raise RunFailedError(f"curriculum of seed {task[0]} failed: {outcome.error}")
         if progress:
             print(f"curriculum base ready: {outcome.result}")
 
