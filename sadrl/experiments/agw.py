@@ -114,6 +114,10 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
         ["success", "deception", "surrogate_accuracy"]
     ].mean()
     rho, p_rho = stats.spearmanr(per_run_final["lam"], per_run_final["surrogate_accuracy"])
+    succeeding = per_run_final.groupby("lam")["success"].transform("mean") >= 0.5
+    rho_ok, p_ok = stats.spearmanr(
+        per_run_final.loc[succeeding, "lam"], per_run_final.loc[succeeding, "surrogate_accuracy"]
+    )
     ev_runs = evals.groupby(["run_id", "lam"], as_index=False)["surrogate_accuracy"].mean()
     rho_ev, p_ev = stats.spearmanr(ev_runs["lam"], ev_runs["surrogate_accuracy"])
     best = float(shares["good and deceptive"].idxmax())
@@ -133,7 +137,10 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
             "surrogate accuracy falls as λ rises",
             bool(rho < 0 and p_rho < 0.05),
             f"Spearman ρ(λ, final-training accuracy) = {rho:.2f} (p = {p_rho:.2g}, "
-            f"{len(per_run_final)} runs); on evaluation episodes ρ = {rho_ev:.2f} (p = {p_ev:.2g})",
+            f"{len(per_run_final)} runs); on evaluation episodes ρ = {rho_ev:.2f} "
+            f"(p = {p_ev:.2g}); "
+            f"over the λ whose final goal rate is ≥ 0.5 only (up to "
+            f"{per_run_final.loc[succeeding, 'lam'].max():g}): ρ = {rho_ok:.2f} (p = {p_ok:.2g})",
         ),
         Claim(
             "λ ≈ 0.8 has the most good-and-deceptive episodes",
