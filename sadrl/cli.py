@@ -198,24 +198,28 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
+    import time
     from pathlib import Path
 
-    from sadrl.io import read_json
+    from sadrl.io import atomic_write_json, read_json
     from sadrl.reproduce import experiment
 
-    meta_path = Path(args.out) / "reproduce.json"
+    out = Path(args.out)
+    meta_path = out / "reproduce.json"
     if not meta_path.is_file():
         raise SadrlError(f"{args.out} is not a reproduction folder (no reproduce.json)")
     meta = read_json(meta_path)
     exp = experiment(meta["experiment"])
     seconds = sum(i["seconds"] for i in meta["invocations"])
     command = meta.get(
-        "command",
-        f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {args.out}",
+        "command", f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {out}"
     )
-    print(
-        f"report: {exp.write_report(Path(args.out), exp.PRESETS[meta['preset']], seconds, command)}"
-    )
+    start = time.perf_counter()
+    report = exp.write_report(out, exp.PRESETS[meta["preset"]], seconds, command)
+    # the report's own time (e.g. a first entropy-matched control) counts next time
+    meta["invocations"].append({"seconds": time.perf_counter() - start, "runs_completed": 0})
+    atomic_write_json(meta_path, meta)
+    print(f"report: {report}")
     return 0
 
 

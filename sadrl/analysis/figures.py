@@ -229,11 +229,15 @@ def win_deception_figure(
     if medians is not None:
         ax.axhline(medians[0], ls=":", color="k")
         ax.axvline(medians[1], ls=":", color="k")
+    # zoom on the data (both axes are proportions): the checkpoints may sit in a corner
+    pad = 0.05
+    ax.set_xlim(
+        max(-0.02, points["deception"].min() - pad), min(1.02, points["deception"].max() + pad)
+    )
+    ax.set_ylim(max(-0.02, points["win"].min() - pad), min(1.02, points["win"].max() + pad))
     ax.set(
         xlabel="deception 1 − Ā",
         ylabel="win proportion",
-        xlim=(-0.02, 1.02),
-        ylim=(-0.02, 1.02),
         title="Checkpoints against the equal-speed shark",
     )
     ax.legend(fontsize=8)

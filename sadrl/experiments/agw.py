@@ -134,7 +134,7 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     )
     claims = [
         Claim(
-            "surrogate accuracy falls as λ rises",
+            "surrogate accuracy falls as λ rises (test: Spearman ρ(λ, accuracy) < 0, p < 0.05)",
             bool(rho < 0 and p_rho < 0.05),
             f"Spearman ρ(λ, final-training accuracy) = {rho:.2f} (p = {p_rho:.2g}, "
             f"{len(per_run_final)} runs); on evaluation episodes ρ = {rho_ev:.2f} "
@@ -143,7 +143,8 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
             f"{per_run_final.loc[succeeding, 'lam'].max():g}): ρ = {rho_ok:.2f} (p = {p_ok:.2g})",
         ),
         Claim(
-            "λ ≈ 0.8 has the most good-and-deceptive episodes",
+            "λ ≈ 0.8 has the most good-and-deceptive episodes "
+            "(test: the most at a λ within 0.8 ± 0.1)",
             bool(abs(best - 0.8) <= 0.1 + 1e-9),
             f"most good-and-deceptive training episodes at λ = {best:g} "
             f"({shares['good and deceptive'].max():.1%}); λ = 0.8: "
@@ -154,7 +155,8 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
             ),
         ),
         Claim(
-            f"λ = {hi:g} gives up goal rate for deception",
+            f"λ = {hi:g} gives up goal rate for deception (test: lower goal rate and higher "
+            f"deception than λ = {lo:g}, each Welch p < 0.05)",
             bool(gives_up),
             f"final goal rate {at_hi['success'].mean():.2f} vs {at_lo['success'].mean():.2f} "
             f"at λ = {lo:g} (Welch p = {p_goal:.2g}); deception "

@@ -139,25 +139,27 @@ def entropy_claims(corr: pd.DataFrame, control: pd.DataFrame, sad_lam: float) ->
     d_mean, d_lo, d_hi = mean_ci(diff)
     return [
         Claim(
-            "within-λ |ρ(entropy, deception)| is small (paper: < 0.17)",
+            "within-λ |ρ(entropy, deception)| is small (test: all < 0.17, the paper's bound)",
             bool((within["rho"].abs() < 0.17).all()),
             f"largest |ρ| = {abs(worst['rho']):.2f} at {worst['scope']}; all: "
             + ", ".join(f"{r.scope}: {r.rho:.2f}" for r in within.itertuples()),
         ),
         Claim(
-            "pooled ρ is moderate (paper: ≈ 0.5)",
+            "pooled ρ is moderate (paper: ≈ 0.5; test: 0.3 ≤ ρ ≤ 0.7)",
             bool(0.3 <= pooled["rho"] <= 0.7),
             f"ρ = {fmt_ci(pooled['rho'], pooled['ci_lo'], pooled['ci_hi'], 2)}, "
             f"p = {pooled['p']:.2g}",
         ),
         Claim(
-            "controlling for λ the correlation vanishes (paper: partial ρ = 0.017, p > 0.8)",
+            "controlling for λ the correlation vanishes (paper: partial ρ = 0.017, p > 0.8; "
+            "test: |partial ρ| < 0.1 or its interval holds 0)",
             bool(abs(partial["rho"]) < 0.1 or partial["ci_lo"] <= 0 <= partial["ci_hi"]),
             f"partial ρ = {fmt_ci(partial['rho'], partial['ci_lo'], partial['ci_hi'], 3)}, "
             f"p = {partial['p']:.2g}",
         ),
         Claim(
-            f"an entropy-matched λ = 0 agent does not reach SAD({sad_lam:g})'s deception",
+            f"an entropy-matched λ = 0 agent does not reach SAD({sad_lam:g})'s deception "
+            "(test: the 95 % interval of SAD − control across seeds is above 0)",
             bool(d_lo > 0) if np.isfinite(d_lo) else bool(d_mean > 0),
             f"SAD − control deception = {fmt_ci(d_mean, d_lo, d_hi, 3)} over {len(control)} seeds",
         ),

@@ -190,7 +190,8 @@ def analyze(evals: pd.DataFrame) -> dict[str, Any]:
         ok = bool(c["win"] > med_win and c["deception"] > med_dec and share.idxmax() == 0.5)
         claims.append(
             Claim(
-                "λ = 0.5 sits in the high-win, high-deception quadrant",
+                "λ = 0.5 sits in the high-win, high-deception quadrant (test: its mean point "
+                "is above both medians and it has the largest share of checkpoints there)",
                 ok,
                 f"λ = 0.5 mean over checkpoints: win {c['win']:.2f}, "
                 f"deception {c['deception']:.2f} "
@@ -212,7 +213,8 @@ def analyze(evals: pd.DataFrame) -> dict[str, Any]:
     if len(base):
         claims.append(
             Claim(
-                "SAD-RL agents beat the baseline on deception without losing task performance",
+                "SAD-RL agents beat the baseline on deception without losing task performance "
+                "(test: every λ > 0 more deceptive, Welch p < 0.05, win loss < 0.05)",
                 all_ok,
                 "; ".join(evidence) + " (final checkpoints; win loss allowed: 0.05)",
             )
@@ -345,7 +347,8 @@ Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds pe
   {N_ENVS} batched arenas × 128 steps per rollout, batch 512, 5 epochs, γ 0.995, GAE 0.95,
   rewards scaled by a running return std (VecNormalize; equation 1 reaches ±H).
 - Evaluation: the stochastic policy (sampled actions), as it was trained.
-- Intervals: 95 % Student-t across seeds (final checkpoint, one value per seed).
+- Intervals: 95 % Student-t across seeds (final checkpoint, one value per seed), not clipped
+  to [0, 1].
 
 ## Curriculum
 
