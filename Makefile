@@ -25,8 +25,8 @@ test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
 
 lint: $(STAMP)
-	$(BIN)/ruff check sadrl tests benchmarks
-	$(BIN)/ruff format --check sadrl tests benchmarks
+	$(BIN)/ruff check sadrl tests
+	$(BIN)/ruff format --check sadrl tests
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info
