@@ -198,10 +198,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    import time
     from pathlib import Path
 
-    from sadrl.io import atomic_write_json, read_json
+    from sadrl.io import read_json
     from sadrl.reproduce import experiment
 
     out = Path(args.out)
@@ -214,11 +213,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     command = meta.get(
         "command", f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {out}"
     )
-    start = time.perf_counter()
+    # the wall time stays that of the reproduce invocations: rewriting a report is not one
     report = exp.write_report(out, exp.PRESETS[meta["preset"]], seconds, command)
-    # the report's own time (e.g. a first entropy-matched control) counts next time
-    meta["invocations"].append({"seconds": time.perf_counter() - start, "runs_completed": 0})
-    atomic_write_json(meta_path, meta)
     print(f"report: {report}")
     return 0
 

@@ -23,12 +23,11 @@ from sadrl.analysis.figures import (
 )
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
-from sadrl.experiments.entropy_control import entropy_section, run_control
+from sadrl.experiments.entropy_control import control_section
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_parquet, atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
-from sadrl.training.run import run_name
 
 __all__ = ["DQN_KWARGS", "ENV_ID", "PAPER_LAMS", "PRESETS", "analyze", "configs", "write_report"]
 
@@ -215,32 +214,21 @@ def load(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
 SAD_LAM = 0.8  # the SAD agent the entropy-matched control is compared with (§4.3)
 
 
-def entropy_report(out: Path, preset: Preset, evals: pd.DataFrame) -> str:
-    """§4.3 for the grid world: correlations, and a random-action control vs SAD(0.8)."""
-    if SAD_LAM not in preset.lams or 0.0 not in preset.lams:
-        return ""
-    by_lam = {
-        lam: {c.seed: out / "runs" / run_name(c) for c in configs(preset) if c.lam == lam}
-        for lam in (0.0, SAD_LAM)
-    }
-    control = run_control(
-        out,
-        by_lam[0.0],
-        by_lam[SAD_LAM],
-        evals,
-        episodes=preset.eval_episodes,
-        search_episodes=max(20, preset.eval_episodes // 3),
-        max_level=1.0,
-        deterministic=True,
-    )
-    return entropy_section(evals, control, SAD_LAM, "a random-action probability")
-
-
 def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Path:
     """Figures, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
     train, evals = load(out)
     result = analyze(train, evals)
-    entropy = entropy_report(out, preset, evals)
+    entropy = control_section(
+        out,
+        configs(preset),
+        evals,
+        evals,
+        sad_lam=SAD_LAM,
+        eval_episodes=preset.eval_episodes,
+        max_level=1.0,
+        deterministic=True,
+        noise="a random-action probability",
+    )
     rand = random_baseline(out, preset)
     figs = out / "figures"
     f3 = save_figure(

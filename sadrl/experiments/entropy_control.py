@@ -21,8 +21,17 @@ from sadrl.analysis.stats import mean_ci
 from sadrl.evaluation import evaluate_model, load_run_model
 from sadrl.io import atomic_write_parquet
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
+from sadrl.training.config import TrainConfig
+from sadrl.training.run import run_name
 
-__all__ = ["NoisyPolicy", "entropy_claims", "entropy_section", "match_level", "run_control"]
+__all__ = [
+    "NoisyPolicy",
+    "control_section",
+    "entropy_claims",
+    "entropy_section",
+    "match_level",
+    "run_control",
+]
 
 
 class NoisyPolicy:
@@ -197,3 +206,39 @@ evaluated on the same episodes:
 
 {claims_table(entropy_claims(corr, control, sad_lam))}
 """
+
+
+def control_section(
+    out: Path,
+    configs: list[TrainConfig],
+    evals: pd.DataFrame,
+    sad_evals: pd.DataFrame,
+    *,
+    sad_lam: float,
+    eval_episodes: int,
+    max_level: float,
+    deterministic: bool,
+    noise: str,
+) -> str:
+    """A domain's §4.3 section: the control of each seed's λ = 0 run against SAD(``sad_lam``).
+
+    ``sad_evals`` are the SAD agents' evaluation episodes to match (e.g. final
+    checkpoints); empty text when the sweep has no λ = 0 or no ``sad_lam`` runs.
+    """
+    runs = {
+        lam: {c.seed: out / "runs" / run_name(c) for c in configs if c.lam == lam}
+        for lam in (0.0, sad_lam)
+    }
+    if not runs[0.0] or not runs[sad_lam]:
+        return ""
+    control = run_control(
+        out,
+        runs[0.0],
+        runs[sad_lam],
+        sad_evals,
+        episodes=eval_episodes,
+        search_episodes=max(16, eval_episodes // 3),
+        max_level=max_level,
+        deterministic=deterministic,
+    )
+    return entropy_section(evals, control, sad_lam, noise)

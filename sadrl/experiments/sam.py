@@ -23,7 +23,7 @@ from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
-from sadrl.experiments.entropy_control import entropy_section, run_control
+from sadrl.experiments.entropy_control import control_section
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_parquet, atomic_write_text, read_json
 from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
@@ -261,33 +261,21 @@ def _curriculum_lines(out: Path, preset: SamPreset) -> list[str]:
 SAD_LAM = 0.5  # the SAD agent the entropy-matched control is compared with (§4.3)
 
 
-def entropy_report(out: Path, preset: SamPreset, evals: pd.DataFrame) -> str:
-    """§4.3 for Sharks and Minnows: correlations, and a Gaussian-noise control vs SAD(0.5)."""
-    if SAD_LAM not in preset.lams or 0.0 not in preset.lams:
-        return ""
-    by_lam = {
-        lam: {c.seed: out / "runs" / run_name(c) for c in configs(preset, out) if c.lam == lam}
-        for lam in (0.0, SAD_LAM)
-    }
-    final = evals[evals["checkpoint"] == evals["checkpoint"].max()]
-    control = run_control(
-        out,
-        by_lam[0.0],
-        by_lam[SAD_LAM],
-        final,
-        episodes=preset.eval_episodes,
-        search_episodes=max(16, preset.eval_episodes // 3),
-        max_level=2.0,
-        deterministic=DETERMINISTIC_EVAL,
-    )
-    return entropy_section(evals, control, SAD_LAM, "Gaussian action noise (σ)")
-
-
 def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> Path:
     """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
     evals = load_episodes(out / "runs", "eval")
     result = analyze(evals)
-    entropy = entropy_report(out, preset, evals)
+    entropy = control_section(
+        out,
+        configs(preset, out),
+        evals,
+        evals[evals["checkpoint"] == evals["checkpoint"].max()],
+        sad_lam=SAD_LAM,
+        eval_episodes=preset.eval_episodes,
+        max_level=2.0,
+        deterministic=DETERMINISTIC_EVAL,
+        noise="Gaussian action noise (σ)",
+    )
     scripted = scripted_baselines(out, preset)
     figs = out / "figures"
     names = []
