@@ -190,6 +190,22 @@ def entropy_section(evals: pd.DataFrame, control: pd.DataFrame, sad_lam: float, 
     ctrl = control.assign(
         **{c: control[c].map("{:.3f}".format) for c in control.columns if c != "seed"}
     )
+    compare = markdown_table(
+        pd.DataFrame(
+            [
+                {
+                    "agent": name,
+                    "deception": fmt_ci(*mean_ci(control[f"{key}_deception"]), 3),
+                    "task success": fmt_ci(*mean_ci(control[f"{key}_success"]), 3),
+                    "action entropy": fmt_ci(*mean_ci(control[f"{key}_entropy"]), 3),
+                }
+                for name, key in (
+                    (f"SAD(λ = {sad_lam:g})", "sad"),
+                    ("entropy-matched λ = 0", "control"),
+                )
+            ]
+        )
+    )
     return f"""## Not just randomness (paper §4.3)
 
 Per-episode empirical action entropy against deception on the evaluation episodes
@@ -203,6 +219,10 @@ bisection so that its mean action entropy matches SAD(λ = {sad_lam:g})'s on the
 evaluated on the same episodes:
 
 {markdown_table(ctrl)}
+
+Mean [95 % interval] across seeds:
+
+{compare}
 
 {claims_table(entropy_claims(corr, control, sad_lam))}
 """
