@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test test-all lint clean
+.PHONY: demo test test-all lint bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,9 +24,12 @@ test: $(STAMP)
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""
 
+bench: $(STAMP)
+	$(BIN)/sadrl bench
+
 lint: $(STAMP)
-	$(BIN)/ruff check sadrl tests
-	$(BIN)/ruff format --check sadrl tests
+	$(BIN)/ruff check sadrl tests benchmarks
+	$(BIN)/ruff format --check sadrl tests benchmarks
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache *.egg-info

@@ -219,6 +219,20 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    import json
+
+    from sadrl.bench import bench
+
+    result = bench(quick=args.quick, scale=args.scale)
+    for group in ("env", "training_steps_per_s", "preset_seconds"):
+        for key, value in result[group].items():
+            shown = "n/a" if value is None else f"{value:,.1f}"
+            print(f"{group:22s} {key:24s} {shown}")
+    print(json.dumps({k: v for k, v in result.items() if k not in ("env",)}, sort_keys=True))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``sadrl`` argument parser with all subcommands."""
     from sadrl.training.config import TrainConfig
@@ -274,6 +288,11 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
     repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     repro.set_defaults(func=_cmd_reproduce)
+
+    bench = sub.add_parser("bench", help="measure throughput against naive pipelines")
+    bench.add_argument("--quick", action="store_true", help="a shorter run (under 3 minutes)")
+    bench.add_argument("--scale", type=float, default=1.0, help=argparse.SUPPRESS)
+    bench.set_defaults(func=_cmd_bench)
 
     report = sub.add_parser("report", help="rewrite the report of a reproduction folder")
     report.add_argument("out", help="a folder made by sadrl reproduce")

@@ -1,0 +1,1 @@
+"""Naive reference pipelines and envs that ``sadrl bench`` measures sadrl against."""

@@ -1,0 +1,198 @@
+"""``sadrl bench``: throughput of sadrl's pipelines against naive ones, side by side.
+
+Everything is measured in one process, one after another, so the ratios compare
+like with like on a shared, noisy machine. The last line printed is one JSON
+object (``ppo_speedup``, ``dqn_speedup``, ``surrogate_overhead``,
+``env_steps_per_s``, ...).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+from stable_baselines3 import DQN, PPO
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
+
+from sadrl.envs.grid_world import AdversarialGridWorldEnv
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
+from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
+
+__all__ = ["bench"]
+
+SAM, AGW = "sadrl/SharksAndMinnows-v0", "sadrl/AdversarialGridWorld-v0"
+
+
+def _rate(steps: int, seconds: float) -> float:
+    return steps / seconds if seconds > 0 else float("nan")
+
+
+def _timed(fn: Callable[[], int]) -> float:
+    start = time.perf_counter()
+    steps = fn()
+    return _rate(steps, time.perf_counter() - start)
+
+
+def _single_env(env: gym.Env, actions: np.ndarray) -> int:
+    env.reset(seed=0)
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return len(actions)
+
+
+def _reference(cls: Any, actions: np.ndarray) -> int:
+    env = cls()
+    for a in actions:
+        if env.step(a)[2]:
+            env.reset()
+    return len(actions)
+
+
+def _batched(n_envs: int, steps: int) -> int:
+    venv = SharksAndMinnowsVecEnv(n_envs, seed=0)
+    venv.reset()
+    actions = np.random.default_rng(0).uniform(-1, 1, (16, n_envs, 2)).astype(np.float32)
+    for t in range(steps):
+        venv.step(actions[t % 16])
+    return steps * n_envs
+
+
+def _references() -> dict[str, Any] | None:
+    """The naive envs of ``benchmarks/`` when run from a checkout (None when installed)."""
+    root = Path(__file__).resolve().parent.parent
+    if not (root / "benchmarks" / "reference_sam.py").is_file():
+        return None
+    sys.path.insert(0, str(root))
+    from benchmarks.reference_agw import ReferenceGridWorld
+    from benchmarks.reference_sam import ReferenceSharksAndMinnows
+
+    return {"sam": ReferenceSharksAndMinnows, "agw": ReferenceGridWorld}
+
+
+def env_throughput(steps: int) -> dict[str, float | None]:
+    """Env steps/s: pure-Python reference, sadrl's single env, sadrl's batched VecEnv."""
+    rng = np.random.default_rng(0)
+    sam_actions = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
+    agw_actions = rng.integers(0, 4, steps)
+    refs = _references()
+    return {
+        "sam_reference": None
+        if refs is None
+        else _timed(lambda: _reference(refs["sam"], sam_actions)),
+        "sam_single": _timed(lambda: _single_env(SharksAndMinnowsEnv(), sam_actions)),
+        "sam_batched": _timed(lambda: _batched(2048, max(steps // 2048, 20))),
+        "agw_reference": None
+        if refs is None
+        else _timed(lambda: _reference(refs["agw"], agw_actions.tolist())),
+        "agw_single": _timed(lambda: _single_env(AdversarialGridWorldEnv(), agw_actions)),
+        "agw_batched": None,  # no batched grid world yet
+    }
+
+
+def _sad(env_id: str) -> DummyVecEnv:
+    """The naive pipeline a user would write: one env, the single-env wrapper."""
+    return DummyVecEnv([lambda: SurrogateDeception(Monitor(gym.make(env_id)), lam=0.5, seed=0)])
+
+
+class _FitTimer:
+    """Counts the seconds spent scoring episodes (split, surrogate fit, equation 1)."""
+
+    def __init__(self, venv: Any) -> None:
+        self.seconds = 0.0
+        while not isinstance(venv, SurrogateDeceptionVecEnv):
+            if not isinstance(venv, VecEnvWrapper):
+                raise TypeError("no SurrogateDeceptionVecEnv in this VecEnv")
+            venv = venv.venv
+        finish = venv.scorer.finish
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return finish(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+
+        venv.scorer.finish = timed  # type: ignore[method-assign]
+
+
+def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
+    """Training env steps/s, naive vs sadrl's tuned configuration, and the surrogate's share."""
+    from sadrl.experiments.agw import DQN_KWARGS
+    from sadrl.experiments.sam import N_ENVS, PPO_KWARGS
+    from sadrl.training.config import TrainConfig
+    from sadrl.training.factory import make_vec_env
+
+    torch.set_num_threads(1)
+    out: dict[str, float] = {}
+    naive = PPO("MlpPolicy", _sad(SAM), seed=0, device="cpu")
+    out["ppo_naive"] = _timed(lambda: naive.learn(ppo_steps // 5).num_timesteps)
+    config = TrainConfig(
+        env=SAM,
+        algo="ppo",
+        lam=0.5,
+        vec_env="native",
+        n_envs=N_ENVS,
+        normalize_reward=True,
+        algo_kwargs=PPO_KWARGS,
+    )
+    venv = make_vec_env(config)
+    timer = _FitTimer(venv)
+    tuned = PPO("MlpPolicy", venv, seed=0, device="cpu", **PPO_KWARGS)
+    start = time.perf_counter()
+    tuned.learn(ppo_steps)
+    seconds = time.perf_counter() - start
+    out["ppo_tuned"] = _rate(tuned.num_timesteps, seconds)
+    out["surrogate_overhead"] = timer.seconds / seconds
+    dqn_naive = DQN("MlpPolicy", _sad(AGW), seed=0, device="cpu")
+    out["dqn_naive"] = _timed(lambda: dqn_naive.learn(dqn_steps).num_timesteps)
+    dqn_tuned = DQN("MlpPolicy", _sad(AGW), seed=0, device="cpu", **DQN_KWARGS)
+    out["dqn_tuned"] = _timed(lambda: dqn_tuned.learn(dqn_steps).num_timesteps)
+    return out
+
+
+def preset_wall_times(run_smoke: bool) -> dict[str, float]:
+    """Seconds of each reproduce preset: smoke timed now, the rest as recorded in results/."""
+    times: dict[str, float] = {}
+    if run_smoke:
+        from sadrl.reproduce import reproduce
+
+        for name in ("agw", "sam"):
+            with tempfile.TemporaryDirectory() as tmp:
+                start = time.perf_counter()
+                reproduce(name, "smoke", Path(tmp) / name, progress=False, command="bench")
+                times[f"{name}_smoke"] = time.perf_counter() - start
+    root = Path(__file__).resolve().parent.parent / "results"
+    for meta in sorted(root.glob("*/reproduce.json")):
+        data = json.loads(meta.read_text())
+        key = f"{data['experiment']}_{data['preset']}_recorded"
+        times[key] = sum(i["seconds"] for i in data["invocations"])
+    return times
+
+
+def bench(quick: bool = False, scale: float = 1.0) -> dict[str, Any]:
+    """Run every measurement; ``quick`` is about four times shorter and times no preset."""
+    size = scale * (0.25 if quick else 1.0)
+    envs = env_throughput(max(int(200_000 * size), 2_000))
+    train = training_throughput(max(int(100_000 * size), 4096), max(int(20_000 * size), 500))
+    walls = preset_wall_times(run_smoke=not quick and scale >= 1.0)
+    return {
+        "ppo_speedup": train["ppo_tuned"] / train["ppo_naive"],
+        "dqn_speedup": train["dqn_tuned"] / train["dqn_naive"],
+        "surrogate_overhead": train["surrogate_overhead"],
+        "env_steps_per_s": {"sam": envs["sam_batched"], "agw": envs["agw_batched"]},
+        "env": envs,
+        "training_steps_per_s": {k: v for k, v in train.items() if k != "surrogate_overhead"},
+        "preset_seconds": walls,
+        "quick": quick,
+    }
