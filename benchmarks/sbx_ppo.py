@@ -20,23 +20,14 @@ import torch
 from sbx import PPO as SbxPPO
 from stable_baselines3 import PPO as Sb3PPO
 
-from sadrl.experiments.sam import N_ENVS, PPO_KWARGS
-from sadrl.training.config import TrainConfig
+from sadrl.experiments.sam import PPO_KWARGS, base_config
 from sadrl.training.factory import make_vec_env
 
 
 def main(steps: int) -> dict[str, float]:
     """Steps/s of each backend, measured twice in alternation."""
     torch.set_num_threads(1)
-    config = TrainConfig(
-        env="sadrl/SharksAndMinnows-v0",
-        algo="ppo",
-        lam=0.5,
-        vec_env="native",
-        n_envs=N_ENVS,
-        normalize_reward=True,
-        algo_kwargs=PPO_KWARGS,
-    )
+    config = base_config(seed=0, lam=0.5)
     rates: dict[str, float] = {}
     for name, cls in (
         ("sb3", Sb3PPO),

@@ -129,24 +129,14 @@ class _FitTimer:
 def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     """Training env steps/s, naive vs sadrl's tuned configuration, and the surrogate's share."""
     from sadrl.experiments.agw import DQN_KWARGS
-    from sadrl.experiments.sam import N_ENVS, PPO_KWARGS
-    from sadrl.training.config import TrainConfig
+    from sadrl.experiments.sam import PPO_KWARGS, base_config
     from sadrl.training.factory import make_vec_env
 
     torch.set_num_threads(1)
     out: dict[str, float] = {}
     naive = PPO("MlpPolicy", _sad(SAM), seed=0, device="cpu")
     out["ppo_naive"] = _timed(lambda: naive.learn(ppo_steps // 5).num_timesteps)
-    config = TrainConfig(
-        env=SAM,
-        algo="ppo",
-        lam=0.5,
-        vec_env="native",
-        n_envs=N_ENVS,
-        normalize_reward=True,
-        algo_kwargs=PPO_KWARGS,
-    )
-    venv = make_vec_env(config)
+    venv = make_vec_env(base_config(seed=0, lam=0.5))
     timer = _FitTimer(venv)
     tuned = PPO("MlpPolicy", venv, seed=0, device="cpu", **PPO_KWARGS)
     start = time.perf_counter()

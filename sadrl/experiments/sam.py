@@ -31,7 +31,16 @@ from sadrl.training.config import TrainConfig
 from sadrl.training.curriculum import Curriculum, train_curriculum
 from sadrl.training.run import run_name
 
-__all__ = ["PAPER_LAMS", "PPO_KWARGS", "PRESETS", "analyze", "configs", "prepare", "write_report"]
+__all__ = [
+    "PAPER_LAMS",
+    "PPO_KWARGS",
+    "PRESETS",
+    "analyze",
+    "base_config",
+    "configs",
+    "prepare",
+    "write_report",
+]
 
 ENV_ID = "sadrl/SharksAndMinnows-v0"
 PAPER_LAMS = (0.0, 0.25, 0.5, 0.75)
@@ -92,11 +101,12 @@ def curriculum(preset: SamPreset) -> Curriculum:
     )
 
 
-def _base_config(seed: int) -> TrainConfig:
+def base_config(seed: int, lam: float = 0.0) -> TrainConfig:
+    """sadrl's SaM PPO run: batched arenas, SAD-RL VecEnv wrapper, reward normalisation."""
     return TrainConfig(
         env=ENV_ID,
         algo="ppo",
-        lam=0.0,
+        lam=lam,
         reward="paper",
         seed=seed,
         vec_env="native",
@@ -109,7 +119,7 @@ def _base_config(seed: int) -> TrainConfig:
 
 def _base_task(args: tuple[int, SamPreset, str]) -> str:
     seed, preset, folder = args
-    return str(train_curriculum(_base_config(seed), curriculum(preset), Path(folder)))
+    return str(train_curriculum(base_config(seed), curriculum(preset), Path(folder)))
 
 
 def prepare(out: Path, preset: SamPreset, *, executor: Executor, progress: bool = True) -> None:
@@ -126,7 +136,7 @@ def prepare(out: Path, preset: SamPreset, *, executor: Executor, progress: bool 
 def configs(preset: SamPreset, out: Path) -> list[TrainConfig]:
     """The λ runs: each seed's base continued for ``episodes`` against the default shark."""
     return [
-        _base_config(seed).replace(
+        base_config(seed).replace(
             lam=lam,
             init_model=str(out / "base" / f"seed{seed}" / "model.zip"),
             episodes=preset.episodes,
@@ -144,7 +154,7 @@ def scripted_baselines(out: Path, preset: SamPreset) -> pd.DataFrame:
     if path.is_file():
         return pd.read_parquet(path)
     env = SharksAndMinnowsEnv()
-    config = _base_config(0)
+    config = base_config(0)
     policies = {
         "straight line": ConstantPolicy(env.observation_space, np.array([1.0, 0.0], np.float32)),
         "random": RandomPolicy(env.observation_space, env.action_space, seed=0),
