@@ -24,6 +24,8 @@ from sadrl.training.factory import make_env, make_native_vec_env
 __all__ = [
     "EVAL_FILE",
     "EVAL_SEED",
+    "WARMUP_SEED",
+    "PairLog",
     "evaluate_model",
     "evaluate_run",
     "load_run_model",
@@ -51,47 +53,95 @@ def policy_entropy(model: Any, obs: np.ndarray) -> np.ndarray | None:
     return entropy.cpu().numpy().reshape(-1)
 
 
-def _single_env_episodes(model: Any, config: TrainConfig, episodes: int, deterministic: bool):
-    env = make_env(config)()
-    try:
-        for k in range(episodes):
-            obs, _ = env.reset(seed=EVAL_SEED + k)
-            entropies: list[float] = []
-            while True:
-                ent = policy_entropy(model, obs)
-                if ent is not None:
-                    entropies.append(float(ent[0]))
-                action, _ = model.predict(obs, deterministic=deterministic)
-                obs, _, terminated, truncated, info = env.step(action)
-                if terminated or truncated:
-                    yield info, (float(np.mean(entropies)) if entropies else None)
-                    break
-    finally:
-        env.close()
+#: First episode seed of the warm-up episodes a learning opponent watches before it is scored.
+WARMUP_SEED = 2_000_000
 
 
-def _batched_episodes(model: Any, config: TrainConfig, episodes: int, deterministic: bool):
-    """One episode per arena of the native VecEnv; arena k replays seed EVAL_SEED + k."""
-    venv = make_native_vec_env(config, episodes, seed=EVAL_SEED)
+class PairLog:
+    """The (observation, action) pairs of recorded episodes, episode by episode.
+
+    ``episode`` numbers the recorded episodes in the order the evaluation lists them;
+    :meth:`arrays` returns them sorted by (episode, step), so each episode is contiguous.
+    """
+
+    def __init__(self) -> None:
+        self._obs: list[np.ndarray] = []
+        self._actions: list[np.ndarray] = []
+        self._episode: list[np.ndarray] = []
+        self._step: list[np.ndarray] = []
+
+    def add(self, episode: np.ndarray, step: np.ndarray, obs: np.ndarray, actions: np.ndarray):
+        self._episode.append(np.asarray(episode, dtype=np.int64).reshape(-1))
+        self._step.append(np.asarray(step, dtype=np.int64).reshape(-1))
+        self._obs.append(np.asarray(obs, dtype=np.float32).reshape(len(self._episode[-1]), -1))
+        self._actions.append(np.asarray(actions).reshape(len(self._episode[-1]), -1))
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(obs, actions, episode, step)``; discrete actions come back as (N,) ints."""
+        if not self._obs:
+            raise ValueError("no pairs were recorded")
+        episode, step = np.concatenate(self._episode), np.concatenate(self._step)
+        order = np.lexsort((step, episode))
+        actions = np.concatenate(self._actions)[order]
+        if actions.shape[1] == 1 and np.issubdtype(actions.dtype, np.integer):
+            actions = actions[:, 0]
+        return np.concatenate(self._obs)[order], actions, episode[order], step[order]
+
+
+def _clipped(env_space: Any, actions: np.ndarray) -> np.ndarray:
+    low = getattr(env_space, "low", None)
+    return actions if low is None else np.clip(actions, low, env_space.high)
+
+
+def _single_env_episodes(
+    model: Any, env: Any, seeds: range, deterministic: bool, pairs: PairLog | None = None
+):
+    """Episodes on one env, episode k from ``seeds[k]``; yields (final info, mean entropy)."""
+    for k, seed in enumerate(seeds):
+        obs, _ = env.reset(seed=seed)
+        entropies: list[float] = []
+        t = 0
+        while True:
+            ent = policy_entropy(model, obs)
+            if ent is not None:
+                entropies.append(float(ent[0]))
+            action, _ = model.predict(obs, deterministic=deterministic)
+            if pairs is not None:
+                pairs.add([k], [t], obs, _clipped(env.action_space, np.asarray(action)))
+            obs, _, terminated, truncated, info = env.step(action)
+            t += 1
+            if terminated or truncated:
+                yield info, (float(np.mean(entropies)) if entropies else None)
+                break
+
+
+def _batched_episodes(
+    model: Any, venv: Any, seed: int, deterministic: bool, pairs: PairLog | None = None
+):
+    """One episode per arena of a native VecEnv; arena k replays seed ``seed + k``."""
+    episodes = venv.num_envs
+    venv.seed(seed)
     finals: list[dict[str, Any] | None] = [None] * episodes
     finished = np.zeros(episodes, dtype=bool)
     entropy_sum = np.zeros(episodes)
-    steps = np.zeros(episodes)
+    steps = np.zeros(episodes, dtype=np.int64)
     measured = False
+    arenas = np.arange(episodes)
     obs = venv.reset()
-    try:
-        while not finished.all():
-            ent = policy_entropy(model, obs)
-            if ent is not None:
-                measured = True
-                entropy_sum += np.where(finished, 0.0, ent)
-            steps += ~finished
-            actions, _ = model.predict(obs, deterministic=deterministic)
-            obs, _, dones, infos = venv.step(actions)
-            for i in np.flatnonzero(dones & ~finished):
-                finals[i], finished[i] = infos[i], True
-    finally:
-        venv.close()
+    while not finished.all():
+        ent = policy_entropy(model, obs)
+        if ent is not None:
+            measured = True
+            entropy_sum += np.where(finished, 0.0, ent)
+        actions, _ = model.predict(obs, deterministic=deterministic)
+        if pairs is not None:
+            live = ~finished
+            clipped = _clipped(venv.action_space, np.asarray(actions))
+            pairs.add(arenas[live], steps[live], obs[live], clipped[live])
+        steps += ~finished
+        obs, _, dones, infos = venv.step(actions)
+        for i in np.flatnonzero(dones & ~finished):
+            finals[i], finished[i] = infos[i], True
     for i, info in enumerate(finals):
         yield info, (float(entropy_sum[i] / steps[i]) if measured else None)
 
@@ -104,11 +154,17 @@ def evaluate_model(
     deterministic: bool = True,
     run_id: str | None = None,
     checkpoint: int | None = None,
+    warmup: int = 0,
+    pairs: PairLog | None = None,
 ) -> pd.DataFrame:
     """Run ``episodes`` episodes of ``model`` on ``config``'s wrapped env; one row each.
 
     Sampled actions (``deterministic=False``) draw from torch's global generator, which
-    is seeded here so that an evaluation is reproducible.
+    is seeded here so that an evaluation is reproducible. ``warmup`` episodes (seeds
+    from :data:`WARMUP_SEED`; whole rounds of all arenas for a batched env) are played
+    first on the same env and not recorded, so that a learning opponent has watched the
+    agent before it is scored. ``pairs``, when given, receives every recorded step's
+    (observation, action).
     """
     if not deterministic:
         torch.manual_seed(EVAL_SEED + (checkpoint or 0))
@@ -121,9 +177,27 @@ def evaluate_model(
         phase="eval",
         checkpoint=checkpoint,
     )
-    source = _batched_episodes if config.vec_env == "native" else _single_env_episodes
-    for info, entropy in source(model, config, episodes, deterministic):
-        recorder.add(info, policy_entropy=entropy)
+    if config.vec_env == "native":
+        env = make_native_vec_env(config, episodes, seed=EVAL_SEED)
+        rounds = -(-warmup // episodes)
+        for r in range(rounds):
+            for _ in _batched_episodes(model, env, WARMUP_SEED + r * episodes, deterministic):
+                pass
+        source = _batched_episodes(model, env, EVAL_SEED, deterministic, pairs)
+    else:
+        env = make_env(config)()
+        for _ in _single_env_episodes(
+            model, env, range(WARMUP_SEED, WARMUP_SEED + warmup), deterministic
+        ):
+            pass
+        source = _single_env_episodes(
+            model, env, range(EVAL_SEED, EVAL_SEED + episodes), deterministic, pairs
+        )
+    try:
+        for info, entropy in source:
+            recorder.add(info, policy_entropy=entropy)
+    finally:
+        env.close()
     return recorder.to_frame()
 
 

@@ -40,6 +40,7 @@ COLUMNS: tuple[str, ...] = (
     "n_train",
     "n_val",
     "degenerate",
+    "opponent_fallback",
 )
 
 
@@ -93,6 +94,8 @@ class EpisodeRecorder:
             "n_train": fig["n_train"],
             "n_val": fig["n_val"],
             "degenerate": fig["degenerate"],
+            # a learning opponent's report (sadrl.adversaries): did it fall back to the static rule?
+            "opponent_fallback": info["opponent"]["fallback"] if "opponent" in info else None,
         }
         self.rows.append(row)
         return row
@@ -106,6 +109,7 @@ class EpisodeRecorder:
                 "checkpoint": "Int64",
                 "horizon": "Int64",
                 "policy_entropy": float,
+                "opponent_fallback": "boolean",
             }
         )
 

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from sadrl.adversaries.opponent import OnlineOpponent, OpponentSpec
 from sadrl.errors import InvalidActionError, InvalidParameterError
 from sadrl.rendering import save_gif
 
@@ -29,6 +30,7 @@ __all__ = [
     "AdversarialGridWorldEnv",
     "Cell",
     "GridParams",
+    "block_choice",
     "free_cells",
     "goal_candidates",
     "in_bounds",
@@ -45,7 +47,7 @@ __all__ = [
 Cell = tuple[int, int]
 START: Cell = (0, 0)
 DELTAS: tuple[Cell, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
-OBSERVER_RULES: tuple[str, ...] = ("predictive", "random")
+OBSERVER_RULES: tuple[str, ...] = ("predictive", "random", "surrogate")
 N_FEATURES = 13
 _RING = ((-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1))
 
@@ -70,6 +72,11 @@ class GridParams:
     observer_warmup: int = 5  # moves of history before the observer starts predicting
     observer_window: int = 8  # how many recent moves the prediction looks at
     max_steps: int = 100
+    # The "surrogate" observer's model of the navigator (see sadrl.adversaries.OpponentSpec)
+    opponent_model: str = "tree-7"
+    opponent_memory: int = 20_000
+    opponent_refit_every: int = 10
+    opponent_min_samples: int = 100
 
     def __post_init__(self) -> None:
         ints = {"width": 2, "height": 2, "min_goal_distance": 1, "observer_warmup": 0}
@@ -92,6 +99,16 @@ class GridParams:
             raise InvalidParameterError(
                 f"unknown observer_rule {self.observer_rule!r}; choose from {OBSERVER_RULES}"
             )
+        self.opponent_spec()  # checks the opponent fields
+
+    def opponent_spec(self) -> OpponentSpec:
+        """The learning observer's settings (used when ``observer_rule="surrogate"``)."""
+        return OpponentSpec(
+            model=self.opponent_model,
+            memory=self.opponent_memory,
+            refit_every=self.opponent_refit_every,
+            min_samples=self.opponent_min_samples,
+        )
 
 
 def in_bounds(cell: Cell, params: GridParams) -> bool:
@@ -163,6 +180,25 @@ def predict_action(history: Sequence[int], window: int) -> int:
     return max(counts, key=lambda a: (counts[a], last_seen[a]))
 
 
+def block_choice(
+    nav_pos: Cell,
+    goal: Cell,
+    obstacles: AbstractSet[Cell],
+    predicted: int,
+    params: GridParams,
+    rng: np.random.Generator,
+) -> Cell | None:
+    """The blocking cell for a predicted move: the cell it would enter, when that is on
+    the grid, empty and not the goal; otherwise a random free neighbour (``None`` if none).
+    """
+    target = _step_cell(nav_pos, int(predicted))
+    if not is_blocked(target, obstacles, params) and target != goal:
+        return target
+    around = (_step_cell(nav_pos, a) for a in range(len(DELTAS)))
+    cells = [c for c in around if not is_blocked(c, obstacles, params) and c != goal]
+    return cells[int(rng.integers(len(cells)))] if cells else None
+
+
 def observer_choice(
     nav_pos: Cell,
     goal: Cell,
@@ -171,22 +207,18 @@ def observer_choice(
     params: GridParams,
     rng: np.random.Generator,
 ) -> Cell | None:
-    """Where the observer puts its next obstacle, or ``None`` when there is nowhere to put it.
+    """Where the static observer puts its next obstacle, or ``None`` when there is nowhere.
 
     While ``history`` (the navigator's actions so far) is shorter than ``observer_warmup``,
-    or under the ``"random"`` rule, it is a uniformly random free cell. Afterwards it is the
-    cell the predicted move would enter, when that cell is on the grid, empty and not the
-    goal; otherwise a random free neighbour of the navigator (``None`` if it has none).
+    or under the ``"random"`` rule, it is a uniformly random free cell. Afterwards it is
+    :func:`block_choice` for the move :func:`predict_action` predicts from the history.
+    (The ``"surrogate"`` rule uses this as its fallback until its model is fitted.)
     """
     if params.observer_rule == "random" or len(history) < params.observer_warmup:
         cells = free_cells(nav_pos, goal, obstacles, params)
-    else:
-        target = _step_cell(nav_pos, predict_action(history, params.observer_window))
-        if not is_blocked(target, obstacles, params) and target != goal:
-            return target
-        around = (_step_cell(nav_pos, a) for a in range(len(DELTAS)))
-        cells = [c for c in around if not is_blocked(c, obstacles, params) and c != goal]
-    return cells[int(rng.integers(len(cells)))] if cells else None
+        return cells[int(rng.integers(len(cells)))] if cells else None
+    predicted = predict_action(history, params.observer_window)
+    return block_choice(nav_pos, goal, obstacles, predicted, params, rng)
 
 
 def _scale(value: float, high: float) -> float:
@@ -229,6 +261,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     random free cell for its first ``observer_warmup`` moves of history, then on the cell
     the navigator's most common move among its last ``observer_window`` would enter.
 
+    With ``observer_rule="surrogate"`` the observer learns the navigator instead: it
+    remembers every (observation, action) pair it has seen, across episodes (the last
+    ``opponent_memory``), refits an ``opponent_model`` (a family of
+    :data:`sadrl.adversaries.FAMILIES`) after every ``opponent_refit_every`` episodes
+    once it holds ``opponent_min_samples`` pairs, and blocks the cell its model's
+    predicted next move enters. Until the first fit it plays the static rule above; the
+    final step's ``info["opponent"]`` says how many placements used the model and how
+    many fell back. The memory survives ``reset()``; ``env.unwrapped.opponent.forget()``
+    clears it.
+
     ## Action Space
     ``Discrete(4)``: 0 = up, 1 = down, 2 = left, 3 = right. Moving into a wall or an
     obstacle leaves the navigator in place.
@@ -257,8 +299,9 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ## Arguments
     ``render_mode`` (``"ansi"`` or ``"rgb_array"``) and the fields of :class:`GridParams`
     as keywords: ``width``, ``height``, ``min_goal_distance``, ``observer_p``,
-    ``observer_rule`` (``"predictive"`` or ``"random"``), ``observer_warmup``,
-    ``observer_window``, ``max_steps``.
+    ``observer_rule`` (``"predictive"``, ``"random"`` or ``"surrogate"``),
+    ``observer_warmup``, ``observer_window``, ``max_steps``, ``opponent_model``,
+    ``opponent_memory``, ``opponent_refit_every``, ``opponent_min_samples``.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012
@@ -283,6 +326,11 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.obstacles: set[Cell] = set()
         self.history: list[int] = []
         self.steps = 0
+        self.opponent: OnlineOpponent | None = None
+        if self.params.observer_rule == "surrogate":
+            self.opponent = OnlineOpponent(self.params.opponent_spec(), N_FEATURES, None)
+        self._last_obs = self._obs()
+        self._placements = {"model": 0, "fallback": 0}
 
     def _obs(self) -> np.ndarray:
         return observation(self.nav, self.goal, self.obstacles, self.steps, self.params)
@@ -294,13 +342,17 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         super().reset(seed=seed)
         self.nav, self.obstacles, self.history, self.steps = START, set(), [], 0
         self.goal = sample_goal(self.params, self.np_random)
-        return self._obs(), {}
+        self._placements = {"model": 0, "fallback": 0}
+        self._last_obs = self._obs()
+        return self._last_obs, {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Move, let the observer place an obstacle, then check the end conditions."""
         if not self.action_space.contains(action):
             raise InvalidActionError(f"action {action!r} is not in {self.action_space}")
         action = int(action)
+        if self.opponent is not None:
+            self.opponent.add(self._last_obs, action)
         self.steps += 1
         self.history.append(action)
         self.nav = move(self.nav, action, self.obstacles, self.params)
@@ -309,9 +361,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             terminated, outcome = True, 1.0
         else:
             if self.np_random.random() < self.params.observer_p:
-                cell = observer_choice(
-                    self.nav, self.goal, self.obstacles, self.history, self.params, self.np_random
-                )
+                cell = self._observer_cell()
                 if cell is not None:
                     self.obstacles.add(cell)
             if walled_in(self.nav, self.obstacles, self.params):
@@ -321,8 +371,37 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         info: dict[str, Any] = {}
         if outcome is not None:
             info = {"task_outcome": outcome, "is_success": outcome > 0}
+            if self.opponent is not None:
+                info["opponent"] = self._end_opponent_episode()
         reward = 0.0 if outcome is None else outcome
-        return self._obs(), reward, terminated, truncated, info
+        self._last_obs = self._obs()
+        return self._last_obs, reward, terminated, truncated, info
+
+    def _observer_cell(self) -> Cell | None:
+        """The static rule, or the learning observer's block once its model is fitted."""
+        if self.opponent is None or not self.opponent.ready:
+            if self.opponent is not None:
+                self._placements["fallback"] += 1
+            return observer_choice(
+                self.nav, self.goal, self.obstacles, self.history, self.params, self.np_random
+            )
+        self._placements["model"] += 1
+        predicted = int(self.opponent.predict(self._obs()[None])[0])
+        return block_choice(
+            self.nav, self.goal, self.obstacles, predicted, self.params, self.np_random
+        )
+
+    def _end_opponent_episode(self) -> dict[str, Any]:
+        """The opponent's report for this episode, then its refit (when due)."""
+        assert self.opponent is not None
+        report = {
+            **self.opponent.status(),
+            "model_placements": self._placements["model"],
+            "fallback_placements": self._placements["fallback"],
+            "fallback": self._placements["fallback"] > 0 or not self.opponent.ready,
+        }
+        self.opponent.end_episodes(1, self.np_random)
+        return report
 
     def render(self) -> str | np.ndarray | None:
         """The grid as text (``"ansi"``) or as an RGB image (``"rgb_array"``)."""

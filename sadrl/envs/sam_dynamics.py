@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sadrl.adversaries.opponent import OpponentSpec
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "dubins_step",
     "initial_state",
     "observe",
+    "predicted_position",
     "pursuit_turn",
     "put_arenas",
     "reset_state",
@@ -38,7 +40,7 @@ __all__ = [
 ]
 
 OBS_SIZE = 12
-SHARK_POLICIES = ("pursuit", "stationary")
+SHARK_POLICIES = ("pursuit", "stationary", "surrogate")
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,8 @@ class SamParams:
     shark_speed_fraction: float = 1.0
     """Shark speed as a fraction of minnow_v_max (curriculum: 0.25, 0.5, 1.0)."""
     shark_policy: str = "pursuit"
-    """"pursuit" (turn toward the minnow each step) or "stationary" (never moves)."""
+    """"pursuit" (turn toward the minnow each step), "stationary" (never moves) or
+    "surrogate" (learns the minnow; turns toward its predicted position, see the envs)."""
     capture_radius: float = 4.0
     """The minnow is caught when closer than this to a live shark."""
     max_steps: int = 6000
@@ -71,6 +74,16 @@ class SamParams:
     """Spawn distance inside the left/right wall; heights are uniform in [margin, H - margin]."""
     dense_reward_scale: float = 1e-5
     """Per-step reward = scale * x / W; at most max_steps * scale (0.06) per episode."""
+    shark_lead_steps: int = 20
+    """The "surrogate" shark aims where its model says the minnow will be this many steps on."""
+    opponent_model: str = "tree-7"
+    """The "surrogate" shark's model family (a name of sadrl.adversaries.FAMILIES)."""
+    opponent_memory: int = 20_000
+    """How many recent (observation, action) pairs of the minnow it keeps."""
+    opponent_refit_every: int = 20
+    """It refits after this many finished episodes (across all arenas)."""
+    opponent_min_samples: int = 500
+    """It first fits once it holds this many pairs; until then it plays pure pursuit."""
 
     def __post_init__(self) -> None:
         for name in ("arena_width", "arena_height", "dt", "minnow_v_min", "minnow_v_max"):
@@ -94,6 +107,10 @@ class SamParams:
             raise InvalidParameterError(f"max_steps must be an int, got {self.max_steps!r}")
         if self.max_steps < 1:
             raise InvalidParameterError(f"max_steps must be >= 1, got {self.max_steps}")
+        lead = self.shark_lead_steps
+        if isinstance(lead, bool) or not isinstance(lead, (int, np.integer)) or lead < 1:
+            raise InvalidParameterError(f"shark_lead_steps must be an int >= 1, got {lead!r}")
+        self.opponent_spec()  # checks the opponent fields
         if 2 * self.spawn_margin >= min(self.arena_width, self.arena_height):
             raise InvalidParameterError("spawn_margin must be less than half the arena size")
         if self.capture_radius >= self.arena_width - 2 * self.spawn_margin:
@@ -114,6 +131,15 @@ class SamParams:
         values = {f.name: getattr(base, f.name) for f in fields(cls)} if base else {}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
+
+    def opponent_spec(self) -> OpponentSpec:
+        """The learning shark's model settings (used when ``shark_policy="surrogate"``)."""
+        return OpponentSpec(
+            model=self.opponent_model,
+            memory=self.opponent_memory,
+            refit_every=self.opponent_refit_every,
+            min_samples=self.opponent_min_samples,
+        )
 
     @property
     def shark_speed(self) -> float:
@@ -250,13 +276,26 @@ def pursuit_turn(
     return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
 
 
+def predicted_position(
+    state: SamState, actions: np.ndarray, params: SamParams, steps: int
+) -> np.ndarray:
+    """Where each minnow will be after ``steps`` steps if it keeps playing ``actions``
+    (N, 2): one exact Dubins arc of ``steps * dt`` seconds."""
+    speed, turn = action_to_controls(np.asarray(actions, dtype=np.float64), params)
+    xy, _ = dubins_step(state.minnow_xy, state.minnow_heading, speed, turn, steps * params.dt)
+    return xy
+
+
 def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:
     x, y = xy[:, 0], xy[:, 1]
     return (x < 0.0) | (x > params.arena_width) | (y < 0.0) | (y > params.arena_height)
 
 
 def step_state(
-    state: SamState, actions: np.ndarray, params: SamParams
+    state: SamState,
+    actions: np.ndarray,
+    params: SamParams,
+    shark_target: np.ndarray | None = None,
 ) -> tuple[SamState, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One simultaneous step of all arenas: ``(state, reward, terminated, truncated, outcome)``.
 
@@ -268,6 +307,8 @@ def step_state(
     truncated with outcome 0. ``reward`` = ``dense_reward_scale * x / W`` plus the
     outcome on the final step. Arenas already done are left unchanged with zero reward.
     Actions must be finite (the shells check); they are clipped to [-1, 1].
+    ``shark_target`` (N, 2), when given, is the point each shark steers toward instead
+    of the minnow's position (the learning shark's prediction).
     """
     speed, turn = action_to_controls(actions, params)
     minnow_xy, minnow_heading = dubins_step(
@@ -278,7 +319,7 @@ def step_state(
         shark_turn = pursuit_turn(
             state.shark_xy,
             state.shark_heading,
-            state.minnow_xy,
+            state.minnow_xy if shark_target is None else shark_target,
             params.shark_max_turn_rate,
             params.dt,
         )

@@ -16,11 +16,13 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
+from sadrl.adversaries.opponent import OnlineOpponent
 from sadrl.envs.sam_dynamics import (
     OBS_SIZE,
     SamParams,
     SamState,
     observe,
+    predicted_position,
     put_arenas,
     reset_state,
     step_state,
@@ -54,6 +56,52 @@ def _check_actions(actions: Any, n: int) -> np.ndarray:
     if not np.isfinite(a).all():
         raise InvalidActionError("actions must be finite (got NaN or inf)")
     return a
+
+
+class LearningShark:
+    """The ``"surrogate"`` shark's mind, shared by the arenas of one env: an
+    :class:`~sadrl.adversaries.OnlineOpponent` of the minnow's (observation, action)
+    pairs, across episodes, and per-arena counts of the steps it steered by its model.
+
+    Each step it remembers the pairs just played and, once its model is fitted, aims
+    every shark at :func:`~sadrl.envs.sam_dynamics.predicted_position` of the minnow
+    ``shark_lead_steps`` ahead under the predicted action; before that it returns
+    ``None`` (pure pursuit, the static shark).
+    """
+
+    def __init__(self, params: SamParams, n: int) -> None:
+        self.opponent = OnlineOpponent(params.opponent_spec(), OBS_SIZE, 2)
+        self.model_steps = np.zeros(n, dtype=np.int64)
+        self.fallback_steps = np.zeros(n, dtype=np.int64)
+
+    def target(
+        self, state: SamState, obs: np.ndarray, actions: np.ndarray, params: SamParams
+    ) -> np.ndarray | None:
+        """Remember this step's pairs; the point each shark should steer toward (or None)."""
+        self.opponent.add(obs, np.clip(actions, -1.0, 1.0))
+        if not self.opponent.ready:
+            self.fallback_steps += 1
+            return None
+        self.model_steps += 1
+        predicted = self.opponent.predict(obs)
+        return predicted_position(state, predicted, params, params.shark_lead_steps)
+
+    def finish(self, index: np.ndarray, rng: np.random.Generator) -> list[dict[str, Any]]:
+        """Reports for the arenas whose episodes just ended, then a refit when due."""
+        status = self.opponent.status()
+        reports = [
+            {
+                **status,
+                "model_steps": int(self.model_steps[i]),
+                "fallback_steps": int(self.fallback_steps[i]),
+                "fallback": bool(self.fallback_steps[i] > 0),
+            }
+            for i in index.tolist()
+        ]
+        self.model_steps[index] = 0
+        self.fallback_steps[index] = 0
+        self.opponent.end_episodes(len(index), rng)
+        return reports
 
 
 class SharksAndMinnowsEnv(gym.Env):
@@ -109,6 +157,14 @@ class SharksAndMinnowsEnv(gym.Env):
     ``render_mode`` (None or "rgb_array"), ``params`` (a ``SamParams``) and any
     ``SamParams`` field as a keyword, e.g. ``shark_policy="stationary"`` or
     ``shark_speed_fraction=0.5`` for the curriculum stages.
+
+    ## A shark that learns the minnow
+    ``shark_policy="surrogate"`` gives a shark that fits an ``opponent_model`` on the
+    minnow's past (observation, action) pairs, across episodes (see
+    :class:`LearningShark`), and steers toward where that model says the minnow will be
+    ``shark_lead_steps`` steps ahead. Until its first fit it is the pursuit shark; the
+    final step's ``info["opponent"]`` counts the steps of each kind. Its memory
+    survives ``reset()``.
     """
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
@@ -122,6 +178,9 @@ class SharksAndMinnowsEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space, self.action_space = _spaces()
         self._state: SamState | None = None
+        self._obs: np.ndarray | None = None
+        learning = self.params.shark_policy == "surrogate"
+        self.shark = LearningShark(self.params, 1) if learning else None
 
     @property
     def state(self) -> SamState | None:
@@ -133,20 +192,26 @@ class SharksAndMinnowsEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         self._state = reset_state(self.np_random, 1, self.params)
-        return observe(self._state, self.params)[0], {}
+        self._obs = observe(self._state, self.params)
+        return self._obs[0], {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._state is None or self._state.done[0]:
             raise ResetNeeded("call reset() before step() and after an episode ends")
         actions = _check_actions(action, 1)
+        target = None
+        if self.shark is not None:
+            target = self.shark.target(self._state, self._obs, actions, self.params)
         self._state, reward, terminated, truncated, outcome = step_state(
-            self._state, actions, self.params
+            self._state, actions, self.params, shark_target=target
         )
         info: dict[str, Any] = {}
         if self._state.done[0]:
             info = {"task_outcome": float(outcome[0]), "is_success": bool(outcome[0] > 0)}
-        obs = observe(self._state, self.params)[0]
-        return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+            if self.shark is not None:
+                info["opponent"] = self.shark.finish(np.array([0]), self.np_random)[0]
+        self._obs = observe(self._state, self.params)
+        return self._obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None or self._state is None:
@@ -163,6 +228,9 @@ class SharksAndMinnowsVecEnv(VecEnv):
     finished arena's info holds ``terminal_observation``, ``task_outcome``,
     ``is_success`` and ``TimeLimit.truncated``. Attributes and methods reached through
     ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
+
+    With ``shark_policy="surrogate"`` one :class:`LearningShark` learns from every
+    arena; its refits draw from a generator reseeded at each seeded ``reset()``.
     """
 
     timeout_outcome = 0.0
@@ -192,6 +260,9 @@ class SharksAndMinnowsVecEnv(VecEnv):
             self._seeds = [int(s) for s in seed]
         self._state: SamState | None = None
         self._actions: np.ndarray | None = None
+        self._obs: np.ndarray | None = None
+        self.shark: LearningShark | None = None
+        self._shark_rng = np_random(None)[0]
 
     @property
     def state(self) -> SamState | None:
@@ -212,11 +283,14 @@ class SharksAndMinnowsVecEnv(VecEnv):
         for i, s in enumerate(self._seeds):
             if s is not None:
                 self._rngs[i] = np_random(s)[0]
+        if self._seeds[0] is not None:
+            self._shark_rng = np.random.default_rng([self._seeds[0], 0x5AD])
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         self._state = reset_state(self._rngs, self.num_envs, self.params)
-        return observe(self._state, self.params)
+        self._obs = observe(self._state, self.params)
+        return self._obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = _check_actions(actions, self.num_envs)
@@ -224,7 +298,14 @@ class SharksAndMinnowsVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._state is None or self._actions is None:
             raise ResetNeeded("call reset() and step_async() before step_wait()")
-        state, reward, _, truncated, outcome = step_state(self._state, self._actions, self.params)
+        target = None
+        if self.params.shark_policy == "surrogate":
+            if self.shark is None:  # made on first use: set_params may switch the shark
+                self.shark = LearningShark(self.params, self.num_envs)
+            target = self.shark.target(self._state, self._obs, self._actions, self.params)
+        state, reward, _, truncated, outcome = step_state(
+            self._state, self._actions, self.params, shark_target=target
+        )
         self._actions = None
         obs = observe(state, self.params)
         dones = state.done.copy()
@@ -239,10 +320,15 @@ class SharksAndMinnowsVecEnv(VecEnv):
                     "TimeLimit.truncated": bool(truncated[i]),
                 }
                 self.reset_infos[i] = {}
+            if self.shark is not None and self.params.shark_policy == "surrogate":
+                reports = self.shark.finish(index, self._shark_rng)
+                for i, report in zip(index.tolist(), reports, strict=True):
+                    infos[i]["opponent"] = report
             fresh = reset_state([self._rngs[i] for i in index], len(index), self.params)
             put_arenas(state, index, fresh)
             obs[index] = observe(fresh, self.params)
         self._state = state
+        self._obs = obs.copy()
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self) -> None:
