@@ -44,6 +44,9 @@ def _call(fn: Callable[[T], R], item: T) -> Outcome[R]:
 
 
 def _init_worker() -> None:
+    # One OpenMP thread per worker (scikit-learn's gradient boosting): two workers that
+    # each spin two OpenMP threads on two cores ran a 2 s fit for over 10 minutes.
+    os.environ["OMP_NUM_THREADS"] = "1"
     # one torch thread per process: two were never faster here, and 3x slower when busy
     import torch
 

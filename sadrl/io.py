@@ -16,6 +16,7 @@ import pandas as pd
 from sadrl.errors import OutputError
 
 __all__ = [
+    "atomic_write_csv",
     "atomic_write_json",
     "atomic_write_parquet",
     "atomic_write_text",
@@ -53,6 +54,11 @@ def atomic_write_json(path: Path | str, data: Any) -> Path:
 def atomic_write_parquet(path: Path | str, frame: pd.DataFrame) -> Path:
     """Write ``frame`` as Parquet to ``path`` atomically."""
     return _atomic(Path(path), lambda p: frame.to_parquet(p, index=False), suffix=".parquet")
+
+
+def atomic_write_csv(path: Path | str, frame: pd.DataFrame) -> Path:
+    """Write ``frame`` as CSV (no index) to ``path`` atomically."""
+    return _atomic(Path(path), lambda p: frame.to_csv(p, index=False), suffix=".csv")
 
 
 def read_json(path: Path | str) -> Any:

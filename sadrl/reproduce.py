@@ -20,7 +20,11 @@ from sadrl.sweep import run_sweep
 __all__ = ["EXPERIMENTS", "experiment", "reproduce"]
 
 #: experiment name -> module path (a module with PRESETS, configs() and write_report())
-EXPERIMENTS: dict[str, str] = {"agw": "sadrl.experiments.agw", "sam": "sadrl.experiments.sam"}
+EXPERIMENTS: dict[str, str] = {
+    "agw": "sadrl.experiments.agw",
+    "sam": "sadrl.experiments.sam",
+    "adversaries": "sadrl.experiments.adversaries",
+}
 
 
 def experiment(name: str) -> ModuleType:
@@ -68,22 +72,26 @@ def reproduce(
     p = exp.PRESETS[preset]
     start = time.perf_counter()
     executor = make_executor(workers)
-    if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
-        exp.prepare(out, p, executor=executor, progress=progress)
-    result = run_sweep(
-        exp.configs(p, out),
-        out,
-        eval_episodes=p.eval_episodes,
-        eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
-        deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
-        executor=executor,
-        progress=progress,
-    )
-    if result.failed:
-        first = next(iter(result.failed.values())).splitlines()[0]
-        raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+    if hasattr(exp, "run"):  # an experiment with its own pipeline (several sweeps)
+        completed = exp.run(out, p, executor=executor, progress=progress)
+    else:
+        if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
+            exp.prepare(out, p, executor=executor, progress=progress)
+        result = run_sweep(
+            exp.configs(p, out),
+            out,
+            eval_episodes=p.eval_episodes,
+            eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
+            deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
+            executor=executor,
+            progress=progress,
+        )
+        if result.failed:
+            first = next(iter(result.failed.values())).splitlines()[0]
+            raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+        completed = len(result.completed)
     meta["invocations"].append(
-        {"seconds": time.perf_counter() - start, "runs_completed": len(result.completed)}
+        {"seconds": time.perf_counter() - start, "runs_completed": completed}
     )
     total = sum(i["seconds"] for i in meta["invocations"])
     atomic_write_json(meta_path, meta)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from sklearn.base import BaseEstimator
 from sklearn.ensemble import (
     HistGradientBoostingClassifier,
     HistGradientBoostingRegressor,
@@ -27,10 +28,18 @@ from sklearn.neural_network import MLPClassifier, MLPRegressor
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
+from threadpoolctl import threadpool_limits
 
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
-__all__ = ["FAMILIES", "SEQUENCE_WINDOW", "Family", "family", "window_features"]
+__all__ = [
+    "FAMILIES",
+    "SEQUENCE_WINDOW",
+    "Family",
+    "family",
+    "fit_single_threaded",
+    "window_features",
+]
 
 #: How many past steps the sequence-aware family sees.
 SEQUENCE_WINDOW = 3
@@ -60,7 +69,7 @@ def _tree(depth: int | None) -> Callable[[bool, int], Any]:
 
 def _forest(discrete: bool, rs: int) -> Any:
     cls = RandomForestClassifier if discrete else RandomForestRegressor
-    return cls(n_estimators=50, min_samples_leaf=2, n_jobs=1, random_state=rs)
+    return cls(n_estimators=50, min_samples_leaf=2, max_features="sqrt", n_jobs=1, random_state=rs)
 
 
 def _knn(discrete: bool, rs: int) -> Any:
@@ -86,7 +95,7 @@ _LIST = (
     ),
     Family("tree-7", "decision tree, depth 7", _tree(7)),
     Family("tree-full", "decision tree, unbounded depth", _tree(None)),
-    Family("forest", "random forest, 50 trees, leaves of >= 2", _forest),
+    Family("forest", "random forest, 50 trees, leaves of >= 2, sqrt features per split", _forest),
     Family("knn", "k-nearest neighbours, k = 5", _knn),
     Family("boosting", "histogram gradient boosting, 100 rounds", _boosting),
     Family("mlp", "MLP 64-64 on standardised inputs, early stopping", _mlp),
@@ -99,6 +108,16 @@ _LIST = (
 )
 #: Family name -> :class:`Family`, in the order reports list them.
 FAMILIES: dict[str, Family] = {f.name: f for f in _LIST}
+
+
+def fit_single_threaded(model: BaseEstimator, x: np.ndarray, y: np.ndarray) -> BaseEstimator:
+    """``model.fit(x, y)`` with one OpenMP thread (gradient boosting is multi-threaded).
+
+    Two processes that each spin two OpenMP threads on two cores turned a 2 s fit into
+    more than ten minutes here; one thread per process is the project's rule.
+    """
+    with threadpool_limits(limits=1, user_api="openmp"):
+        return model.fit(x, y)
 
 
 def family(name: str) -> Family:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
-from sadrl.adversaries.families import family
+from sadrl.adversaries.families import family, fit_single_threaded
 from sadrl.errors import InvalidParameterError
 
 __all__ = ["OnlineOpponent", "OpponentSpec"]
@@ -96,7 +96,7 @@ class OnlineOpponent:
         model = family(self.spec.model).estimator(self.discrete, int(rng.integers(2**31)))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
-            model.fit(self._x[: self.n_samples], self._y[: self.n_samples])
+            fit_single_threaded(model, self._x[: self.n_samples], self._y[: self.n_samples])
         self._model, self._since_fit = model, 0
         self.fits += 1
         return True

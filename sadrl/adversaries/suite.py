@@ -1,0 +1,237 @@
+"""The adversary suite: how well cross-episode opponent models predict an agent.
+
+Given an agent's recorded episodes (its (observation, action) pairs), each family of
+:data:`~sadrl.adversaries.FAMILIES` is fitted on the pairs of some episodes and
+tested on the held-out episodes, with equation 2's accuracy (exact for discrete
+actions, ``‖prediction − action‖∞ ≤ ε`` for continuous). The interval is a Student-t
+interval over the held-out episodes' accuracies.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+from sklearn.exceptions import ConvergenceWarning
+from threadpoolctl import threadpool_limits
+
+from sadrl.adversaries.families import (
+    FAMILIES,
+    Family,
+    family,
+    fit_single_threaded,
+    window_features,
+)
+from sadrl.analysis.stats import mean_ci
+from sadrl.deception import split_indices
+from sadrl.evaluation import PairLog, evaluate_model, load_run_model
+from sadrl.io import atomic_write_csv
+from sadrl.training.config import TrainConfig
+from sadrl.training.factory import make_env
+
+__all__ = [
+    "ADVERSARY_FILE",
+    "SUITE_COLUMNS",
+    "WITHIN_EPISODE",
+    "adversary_table",
+    "episode_accuracies",
+    "evaluate_adversaries",
+    "suite_from_pairs",
+    "within_episode_row",
+]
+
+ADVERSARY_FILE = "adversaries.csv"
+#: The suite row of SAD-RL's own surrogate, fitted and tested within each episode.
+WITHIN_EPISODE = "per-episode surrogate"
+SUITE_COLUMNS = (
+    "adversary",
+    "accuracy",
+    "ci_low",
+    "ci_high",
+    "train_pairs",
+    "test_pairs",
+    "test_episodes",
+    "seconds",
+)
+
+
+def _inputs(
+    fam: Family, obs: np.ndarray, actions: np.ndarray, step: np.ndarray, n_actions: int | None
+) -> np.ndarray:
+    if fam.window == 0:
+        return obs
+    return window_features(obs, actions, step, fam.window, n_actions)
+
+
+def episode_accuracies(
+    fam: Family,
+    obs: np.ndarray,
+    actions: np.ndarray,
+    episode: np.ndarray,
+    step: np.ndarray,
+    train_episodes: np.ndarray,
+    *,
+    n_actions: int | None,
+    epsilon: float = 0.5,
+    max_train: int | None = None,
+    seed: int = 0,
+) -> tuple[pd.Series, int]:
+    """Fit ``fam`` on the pairs of ``train_episodes``; each other episode's accuracy.
+
+    Returns the accuracies (indexed by episode) and the number of training pairs used
+    (at most ``max_train``, a seeded random subset). Training actions that are all the
+    same are predicted as that action (a classifier needs two classes).
+    """
+    discrete = n_actions is not None
+    x = _inputs(fam, obs, actions, step, n_actions)
+    train = np.isin(episode, train_episodes)
+    rows = np.flatnonzero(train)
+    rng = np.random.default_rng(seed)
+    if max_train is not None and len(rows) > max_train:
+        rows = np.sort(rng.choice(rows, size=max_train, replace=False))
+    x_train, y_train = x[rows], actions[rows]
+    x_test, y_test = x[~train], actions[~train]
+    if discrete and np.all(y_train == y_train[0]):
+        predicted = np.full(len(x_test), y_train[0])
+    else:
+        model = fam.estimator(discrete, int(rng.integers(2**31)))
+        n_neighbors = getattr(model, "n_neighbors", None)
+        if isinstance(n_neighbors, int) and n_neighbors > len(x_train):
+            model.set_params(n_neighbors=len(x_train))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            fit_single_threaded(model, x_train, y_train)
+        with threadpool_limits(limits=1, user_api="openmp"):
+            predicted = np.asarray(model.predict(x_test)).reshape(y_test.shape)
+    hits = (
+        predicted == y_test if discrete else np.max(np.abs(predicted - y_test), axis=1) <= epsilon
+    )
+    per_episode = pd.Series(hits.astype(float)).groupby(episode[~train]).mean()
+    return per_episode, len(rows)
+
+
+def adversary_table(
+    obs: np.ndarray,
+    actions: np.ndarray,
+    episode: np.ndarray,
+    step: np.ndarray,
+    *,
+    n_actions: int | None,
+    families: Sequence[str] | None = None,
+    test_fraction: float = 0.3,
+    epsilon: float = 0.5,
+    max_train: int | None = 10_000,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """One row per family: held-out accuracy with a 95 % t-interval over test episodes.
+
+    Episodes are split once (seeded) into train and test, the same split for every
+    family. ``n_actions`` is the number of discrete actions, or None for continuous
+    actions (then ``epsilon`` is equation 2's tolerance).
+    """
+    fams = [family(name) for name in (families or FAMILIES)]
+    ids = np.unique(episode)
+    train_idx, _ = split_indices(len(ids), test_fraction, np.random.default_rng(seed))
+    train_episodes = ids[train_idx]
+    rows = []
+    for k, fam in enumerate(fams):
+        start = time.perf_counter()
+        acc, n_train = episode_accuracies(
+            fam,
+            obs,
+            actions,
+            episode,
+            step,
+            train_episodes,
+            n_actions=n_actions,
+            epsilon=epsilon,
+            max_train=max_train,
+            seed=seed + k,
+        )
+        mean, lo, hi = mean_ci(acc.to_numpy())
+        rows.append(
+            {
+                "adversary": fam.name,
+                "accuracy": mean,
+                "ci_low": lo,
+                "ci_high": hi,
+                "train_pairs": n_train,
+                "test_pairs": int((~np.isin(episode, train_episodes)).sum()),
+                "test_episodes": len(acc),
+                "seconds": time.perf_counter() - start,
+            }
+        )
+    return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
+
+
+def evaluate_adversaries(
+    run_dir: Path | str,
+    episodes: int,
+    *,
+    deterministic: bool = True,
+    families: Sequence[str] | None = None,
+    seed: int = 0,
+    write: bool = True,
+) -> pd.DataFrame:
+    """The suite on ``episodes`` fresh evaluation episodes of a run's final model.
+
+    The table also has a ``per-episode surrogate`` row: SAD-RL's own surrogate (fitted and
+    tested within each episode), for comparison. Written to ``adversaries.csv``.
+    """
+    torch.set_num_threads(1)
+    run_dir = Path(run_dir)
+    config, model = load_run_model(run_dir)
+    pairs = PairLog()
+    frame = evaluate_model(model, config, episodes, deterministic=deterministic, pairs=pairs)
+    table = suite_from_pairs(pairs, config, families=families, epsilon=config.epsilon, seed=seed)
+    table = pd.concat([table, within_episode_row(frame)], ignore_index=True)
+    if write:
+        atomic_write_csv(run_dir / ADVERSARY_FILE, table)
+    return table
+
+
+def suite_from_pairs(
+    pairs: PairLog,
+    config: TrainConfig,
+    *,
+    families: Sequence[str] | None = None,
+    epsilon: float,
+    seed: int,
+) -> pd.DataFrame:
+    """:func:`adversary_table` on recorded pairs of ``config``'s env."""
+    env = make_env(config)()
+    space = env.action_space
+    env.close()
+    n_actions = int(space.n) if hasattr(space, "n") else None
+    obs, actions, episode, step = pairs.arrays()
+    return adversary_table(
+        obs,
+        actions,
+        episode,
+        step,
+        n_actions=n_actions,
+        families=families,
+        epsilon=epsilon,
+        seed=seed,
+    )
+
+
+def within_episode_row(frame: pd.DataFrame) -> pd.DataFrame:
+    """SAD-RL's per-episode surrogate accuracy over the same episodes, as a suite row."""
+    mean, lo, hi = mean_ci(frame["surrogate_accuracy"].to_numpy())
+    row = {
+        "adversary": WITHIN_EPISODE,
+        "accuracy": mean,
+        "ci_low": lo,
+        "ci_high": hi,
+        "train_pairs": int(frame["n_train"].sum()),
+        "test_pairs": int(frame["n_val"].sum()),
+        "test_episodes": len(frame),
+        "seconds": float("nan"),
+    }
+    return pd.DataFrame([row], columns=list(SUITE_COLUMNS))
