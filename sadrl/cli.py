@@ -91,6 +91,11 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     print("surrogates:")
     for name, (description, _) in PRESETS.items():
         print(f"  {name:16s} {description}")
+    from sadrl.adversaries import FAMILIES
+
+    print("adversaries (sadrl evaluate --adversaries):")
+    for fam in FAMILIES.values():
+        print(f"  {fam.name:16s} {fam.description}")
     return 0
 
 
@@ -153,6 +158,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         from sadrl.evaluation import record_gif
 
         print(f"gif: {record_gif(runs[0], args.gif)}")
+        return 0
+    if args.adversaries:
+        from sadrl.adversaries.families import family
+        from sadrl.adversaries.suite import ADVERSARY_FILE, evaluate_adversaries
+
+        names = args.adversary or None
+        for name in names or ():
+            family(name)  # unknown names fail before any run is evaluated
+        for run in runs:
+            table = evaluate_adversaries(
+                run, args.episodes, deterministic=not args.stochastic, families=names
+            )
+            print(f"{run.name}  ({run / ADVERSARY_FILE})")
+            print(table.drop(columns="seconds").to_string(index=False, float_format="%.3f"))
         return 0
     for run in runs:
         print(f"evaluated: {evaluate_run(run, args.episodes, deterministic=not args.stochastic)}")
@@ -267,6 +286,17 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--episodes", type=int, default=100, help="episodes per model")
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
     evaluate.add_argument("--gif", help="instead, save one episode of the first run as a GIF")
+    evaluate.add_argument(
+        "--adversaries",
+        action="store_true",
+        help="instead, fit cross-episode opponent models on the episodes (adversaries.csv)",
+    )
+    evaluate.add_argument(
+        "--adversary",
+        action="append",
+        metavar="NAME",
+        help="with --adversaries: only this family (repeatable; default: all)",
+    )
     evaluate.set_defaults(func=_cmd_evaluate)
 
     analyze = sub.add_parser("analyze", help="statistics over finished runs")

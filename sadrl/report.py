@@ -54,11 +54,11 @@ def markdown_table(frame: pd.DataFrame) -> str:
     return "\n".join([header, rule, *rows])
 
 
-def claims_table(claims: Sequence[Claim]) -> str:
-    """The paper's claims with a verdict and the numbers behind it."""
+def claims_table(claims: Sequence[Claim], header: str = "paper's claim") -> str:
+    """Claims (the paper's, by default) with a verdict and the numbers behind it."""
     frame = pd.DataFrame(
         [(c.claim, c.verdict, c.evidence) for c in claims],
-        columns=["paper's claim", "this run", "numbers"],
+        columns=[header, "this run", "numbers"],
     )
     return markdown_table(frame)
 

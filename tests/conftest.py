@@ -88,3 +88,24 @@ def run_sadrl(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[s
     """Run the ``sadrl`` command in a fresh interpreter and capture its output."""
     cmd = [sys.executable, "-m", "sadrl.cli", *args]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+
+def _reproduce_smoke(root, name: str):
+    out = root / name
+    result = run_sadrl(
+        "reproduce", name, "--preset", "smoke", "--out", str(out), "--no-progress", timeout=900
+    )
+    assert result.returncode == 0, result.stderr
+    return out
+
+
+@pytest.fixture(scope="session")
+def agw_smoke(tmp_path_factory):
+    """The folder of ``sadrl reproduce agw --preset smoke``, run once per session."""
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "agw")
+
+
+@pytest.fixture(scope="session")
+def sam_smoke(tmp_path_factory):
+    """The folder of ``sadrl reproduce sam --preset smoke``, run once per session."""
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "sam")

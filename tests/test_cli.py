@@ -21,6 +21,7 @@ def test_envs_lists_environments_and_presets(capsys):
     assert "sadrl/AdversarialGridWorld-v0" in out and "sadrl/SharksAndMinnows-v0" in out
     for name in ("tree", "regression-tree", "random-forest", "knn", "linear", "mlp"):
         assert name in out
+    assert "adversaries" in out and "sequence" in out
 
 
 def test_train_leaves_a_run_folder(tmp_path, capsys):
@@ -123,3 +124,38 @@ def test_other_commands_fail_with_one_line(args, needle):
     result = run_cli(*args)
     assert result.returncode == 2
     assert result.stderr.count("\n") == 1 and needle in result.stderr, result.stderr
+
+
+def test_evaluate_adversaries_writes_the_table_and_rejects_unknown_names(tmp_path):
+    from sadrl.training import train
+    from sadrl.training.config import TrainConfig
+
+    run = tmp_path / "run"
+    train(
+        TrainConfig(
+            env="sadrl/AdversarialGridWorld-v0",
+            algo="dqn",
+            lam=0.0,
+            timesteps=300,
+            algo_kwargs={"learning_starts": 100},
+        ),
+        run,
+    )
+    bad = run_cli("evaluate", str(run), "--adversaries", "--adversary", "oracle")
+    assert bad.returncode == 2 and "unknown adversary 'oracle'" in bad.stderr
+    assert "Traceback" not in bad.stderr
+    ok = run_cli(
+        "evaluate",
+        str(run),
+        "--adversaries",
+        "--episodes",
+        "12",
+        "--adversary",
+        "tree-3",
+        "--adversary",
+        "sequence",
+    )
+    assert ok.returncode == 0, ok.stderr
+    table = pd.read_csv(run / "adversaries.csv")
+    assert list(table["adversary"]) == ["tree-3", "sequence", "per-episode surrogate"]
+    assert "sequence" in ok.stdout

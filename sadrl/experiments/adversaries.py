@@ -10,6 +10,7 @@ against the learning one, per seed, then a t-interval across seeds.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,6 +41,7 @@ EXPLOITING: dict[str, dict[str, Any]] = {
     sam.ENV_ID: {"shark_policy": "surrogate"},
 }
 DOMAINS = {"agw": agw, "sam": sam}
+LABELS = {"agw": "AGW", "sam": "SaM"}
 
 
 @dataclass(frozen=True)
@@ -227,10 +229,13 @@ def per_seed_outcomes(episodes: pd.DataFrame) -> pd.DataFrame:
 
 
 def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """Mean difference a − b and Welch's two-sided p."""
+    """Mean difference a − b and Welch's two-sided p (NaN when it is undefined)."""
     if len(a) < 2 or len(b) < 2:
         return float(np.mean(a) - np.mean(b)), float("nan")
-    return float(np.mean(a) - np.mean(b)), float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    with warnings.catch_warnings():  # identical samples: scipy warns and returns NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p = float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    return float(np.mean(a) - np.mean(b)), p
 
 
 def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
@@ -273,6 +278,16 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _claim_cases(comp: pd.DataFrame) -> list[tuple[str, str, float]]:
+    """(domain, training, λ) of each claim: the SAD λs that were also trained co-adaptively."""
+    cases = []
+    for domain in DOMAINS:
+        coadaptive = comp[(comp["domain"] == domain) & (comp["training"] == "learning")]
+        for lam in sorted(coadaptive["lam"].unique()):
+            cases += [(domain, training, float(lam)) for training in ("static", "learning")]
+    return cases
+
+
 def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
     """Tables and claims from the agents' episodes and suite rows."""
     outcomes = per_seed_outcomes(episodes)
@@ -282,38 +297,35 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
         & ~comp["measure"].str.endswith(": per-episode surrogate")
     ]
     claims = []
-    for (domain, training), group in cross.groupby(["domain", "training"]):
-        lam = max(group["lam"])
-        at = group[group["lam"] == lam]
+    for domain, training, lam in _claim_cases(comp):
+        at = cross[
+            (cross["domain"] == domain) & (cross["training"] == training) & (cross["lam"] == lam)
+        ]
         lower = int(((at["difference"] < 0) & (at["p"] < 0.05)).sum())
         higher = int(((at["difference"] > 0) & (at["p"] < 0.05)).sum())
-        who = (
-            "trained against the static opponent"
-            if training == "static"
-            else ("trained against the learning opponent")
-        )
         claims.append(
             Claim(
-                f"{domain.upper()}, agents {who}: SAD(λ={lam:g}) is harder to model than the "
-                "baseline for every cross-episode adversary (test: lower accuracy, "
-                f"Welch p < 0.05, "
-                f"for all {len(at)})",
-                lower == len(at),
-                f"lower for {lower} of {len(at)} adversaries, higher for {higher} "
-                f"(mean difference {at['difference'].mean():+.3f})",
+                f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
+                "harder to model than the baseline by every cross-episode adversary (test: lower "
+                f"accuracy, Welch p < 0.05, for all {len(at)})",
+                bool(len(at)) and lower == len(at),
+                f"lower for {lower} of {len(at)} adversaries, higher for {higher}; mean "
+                f"difference {at['difference'].mean():+.3f}",
             )
         )
-    exp_rows = comp[comp["measure"] == "exploitability"]
-    for (domain, training), group in exp_rows.groupby(["domain", "training"]):
-        lam = max(group["lam"])
-        row = group[group["lam"] == lam].iloc[0]
-        who = "static" if training == "static" else "learning"
+    for domain, training, lam in _claim_cases(comp):
+        row = comp[
+            (comp["domain"] == domain)
+            & (comp["training"] == training)
+            & (comp["lam"] == lam)
+            & (comp["measure"] == "exploitability")
+        ].iloc[0]
         claims.append(
             Claim(
-                f"{domain.upper()}, trained against the {who} opponent: SAD(λ={lam:g}) is less "
-                "exploitable than the baseline (test: exploitability lower, Welch p < 0.05)",
+                f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
+                "less exploitable than the baseline (test: lower exploitability, Welch p < 0.05)",
                 bool(row["difference"] < 0 and row["p"] < 0.05),
-                f"difference {row['difference']:+.3f} (p = {row['p']:.2g})",
+                f"difference {row['difference']:+.3f} (p = {_fmt_p(row['p'])})",
             )
         )
     return {
@@ -332,6 +344,22 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
         "comparisons": comp,
         "claims": claims,
     }
+
+
+def _answers(result: dict[str, Any]) -> list[str]:
+    """The two questions of the issue, answered in one line each from the claims."""
+    claims = result["claims"]
+    half = len(claims) // 2
+    model, exploit = claims[:half], claims[half:]
+    held_model = [c for c in model if c.supported]
+    held_exploit = [c for c in exploit if c.supported]
+    return [
+        f"**Harder to model by opponents they were not trained against?** "
+        f"{len(held_model)} of {len(model)} cases hold (every cross-episode adversary less "
+        "accurate on the SAD agent than on the baseline, p < 0.05).  ",
+        f"**Less exploitable?** {len(held_exploit)} of {len(exploit)} cases hold "
+        "(exploitability lower than the baseline's, p < 0.05).",
+    ]
 
 
 def suite_figure(summary: pd.DataFrame, domain: str):
@@ -362,7 +390,7 @@ def suite_figure(summary: pd.DataFrame, domain: str):
     ax.set(
         ylabel="held-out accuracy",
         ylim=(0, 1),
-        title=f"{domain.upper()}: how well each opponent model predicts the agent",
+        title=f"{LABELS[domain]}: how well each opponent model predicts the agent",
     )
     ax.legend(ncol=min(len(lams), 9), fontsize="small", loc="lower right")
     fig.tight_layout()
@@ -427,9 +455,11 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
         f"opponent and {preset.eval_episodes} against the learning opponent after "
         f"{preset.warmup} warm-up episodes (SaM: whole rounds of arenas).",
         "",
-        "## Claims",
+        "## The questions (paper §5: robustness against adaptive opponents is untested)",
         "",
-        claims_table(result["claims"]),
+        claims_table(result["claims"], header="hypothesis"),
+        "",
+        *_answers(result),
         "",
         "## The adversary suite",
         "",
@@ -457,7 +487,7 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
             wide.columns = [f"λ={c:g}" for c in wide.columns]
             who = "static" if training == "static" else "learning (co-adaptive)"
             lines += [
-                f"### {domain.upper()}, agents trained against the {who} opponent",
+                f"### {LABELS[domain]}, agents trained against the {who} opponent",
                 "",
                 markdown_table(wide.reset_index()),
                 "",
@@ -497,7 +527,7 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
                         "fallback": f"{fallback.get((domain, training, lam), np.nan):.2f}",
                     }
                 )
-        lines += [f"### {domain.upper()}", "", markdown_table(pd.DataFrame(rows)), ""]
+        lines += [f"### {LABELS[domain]}", "", markdown_table(pd.DataFrame(rows)), ""]
     lines += [
         f"![exploitability](figures/{names[-1]})",
         "",

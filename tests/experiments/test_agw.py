@@ -55,12 +55,8 @@ def test_paper_preset_is_the_papers_scale():
     assert cfgs[0].algo_kwargs["policy_kwargs"] == {"net_arch": [64, 64]}
 
 
-def test_reproduce_smoke(tmp_path):
-    out = tmp_path / "agw"
-    result = run_sadrl(
-        "reproduce", "agw", "--preset", "smoke", "--out", str(out), "--no-progress", timeout=600
-    )
-    assert result.returncode == 0, result.stderr
+def test_reproduce_smoke(agw_smoke):
+    out = agw_smoke
     report = (out / "report.md").read_text()
     for needle in ("## The paper's claims", "accuracy falls as λ rises", "Figure 4", "§4.3"):
         assert needle in report

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import run_sadrl
 
 from sadrl.analysis.figures import covariance_ellipse, win_deception_figure
 from sadrl.experiments.sam import PRESETS, analyze, configs, outcome_shares
@@ -76,12 +75,8 @@ def test_paper_preset_is_the_papers_scale(tmp_path):
     assert cfgs[0].algo_kwargs["clip_range"] == 0.2 and cfgs[0].algo_kwargs["learning_rate"] == 3e-4
 
 
-def test_reproduce_smoke(tmp_path):
-    out = tmp_path / "sam"
-    result = run_sadrl(
-        "reproduce", "sam", "--preset", "smoke", "--out", str(out), "--no-progress", timeout=900
-    )
-    assert result.returncode == 0, result.stderr
+def test_reproduce_smoke(sam_smoke):
+    out = sam_smoke
     report = (out / "report.md").read_text()
     for needle in ("## The paper's claims", "straight-line minnow", "## Curriculum", "§4.3"):
         assert needle in report

@@ -1,0 +1,49 @@
+"""OnlineOpponent: a rolling memory, a refit schedule, and readiness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sadrl.adversaries import OnlineOpponent, OpponentSpec
+from sadrl.errors import InvalidParameterError
+
+
+def _rng():
+    return np.random.default_rng(0)
+
+
+def test_not_ready_until_min_samples_then_refits_on_schedule():
+    opp = OnlineOpponent(OpponentSpec(memory=50, refit_every=3, min_samples=10), 2, None)
+    assert not opp.ready
+    with pytest.raises(InvalidParameterError, match="no model yet"):
+        opp.predict(np.zeros((1, 2)))
+    opp.add(np.ones((6, 2)), np.ones(6, dtype=int))
+    assert not opp.end_episodes(1, _rng())  # 6 < 10 pairs: still the static opponent
+    opp.add(np.ones((6, 2)), np.ones(6, dtype=int))
+    assert opp.end_episodes(1, _rng()) and opp.ready and opp.fits == 1  # first fit at once
+    assert not opp.end_episodes(2, _rng())  # 2 of 3 episodes since the fit
+    assert opp.end_episodes(1, _rng()) and opp.fits == 2
+    opp.forget()
+    assert not opp.ready and opp.n_samples == 0
+
+
+def test_memory_keeps_the_most_recent_pairs():
+    opp = OnlineOpponent(OpponentSpec(memory=4, refit_every=1, min_samples=4), 1, None)
+    opp.add(np.zeros((3, 1)), np.zeros(3, dtype=int))  # old behaviour: action 0
+    opp.add(np.ones((5, 1)), np.full(5, 2))  # new behaviour fills the memory: action 2
+    assert opp.n_samples == 4
+    opp.end_episodes(1, _rng())
+    assert opp.predict(np.zeros((1, 1)))[0] == 2  # the old pairs are gone
+
+
+def test_learns_a_state_dependent_rule_and_continuous_actions():
+    x = np.random.default_rng(1).uniform(-1, 1, size=(400, 2))
+    opp = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100), 2, None)
+    opp.add(x, (x[:, 0] > 0).astype(int))
+    opp.end_episodes(1, _rng())
+    assert list(opp.predict(np.array([[0.5, 0.0], [-0.5, 0.0]]))) == [1, 0]
+    cont = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100), 2, 2)
+    cont.add(x, np.stack([x[:, 0], -x[:, 1]], axis=1))
+    cont.end_episodes(1, _rng())
+    np.testing.assert_allclose(cont.predict(np.array([[0.5, 0.5]])), [[0.5, -0.5]], atol=0.2)

@@ -1,0 +1,156 @@
+"""The learning opponents of both envs: decision rules on scripted histories, fallback."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sadrl  # noqa: F401  (registers the envs)
+from sadrl.envs.grid_world import GridParams, block_choice
+from sadrl.envs.sam_dynamics import SamParams, initial_state, predicted_position, step_state
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
+from sadrl.errors import InvalidParameterError
+
+DOWN, RIGHT = 1, 3
+P = GridParams()
+
+
+def test_block_choice_blocks_the_predicted_cell_or_a_free_neighbour():
+    rng = np.random.default_rng(0)
+    assert block_choice((4, 4), (9, 9), set(), RIGHT, P, rng) == (5, 4)
+    # the predicted cell holds an obstacle: a random free neighbour, never the goal
+    cell = block_choice((4, 4), (4, 3), {(5, 4)}, RIGHT, P, rng)
+    assert cell in {(3, 4), (4, 5)}
+    assert block_choice((0, 0), (9, 9), {(1, 0), (0, 1)}, RIGHT, P, rng) is None
+
+
+def _grid(**kw):
+    kw = {"observer_rule": "surrogate", "opponent_min_samples": 30, **kw}
+    return gym.make("sadrl/AdversarialGridWorld-v0", **kw)
+
+
+def _play(env, action, seed):
+    env.reset(seed=seed)
+    while True:
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return info
+
+
+def test_grid_observer_falls_back_until_fitted_and_says_so():
+    env = _grid()
+    info = _play(env, DOWN, seed=0)
+    assert info["opponent"]["fallback"] and not info["opponent"]["fitted"]
+    assert info["opponent"]["model_placements"] == 0
+    while not env.unwrapped.opponent.ready:
+        _play(env, DOWN, seed=1)
+    info = _play(env, DOWN, seed=2)
+    assert info["opponent"]["fitted"] and not info["opponent"]["fallback"]
+
+
+def test_grid_observer_blocks_the_move_its_model_predicts():
+    env = _grid(observer_p=1.0)  # places every step
+    while not env.unwrapped.opponent.ready:
+        _play(env, DOWN, seed=3)  # a navigator that always goes down
+    env.reset(seed=4)
+    env.step(DOWN)  # (0, 0) -> (0, 1); the model says "down next": block (0, 2)
+    assert env.unwrapped.nav == (0, 1)
+    assert env.unwrapped.obstacles == {(0, 2)}
+    # the static observer would have placed at random: its history is shorter than warm-up
+    static = gym.make("sadrl/AdversarialGridWorld-v0", observer_p=1.0)
+    static.reset(seed=4)
+    static.step(DOWN)
+    assert static.unwrapped.obstacles != {(0, 2)}
+
+
+def test_grid_opponent_memory_survives_reset_and_forget_clears_it():
+    env = _grid()
+    _play(env, DOWN, seed=0)
+    seen = env.unwrapped.opponent.n_samples
+    assert seen > 0
+    env.reset(seed=1)
+    assert env.unwrapped.opponent.n_samples == seen
+    env.unwrapped.opponent.forget()
+    assert env.unwrapped.opponent.n_samples == 0
+
+
+def test_grid_surrogate_observer_is_deterministic():
+    def outcomes():
+        env = _grid()
+        return [_play(env, a, seed=s)["task_outcome"] for s, a in enumerate([DOWN, RIGHT] * 8)]
+
+    assert outcomes() == outcomes()
+
+
+def test_bad_opponent_settings_are_named_errors():
+    with pytest.raises(InvalidParameterError):
+        gym.make("sadrl/AdversarialGridWorld-v0", observer_rule="surrogate", opponent_memory=0)
+    with pytest.raises(InvalidParameterError, match="shark_lead_steps"):
+        SamParams(shark_lead_steps=0)
+
+
+def test_predicted_position_by_hand():
+    params = SamParams()
+    state = initial_state(np.array([25.0, 25.0]), np.array([10.0, 10.0]), params)
+    actions = np.array([[1.0, 0.0], [1.0, 1.0]])  # full speed straight; full speed, full left
+    xy = predicted_position(state, actions, params, steps=20)  # 2 s ahead
+    np.testing.assert_allclose(xy[0], [1.0 + 2.0 * 2.0, 25.0])
+    # speed 2, turn rate 2 / r_min(2) = 1 rad/s: a circle of radius 2 for 2 rad
+    np.testing.assert_allclose(xy[1], [1.0 + 2 * math.sin(2.0), 25.0 + 2 * (1 - math.cos(2.0))])
+
+
+def test_shark_steers_toward_the_target_it_is_given():
+    params = SamParams()
+    state = initial_state(np.array([25.0]), np.array([25.0]), params)  # minnow dead ahead
+    hold = np.array([[1.0, 0.0]])
+    pursuit, *_ = step_state(state, hold, params)
+    assert pursuit.shark_heading[0] == pytest.approx(-math.pi)  # no turn needed
+    led, *_ = step_state(state, hold, params, shark_target=np.array([[40.0, 40.0]]))
+    # pointing left, the target up-left: a clockwise (negative) turn, at the full rate
+    turned = (led.shark_heading[0] - math.pi) % (2 * math.pi) - 2 * math.pi
+    assert turned == pytest.approx(-params.shark_max_turn_rate * params.dt)
+
+
+def _warm_vec(n=8, action=(1.0, 0.5), **kw):
+    venv = SharksAndMinnowsVecEnv(
+        n, seed=0, shark_policy="surrogate", opponent_min_samples=50, opponent_refit_every=1, **kw
+    )
+    obs = venv.reset()
+    first = None
+    while venv.shark is None or not venv.shark.opponent.ready:
+        obs, _, dones, infos = venv.step(np.tile(action, (n, 1)))
+        for i in np.flatnonzero(dones):
+            first = first or infos[i]["opponent"]
+    return venv, obs, first
+
+
+def test_learning_shark_falls_back_first_and_then_aims_at_the_predicted_position():
+    action = np.array([1.0, 0.5])
+    venv, obs, first = _warm_vec(action=action)
+    assert first["fallback"] and not first["fitted"]
+    state = venv.state
+    target = venv.shark.target(state, obs, np.tile(action, (8, 1)), venv.params)
+    # the model of a constant minnow predicts that constant: the target is its arc
+    expected = predicted_position(state, np.tile(action, (8, 1)), venv.params, 20)
+    np.testing.assert_allclose(target, expected, atol=1e-5)
+
+
+def test_learning_shark_single_env_reports_and_is_deterministic():
+    def wins():
+        env = SharksAndMinnowsEnv(shark_policy="surrogate", opponent_min_samples=50)
+        out = []
+        for seed in range(6):
+            env.reset(seed=seed)
+            while True:
+                _, _, term, trunc, info = env.step(np.array([1.0, 0.0]))
+                if term or trunc:
+                    out.append((info["task_outcome"], info["opponent"]["fallback"]))
+                    break
+        return out
+
+    first = wins()
+    assert first == wins()
+    assert first[0][1] is True and first[-1][1] is False  # fitted after the first episodes
