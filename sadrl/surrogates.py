@@ -145,6 +145,34 @@ def _fresh(template: Surrogate, seed: int) -> Surrogate:
     return model
 
 
+#: Tree classes whose fit/predict may skip scikit-learn's input checks (see below).
+_PLAIN_TREES = (DecisionTreeClassifier, DecisionTreeRegressor)
+
+
+def _tree_fit_predict(
+    template: Surrogate, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, seed: int
+) -> np.ndarray:
+    """The fast path for the paper's tiny per-episode trees; the same predictions.
+
+    scikit-learn's checks cost more than growing a depth-3 tree on a few dozen pairs:
+    cloning, parameter validation and input conversion. The template is unfitted and
+    its parameters were validated when the wrapper was built, so a shallow copy,
+    ``skip_parameter_validation`` and ``check_input=False`` on float32 C-ordered inputs
+    (what the checks would have produced) give the tree the checked path would give.
+    """
+    import sklearn
+
+    model = copy.copy(template)
+    model.random_state = seed
+    x_train = np.ascontiguousarray(x_train, dtype=np.float32)
+    x_val = np.ascontiguousarray(x_val, dtype=np.float32)
+    if not (np.isfinite(x_train).all() and np.isfinite(x_val).all()):
+        raise InvalidParameterError("surrogate inputs must be finite (got NaN or inf)")
+    with sklearn.config_context(skip_parameter_validation=True, assume_finite=True):
+        model.fit(x_train, y_train, check_input=False)
+        return np.asarray(model.predict(x_val, check_input=False))
+
+
 def fit_predict(
     template: Surrogate,
     x_train: np.ndarray,
@@ -162,6 +190,8 @@ def fit_predict(
     y_train = np.asarray(y_train)
     if y_train.ndim == 1 and np.all(y_train == y_train[0]):
         return np.repeat(y_train[:1], len(x_val), axis=0)
+    if type(template) in _PLAIN_TREES:
+        return _tree_fit_predict(template, x_train, y_train, x_val, seed)
     model = _fresh(template, seed)
     n_neighbors = getattr(model, "n_neighbors", None)
     if isinstance(n_neighbors, int) and n_neighbors > len(x_train):

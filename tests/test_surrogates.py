@@ -97,3 +97,22 @@ def test_non_sklearn_estimators_are_deep_copied():
     y = np.array([1, 2, 1])
     pred = fit_predict(template, np.zeros((3, 1)), y, np.zeros((2, 1)), seed=0)
     assert pred.tolist() == [1, 1] and template.fits == 0
+
+
+@pytest.mark.parametrize("name", ["tree", "regression-tree"])
+def test_tree_fast_path_predicts_what_the_checked_path_predicts(name):
+    from sklearn.base import clone
+
+    from sadrl.surrogates import fit_predict, make_surrogate
+
+    discrete = name == "tree"
+    space = spaces.Discrete(4) if discrete else spaces.Box(-1, 1, (2,))
+    template = make_surrogate(name, space)
+    rng = np.random.default_rng(3)
+    for n in (5, 30, 170):
+        x = rng.uniform(-1, 1, (n, 12))  # float64: the fast path converts like the checks do
+        y = rng.integers(0, 4, n) if discrete else rng.uniform(-1, 1, (n, 2))
+        k = int(0.7 * n)
+        checked = clone(template).set_params(random_state=11).fit(x[:k], y[:k]).predict(x[k:])
+        np.testing.assert_array_equal(fit_predict(template, x[:k], y[:k], x[k:], seed=11), checked)
+    assert template.__dict__.get("tree_") is None  # the template itself is never fitted
