@@ -24,6 +24,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
 
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
+from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
 from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
 
@@ -59,10 +60,15 @@ def _reference(cls: Any, actions: np.ndarray) -> int:
     return len(actions)
 
 
-def _batched(n_envs: int, steps: int) -> int:
-    venv = SharksAndMinnowsVecEnv(n_envs, seed=0)
+def _batched(n_envs: int, steps: int, grid: bool = False) -> int:
+    rng = np.random.default_rng(0)
+    if grid:
+        venv: Any = AdversarialGridWorldVecEnv(n_envs, seed=0)
+        actions = rng.integers(0, 4, (16, n_envs))
+    else:
+        venv = SharksAndMinnowsVecEnv(n_envs, seed=0)
+        actions = rng.uniform(-1, 1, (16, n_envs, 2)).astype(np.float32)
     venv.reset()
-    actions = np.random.default_rng(0).uniform(-1, 1, (16, n_envs, 2)).astype(np.float32)
     for t in range(steps):
         venv.step(actions[t % 16])
     return steps * n_envs
@@ -96,7 +102,7 @@ def env_throughput(steps: int) -> dict[str, float | None]:
         if refs is None
         else _timed(lambda: _reference(refs["agw"], agw_actions.tolist())),
         "agw_single": _timed(lambda: _single_env(AdversarialGridWorldEnv(), agw_actions)),
-        "agw_batched": None,  # no batched grid world yet
+        "agw_batched": _timed(lambda: _batched(2048, max(steps // 2048, 20), grid=True)),
     }
 
 
@@ -128,7 +134,7 @@ class _FitTimer:
 
 def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     """Training env steps/s, naive vs sadrl's tuned configuration, and the surrogate's share."""
-    from sadrl.experiments.agw import DQN_KWARGS
+    from sadrl.experiments.agw import fast_config
     from sadrl.experiments.sam import PPO_KWARGS, base_config
     from sadrl.training.factory import make_vec_env
 
@@ -146,7 +152,8 @@ def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     out["surrogate_overhead"] = timer.seconds / seconds
     dqn_naive = DQN("MlpPolicy", _sad(AGW), seed=0, device="cpu")
     out["dqn_naive"] = _timed(lambda: dqn_naive.learn(dqn_steps).num_timesteps)
-    dqn_tuned = DQN("MlpPolicy", _sad(AGW), seed=0, device="cpu", **DQN_KWARGS)
+    fast = fast_config(seed=0, lam=0.5, episodes=10**6)
+    dqn_tuned = DQN("MlpPolicy", make_vec_env(fast), seed=0, device="cpu", **fast.algo_kwargs)
     out["dqn_tuned"] = _timed(lambda: dqn_tuned.learn(dqn_steps).num_timesteps)
     return out
 

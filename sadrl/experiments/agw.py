@@ -29,7 +29,17 @@ from sadrl.io import atomic_write_parquet, atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 
-__all__ = ["DQN_KWARGS", "ENV_ID", "PAPER_LAMS", "PRESETS", "analyze", "configs", "write_report"]
+__all__ = [
+    "DQN_KWARGS",
+    "ENV_ID",
+    "FAST_DQN_KWARGS",
+    "PAPER_LAMS",
+    "PRESETS",
+    "analyze",
+    "configs",
+    "fast_config",
+    "write_report",
+]
 
 ENV_ID = "sadrl/AdversarialGridWorld-v0"
 HORIZON = 100
@@ -51,6 +61,33 @@ DQN_KWARGS: dict[str, Any] = {
     # ε decays over the first 10 % of the step cap (episodes x H): 30k steps at 3000 episodes
     "exploration_fraction": 0.1,
 }
+
+#: The fast path (sadrl bench, BENCHMARKS.md): 16 batched arenas and one update of 256
+#: samples per 16 transitions: 16 replayed samples per transition, as above.
+FAST_N_ENVS = 16
+FAST_DQN_KWARGS: dict[str, Any] = {
+    **DQN_KWARGS,
+    "train_freq": 1,
+    "gradient_steps": 1,
+    "batch_size": 256,
+}
+
+
+def fast_config(seed: int, lam: float, episodes: int) -> TrainConfig:
+    """The grid-world DQN run on the fast path: the native batched VecEnv."""
+    return TrainConfig(
+        env=ENV_ID,
+        algo="dqn",
+        lam=lam,
+        reward="paper",
+        seed=seed,
+        timesteps=episodes * HORIZON,
+        episodes=episodes,
+        vec_env="native",
+        n_envs=FAST_N_ENVS,
+        algo_kwargs=FAST_DQN_KWARGS,
+    )
+
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset("smoke", (0.0, 0.8, 1.0), (0, 1), 120, 20, "what the test suite runs"),
