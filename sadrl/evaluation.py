@@ -2,7 +2,8 @@
 
 Every model is evaluated on the same episode seeds (``EVAL_SEED + k`` for episode
 k), so differences between models are not differences between start states. Envs
-with a native batched VecEnv run all N episodes side by side, one per arena.
+whose native batched VecEnv replays the single env (``REPLAYING_VEC_ENVS``) run all N
+episodes side by side, one per arena; the others run them one by one.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from sadrl.envs import REPLAYING_VEC_ENVS
 from sadrl.io import atomic_write_parquet, read_json
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import ALGORITHMS
@@ -177,7 +179,7 @@ def evaluate_model(
         phase="eval",
         checkpoint=checkpoint,
     )
-    if config.vec_env == "native":
+    if config.vec_env == "native" and config.env in REPLAYING_VEC_ENVS:
         env = make_native_vec_env(config, episodes, seed=EVAL_SEED)
         rounds = -(-warmup // episodes)
         for r in range(rounds):

@@ -80,3 +80,20 @@ def test_stochastic_evaluation_is_reproducible_and_measures_policy_entropy(tmp_p
     log_std = model.policy.log_std.detach().numpy()
     expected = float(np.sum(0.5 * np.log(2 * np.pi * np.e) + log_std))
     assert np.allclose(a["policy_entropy"], expected, atol=1e-5)
+
+
+def test_fast_grid_world_runs_are_evaluated_on_the_common_single_env_episodes():
+    import gymnasium as gym
+
+    from sadrl.baselines import ConstantPolicy
+    from sadrl.evaluation import evaluate_model
+    from sadrl.experiments.agw import fast_config
+    from sadrl.training.config import TrainConfig
+
+    env = gym.make("sadrl/AdversarialGridWorld-v0")
+    policy = ConstantPolicy(env.observation_space, np.int64(1))
+    fast = evaluate_model(policy, fast_config(seed=0, lam=0.5, episodes=10), 20)
+    plain = evaluate_model(
+        policy, TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.5), 20
+    )
+    assert fast["length"].tolist() == plain["length"].tolist()

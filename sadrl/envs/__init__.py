@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "register_envs"]
+__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "REPLAYING_VEC_ENVS", "register_envs"]
 
 ENV_IDS: tuple[str, ...] = (
     "sadrl/AdversarialGridWorld-v0",
@@ -17,6 +17,12 @@ NATIVE_VEC_ENVS: dict[str, str] = {
     "sadrl/AdversarialGridWorld-v0": "sadrl.envs.grid_world_vec:AdversarialGridWorldVecEnv",
     "sadrl/SharksAndMinnows-v0": "sadrl.envs.sharks_minnows:SharksAndMinnowsVecEnv",
 }
+
+
+#: Native VecEnvs whose arena i replays the single env's episode for seed ``seed + i``;
+#: evaluation runs its episodes batched only on these (the batched grid world draws its
+#: randomness for all arenas from one generator, so it is evaluated on the single env).
+REPLAYING_VEC_ENVS: frozenset[str] = frozenset({"sadrl/SharksAndMinnows-v0"})
 
 
 def register_envs() -> None:

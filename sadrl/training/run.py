@@ -7,6 +7,7 @@ the end, so a run folder that exists is complete: ``config.json``,
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import torch
@@ -22,10 +23,20 @@ from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import make_vec_env
 
-__all__ = ["NORMALIZE_FILE", "RUN_FILES", "is_finished_run", "run_name", "save_model", "train"]
+__all__ = [
+    "NORMALIZE_FILE",
+    "RUN_FILES",
+    "TRAIN_FILE",
+    "is_finished_run",
+    "run_name",
+    "save_model",
+    "train",
+]
 
 NORMALIZE_FILE = "vecnormalize.pkl"
 RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
+#: Training wall time and steps of a run (not required of a run folder: older ones lack it).
+TRAIN_FILE = "train.json"
 
 
 def run_name(config: TrainConfig) -> str:
@@ -79,6 +90,7 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
             recorder = EpisodeRecorder(
                 run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
             )
+            start = time.perf_counter()
             model = _build_model(config, venv)
             callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
             if config.checkpoints:
@@ -94,6 +106,10 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
             )
             save_model(model, tmp)
             recorder.write(tmp / "episodes.parquet")
+            atomic_write_json(
+                tmp / TRAIN_FILE,
+                {"seconds": time.perf_counter() - start, "timesteps": model.num_timesteps},
+            )
     finally:
         venv.close()
     return out

@@ -94,8 +94,8 @@ def test_vec_env_is_seeded_and_checks_its_input():
         venv = AdversarialGridWorldVecEnv(8, seed=seed)
         obs = venv.reset()
         out = []
-        for t in range(300):
-            obs, r, d, _ = venv.step(_greedy(obs))
+        for _t in range(300):
+            obs, r, _d, _ = venv.step(_greedy(obs))
             out.append(r.copy())
         return np.array(out)
 
@@ -111,10 +111,10 @@ def test_vec_env_is_seeded_and_checks_its_input():
 
 def test_vec_env_obstacles_never_cover_navigator_or_goal():
     venv = AdversarialGridWorldVecEnv(32, seed=5, observer_p=1.0)
-    obs = venv.reset()
+    venv.reset()
     rng = np.random.default_rng(0)
     for _ in range(500):
-        obs, _, dones, infos = venv.step(rng.integers(0, 4, 32))
+        _obs, _, dones, infos = venv.step(rng.integers(0, 4, 32))
         b = venv._batch
         rows = np.arange(32)
         assert not b.obstacles[rows, b.nav[:, 1], b.nav[:, 0]].any()

@@ -1,0 +1,88 @@
+"""Equal results: the grid world's fast DQN path against the naive pipeline and the paper's.
+
+Three configurations train the same agents (λ = 0 and 0.5, five seeds, 3000 episodes)
+and are evaluated on the same 300 episodes:
+
+- ``naive``: what a user would write: SB3's DQN defaults, one env, the single-env wrapper;
+- ``paper``: sadrl's reproduction settings (``experiments.agw.DQN_KWARGS``), one env;
+- ``fast``: the fast path (``experiments.agw.fast_config``): 16 batched arenas.
+
+It prints, per configuration and λ, the final goal rate and deception (mean over seeds,
+95 % t-interval) and the training wall time, and writes them to ``--csv``:
+
+    python benchmarks/equal_results.py --out runs/equal --csv results/bench/equal_results.csv
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from sadrl.analysis import load_episodes
+from sadrl.analysis.stats import mean_ci
+from sadrl.experiments.agw import DQN_KWARGS, ENV_ID, HORIZON, fast_config
+from sadrl.io import atomic_write_csv, read_json
+from sadrl.sweep import run_sweep
+from sadrl.training.config import TrainConfig
+from sadrl.training.run import TRAIN_FILE
+
+LAMS = (0.0, 0.5)
+SEEDS = (0, 1, 2, 3, 4)
+EPISODES = 3000
+EVAL_EPISODES = 300
+
+
+def configs() -> dict[str, list[TrainConfig]]:
+    """The three configurations' runs."""
+    one_env = TrainConfig(
+        env=ENV_ID, algo="dqn", reward="paper", timesteps=EPISODES * HORIZON, episodes=EPISODES
+    )
+    return {
+        "naive": [one_env.replace(lam=lam, seed=s) for lam in LAMS for s in SEEDS],
+        "paper": [
+            one_env.replace(lam=lam, seed=s, algo_kwargs=DQN_KWARGS) for lam in LAMS for s in SEEDS
+        ],
+        "fast": [fast_config(seed=s, lam=lam, episodes=EPISODES) for lam in LAMS for s in SEEDS],
+    }
+
+
+def summarize(out: Path) -> pd.DataFrame:
+    """Per configuration and λ: evaluation goal rate and deception, training seconds."""
+    rows = []
+    for name in configs():
+        evals = load_episodes(out / name / "runs", "eval")
+        per_run = evals.groupby(["run_id", "lam"], as_index=False)[["success", "deception"]].mean()
+        for lam, group in per_run.groupby("lam"):
+            row = {"config": name, "lam": lam, "seeds": len(group)}
+            for column in ("success", "deception"):
+                mean, lo, hi = mean_ci(group[column].astype(float).to_numpy())
+                row |= {column: mean, f"{column}_low": lo, f"{column}_high": hi}
+            meta = [read_json(out / name / "runs" / run / TRAIN_FILE) for run in group["run_id"]]
+            row["train_seconds"] = float(pd.Series([m["seconds"] for m in meta]).mean())
+            row["train_steps_per_s"] = float(
+                sum(m["timesteps"] for m in meta) / sum(m["seconds"] for m in meta)
+            )
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--csv", type=Path)
+    args = parser.parse_args()
+    for name, cfgs in configs().items():
+        result = run_sweep(cfgs, args.out / name, eval_episodes=EVAL_EPISODES, progress=False)
+        if result.failed:
+            raise SystemExit(f"{name}: {len(result.failed)} run(s) failed")
+        print(f"{name}: {len(result.completed)} trained, {len(result.skipped)} found")
+    table = summarize(args.out)
+    print(table.to_string(index=False, float_format="%.3f"))
+    if args.csv:
+        atomic_write_csv(args.csv, table)
+
+
+if __name__ == "__main__":
+    main()
