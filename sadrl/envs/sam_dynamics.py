@@ -40,7 +40,7 @@ __all__ = [
 ]
 
 OBS_SIZE = 12
-SHARK_POLICIES = ("pursuit", "stationary", "surrogate")
+SHARK_POLICIES = ("pursuit", "stationary", "surrogate", "lead")
 
 
 @dataclass(frozen=True)
@@ -64,8 +64,10 @@ class SamParams:
     shark_speed_fraction: float = 1.0
     """Shark speed as a fraction of minnow_v_max (curriculum: 0.25, 0.5, 1.0)."""
     shark_policy: str = "pursuit"
-    """"pursuit" (turn toward the minnow each step), "stationary" (never moves) or
-    "surrogate" (learns the minnow; turns toward its predicted position, see the envs)."""
+    """"pursuit" (turn toward the minnow each step), "stationary" (never moves),
+    "surrogate" (learns the minnow; turns toward its predicted position, see the envs) or
+    "lead" (no model: turns toward where a minnow going straight at full speed would be
+    ``shark_lead_steps`` on; the control for "surrogate")."""
     capture_radius: float = 4.0
     """The minnow is caught when closer than this to a live shark."""
     max_steps: int = 6000
@@ -310,6 +312,9 @@ def step_state(
     ``shark_target`` (N, 2), when given, is the point each shark steers toward instead
     of the minnow's position (the learning shark's prediction).
     """
+    if shark_target is None and params.shark_policy == "lead":
+        straight = np.broadcast_to(np.array([1.0, 0.0]), state.minnow_xy.shape)
+        shark_target = predicted_position(state, straight, params, params.shark_lead_steps)
     speed, turn = action_to_controls(actions, params)
     minnow_xy, minnow_heading = dubins_step(
         state.minnow_xy, state.minnow_heading, speed, turn, params.dt

@@ -40,8 +40,17 @@ EXPLOITING: dict[str, dict[str, Any]] = {
     agw.ENV_ID: {"observer_rule": "surrogate"},
     sam.ENV_ID: {"shark_policy": "surrogate"},
 }
+#: env id -> a static opponent that predicts without a model, as a control: the SaM
+#: shark that leads a straight, full-speed minnow (the grid world's static observer
+#: already predicts, from the move history).
+CONTROLS: dict[str, dict[str, Any]] = {sam.ENV_ID: {"shark_policy": "lead"}}
 DOMAINS = {"agw": agw, "sam": sam}
+CONTROLLED = {d for d, exp in DOMAINS.items() if exp.ENV_ID in CONTROLS}
 LABELS = {"agw": "AGW", "sam": "SaM"}
+#: An agent "still does its task" when it succeeds in at least this share of episodes
+#: against the static opponent: an agent that gave up (AGW at λ >= 0.8) is trivially
+#: hard to exploit, and its opacity is not the paper's strategic opacity.
+EFFECTIVE = 0.5
 
 
 @dataclass(frozen=True)
@@ -125,10 +134,11 @@ def _agent_task(args: tuple[str, str, str, int, int, bool, str]) -> str:
     name = Path(run_dir).name
     pairs = PairLog()
     frames = []
-    for opponent, cfg, warm, log in (
-        ("static", static_cfg, 0, pairs),
-        ("learning", exploit_cfg, warmup, None),
-    ):
+    runs = [("static", static_cfg, 0, pairs), ("learning", exploit_cfg, warmup, None)]
+    if config.env in CONTROLS:
+        control = {**static_cfg.env_kwargs, **CONTROLS[config.env]}
+        runs.append(("lead", static_cfg.replace(env_kwargs=control), 0, None))
+    for opponent, cfg, warm, log in runs:
         frame = evaluate_model(
             model, cfg, episodes, deterministic=deterministic, run_id=name, warmup=warm, pairs=log
         )
@@ -219,7 +229,11 @@ def per_seed_outcomes(episodes: pd.DataFrame) -> pd.DataFrame:
         aggfunc="mean",
     ).reset_index()
     wide.columns.name = None
+    if "lead" not in wide:
+        wide["lead"] = np.nan
     wide["exploitability"] = wide["static"] - wide["learning"]
+    # what the model adds over a model-free prediction (SaM's lead shark)
+    wide["model_gain"] = wide["lead"] - wide["learning"]
     fallback = (
         episodes[episodes["opponent"] == "learning"]
         .groupby(["domain", "training", "lam", "seed"])["opponent_fallback"]
@@ -296,6 +310,7 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
         comp["measure"].str.startswith("accuracy:")
         & ~comp["measure"].str.endswith(": per-episode surrogate")
     ]
+    success = outcomes.groupby(["domain", "training", "lam"])["static"].mean()
     claims = []
     for domain, training, lam in _claim_cases(comp):
         at = cross[
@@ -303,14 +318,16 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
         ]
         lower = int(((at["difference"] < 0) & (at["p"] < 0.05)).sum())
         higher = int(((at["difference"] > 0) & (at["p"] < 0.05)).sum())
+        works = float(success.get((domain, training, lam), np.nan))
         claims.append(
             Claim(
                 f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
-                "harder to model than the baseline by every cross-episode adversary (test: lower "
-                f"accuracy, Welch p < 0.05, for all {len(at)})",
-                bool(len(at)) and lower == len(at),
+                "harder to model than the baseline by every cross-episode adversary, while it "
+                f"still does its task (test: lower accuracy, Welch p < 0.05, for all {len(at)}; "
+                f"success against the static opponent >= {EFFECTIVE})",
+                bool(len(at)) and lower == len(at) and works >= EFFECTIVE,
                 f"lower for {lower} of {len(at)} adversaries, higher for {higher}; mean "
-                f"difference {at['difference'].mean():+.3f}",
+                f"difference {at['difference'].mean():+.3f}; success {works:.2f}",
             )
         )
     for domain, training, lam in _claim_cases(comp):
@@ -320,12 +337,16 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
             & (comp["lam"] == lam)
             & (comp["measure"] == "exploitability")
         ].iloc[0]
+        works = float(success.get((domain, training, lam), np.nan))
         claims.append(
             Claim(
                 f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
-                "less exploitable than the baseline (test: lower exploitability, Welch p < 0.05)",
-                bool(row["difference"] < 0 and row["p"] < 0.05),
-                f"difference {row['difference']:+.3f} (p = {_fmt_p(row['p'])})",
+                "less exploitable than the baseline, while it still does its task (test: lower "
+                f"exploitability, Welch p < 0.05; success against the static opponent >= "
+                f"{EFFECTIVE})",
+                bool(row["difference"] < 0 and row["p"] < 0.05 and works >= EFFECTIVE),
+                f"difference {row['difference']:+.3f} (p = {_fmt_p(row['p'])}); "
+                f"success {works:.2f}",
             )
         )
     return {
@@ -333,7 +354,7 @@ def analyze(episodes: pd.DataFrame, suite: pd.DataFrame) -> dict[str, Any]:
         "success": _ci_frame(
             outcomes.melt(
                 id_vars=["domain", "training", "lam", "seed"],
-                value_vars=["static", "learning", "exploitability"],
+                value_vars=["static", "learning", "lead", "exploitability", "model_gain"],
                 var_name="measure",
                 value_name="value",
             ),
@@ -356,9 +377,10 @@ def _answers(result: dict[str, Any]) -> list[str]:
     return [
         f"**Harder to model by opponents they were not trained against?** "
         f"{len(held_model)} of {len(model)} cases hold (every cross-episode adversary less "
-        "accurate on the SAD agent than on the baseline, p < 0.05).  ",
+        "accurate on a SAD agent that still does its task than on the baseline, p < 0.05).  ",
         f"**Less exploitable?** {len(held_exploit)} of {len(exploit)} cases hold "
-        "(exploitability lower than the baseline's, p < 0.05).",
+        "(exploitability lower than the baseline's, p < 0.05, for an agent that still does "
+        "its task).",
     ]
 
 
@@ -502,7 +524,10 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
         "toward the minnow's predicted position "
         f"{SamParams().shark_lead_steps} steps ahead), and their difference; mean over seeds "
         "with a 95 % t-interval. `fallback` is the share of scored episodes in which the "
-        "learning opponent still played its static rule for some moves.",
+        "learning opponent still played its static rule for some moves. For SaM, "
+        "`success vs lead` is the control: a shark that leads the minnow by the same "
+        "horizon without any model (it assumes a straight, full-speed minnow), and "
+        "`model gain` = success vs lead − success vs learning is what the model adds.",
         "",
     ]
     succ = result["success"]
@@ -527,6 +552,9 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
                         "fallback": f"{fallback.get((domain, training, lam), np.nan):.2f}",
                     }
                 )
+                if domain in CONTROLLED:
+                    rows[-1]["success vs lead"] = cell["lead"]
+                    rows[-1]["model gain"] = cell["model_gain"]
         lines += [f"### {LABELS[domain]}", "", markdown_table(pd.DataFrame(rows)), ""]
     lines += [
         f"![exploitability](figures/{names[-1]})",

@@ -154,3 +154,14 @@ def test_learning_shark_single_env_reports_and_is_deterministic():
     first = wins()
     assert first == wins()
     assert first[0][1] is True and first[-1][1] is False  # fitted after the first episodes
+
+
+def test_lead_shark_aims_at_a_straight_full_speed_minnow():
+    params = SamParams(shark_policy="lead")
+    state = initial_state(np.array([25.0]), np.array([40.0]), params)
+    hold = np.array([[0.0, 0.0]])
+    got, *_ = step_state(state, hold, params)
+    aimed, *_ = step_state(
+        state, hold, SamParams(), shark_target=np.array([[1.0 + 2.0 * 2.0, 25.0]])
+    )
+    np.testing.assert_allclose(got.shark_heading, aimed.shark_heading)

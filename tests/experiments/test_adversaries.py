@@ -114,3 +114,12 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, agw_smoke, sam_smoke):
     assert ((suite["accuracy"] >= 0) & (suite["accuracy"] <= 1)).all()
     exploit = pd.read_csv(out / "exploitability.csv")
     assert set(exploit["measure"]) == {"static", "learning", "exploitability"}
+
+
+def test_an_agent_that_gave_up_is_not_counted_as_robust():
+    def success(training, lam, opponent):  # SAD agents fail against both opponents alike
+        return 0.1 if lam > 0 else (0.9 if opponent == "static" else 0.5)
+
+    result = analyze(_episodes(success), _suite(lambda lam: 0.9 - 0.5 * lam))
+    assert not any(c.supported for c in result["claims"])
+    assert "success 0.10" in result["claims"][-1].evidence
