@@ -20,7 +20,7 @@ import pandas as pd
 from scipy import stats
 
 from sadrl.adversaries.families import FAMILIES
-from sadrl.adversaries.suite import suite_from_pairs, within_episode_row
+from sadrl.adversaries.suite import WITHIN_EPISODE, suite_from_pairs, within_episode_row
 from sadrl.analysis.stats import mean_ci
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
@@ -389,7 +389,8 @@ def suite_figure(summary: pd.DataFrame, domain: str):
     from matplotlib.figure import Figure
 
     data = summary[(summary["domain"] == domain) & (summary["training"] == "static")]
-    adversaries = list(dict.fromkeys(data["adversary"]))
+    present = set(data["adversary"])
+    adversaries = [a for a in [*FAMILIES, WITHIN_EPISODE] if a in present]
     lams = sorted(data["lam"].unique())
     fig = Figure(figsize=(10, 4))
     ax = fig.add_subplot()
@@ -411,10 +412,10 @@ def suite_figure(summary: pd.DataFrame, domain: str):
     ax.set_xticks(np.arange(len(adversaries)), adversaries, rotation=25, ha="right")
     ax.set(
         ylabel="held-out accuracy",
-        ylim=(0, 1),
+        ylim=(0, 1.15),
         title=f"{LABELS[domain]}: how well each opponent model predicts the agent",
     )
-    ax.legend(ncol=min(len(lams), 9), fontsize="small", loc="lower right")
+    ax.legend(ncol=min(len(lams), 9), fontsize="small", loc="upper center")
     fig.tight_layout()
     return fig
 
@@ -444,7 +445,7 @@ def exploitability_figure(success: pd.DataFrame):
             )
         ax.axhline(0, color="0.6", lw=0.8)
         ax.set(
-            xlabel="λ", ylabel="exploitability (success static − learning)", title=domain.upper()
+            xlabel="λ", ylabel="exploitability (success static − learning)", title=LABELS[domain]
         )
         ax.legend(fontsize="small")
     fig.tight_layout()
@@ -462,6 +463,7 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
     atomic_write_csv(out / "suite_summary.csv", result["suite"])
     atomic_write_csv(out / "exploitability.csv", result["success"])
     atomic_write_csv(out / "comparisons.csv", result["comparisons"])
+    atomic_write_csv(out / "per_agent.csv", result["outcomes"])
     figs = out / "figures"
     names = [
         save_figure(suite_figure(result["suite"], d), figs / f"suite_{d}.png") for d in DOMAINS
