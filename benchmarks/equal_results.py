@@ -16,6 +16,7 @@ It prints, per configuration and λ, the final goal rate and deception (mean ove
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import pandas as pd
@@ -34,8 +35,8 @@ EPISODES = 3000
 EVAL_EPISODES = 300
 
 
-def configs() -> dict[str, list[TrainConfig]]:
-    """The three configurations' runs."""
+def configs(variants: dict[str, dict] | None = None) -> dict[str, list[TrainConfig]]:
+    """The three configurations' runs, plus fast-path variants (name -> DQN overrides)."""
     one_env = TrainConfig(
         env=ENV_ID, algo="dqn", reward="paper", timesteps=EPISODES * HORIZON, episodes=EPISODES
     )
@@ -45,13 +46,22 @@ def configs() -> dict[str, list[TrainConfig]]:
             one_env.replace(lam=lam, seed=s, algo_kwargs=DQN_KWARGS) for lam in LAMS for s in SEEDS
         ],
         "fast": [fast_config(seed=s, lam=lam, episodes=EPISODES) for lam in LAMS for s in SEEDS],
+    } | {
+        name: [
+            (c := fast_config(seed=s, lam=lam, episodes=EPISODES)).replace(
+                algo_kwargs={**c.algo_kwargs, **overrides}
+            )
+            for lam in LAMS
+            for s in SEEDS
+        ]
+        for name, overrides in (variants or {}).items()
     }
 
 
-def summarize(out: Path) -> pd.DataFrame:
+def summarize(out: Path, names: list[str]) -> pd.DataFrame:
     """Per configuration and λ: evaluation goal rate and deception, training seconds."""
     rows = []
-    for name in configs():
+    for name in names:
         evals = load_episodes(out / name / "runs", "eval")
         per_run = evals.groupby(["run_id", "lam"], as_index=False)[["success", "deception"]].mean()
         for lam, group in per_run.groupby("lam"):
@@ -72,13 +82,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--csv", type=Path)
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME=JSON",
+        help='a fast-path variant, e.g. fast-g4=\'{"gradient_steps": 4, "batch_size": 64}\'',
+    )
     args = parser.parse_args()
-    for name, cfgs in configs().items():
+    variants = {v.split("=", 1)[0]: json.loads(v.split("=", 1)[1]) for v in args.variant}
+    runs = configs(variants)
+    for name, cfgs in runs.items():
         result = run_sweep(cfgs, args.out / name, eval_episodes=EVAL_EPISODES, progress=False)
         if result.failed:
             raise SystemExit(f"{name}: {len(result.failed)} run(s) failed")
         print(f"{name}: {len(result.completed)} trained, {len(result.skipped)} found")
-    table = summarize(args.out)
+    table = summarize(args.out, list(runs))
     print(table.to_string(index=False, float_format="%.3f"))
     if args.csv:
         atomic_write_csv(args.csv, table)

@@ -164,7 +164,7 @@ def preset_wall_times(run_smoke: bool) -> dict[str, float]:
     if run_smoke:
         from sadrl.reproduce import reproduce
 
-        for name in ("agw", "sam"):
+        for name in ("agw", "sam", "adversaries"):
             with tempfile.TemporaryDirectory() as tmp:
                 start = time.perf_counter()
                 reproduce(name, "smoke", Path(tmp) / name, progress=False, command="bench")

@@ -469,6 +469,7 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
         save_figure(suite_figure(result["suite"], d), figs / f"suite_{d}.png") for d in DOMAINS
     ]
     names.append(save_figure(exploitability_figure(result["success"]), figs / "exploitability.png"))
+    sam_warmup = -(-preset.warmup // preset.eval_episodes) * preset.eval_episodes
     lines = [
         f"# Opponents that model you: adversary suite and exploitability ({preset.name} preset)",
         "",
@@ -477,7 +478,8 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
         f"Agents: the AGW `{preset.agw}` and SaM `{preset.sam}` reproductions, plus co-adaptive "
         f"agents. Each agent: {preset.eval_episodes} evaluation episodes against the static "
         f"opponent and {preset.eval_episodes} against the learning opponent after "
-        f"{preset.warmup} warm-up episodes (SaM: whole rounds of arenas).",
+        f"{preset.warmup} warm-up episodes (SaM, batched: whole rounds of "
+        f"{preset.eval_episodes} arenas, so {sam_warmup}).",
         "",
         "## The questions (paper §5: robustness against adaptive opponents is untested)",
         "",
