@@ -62,14 +62,16 @@ DQN_KWARGS: dict[str, Any] = {
     "exploration_fraction": 0.1,
 }
 
-#: The fast path (sadrl bench, BENCHMARKS.md): 16 batched arenas and one update of 256
-#: samples per 16 transitions: 16 replayed samples per transition, as above.
+#: The fast path (sadrl bench, BENCHMARKS.md): 16 batched arenas, and the same updates
+#: per transition as above (4 updates of 64 samples per 16 transitions). One update of
+#: 256 samples per 16 transitions was faster but learned less in 3000 episodes (see
+#: BENCHMARKS.md, "Equal results").
 FAST_N_ENVS = 16
 FAST_DQN_KWARGS: dict[str, Any] = {
     **DQN_KWARGS,
     "train_freq": 1,
-    "gradient_steps": 1,
-    "batch_size": 256,
+    "gradient_steps": 4,
+    "batch_size": 64,
 }
 
 
