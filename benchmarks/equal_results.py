@@ -1,4 +1,4 @@
-"""Equal results: the grid world's fast DQN path against the naive pipeline and the paper's.
+"""Equal results: sadrl's fast pipelines against the naive ones, trained to the end.
 
 Three configurations train the same agents (λ = 0 and 0.5, five seeds, 3000 episodes)
 and are evaluated on the same 300 episodes:
@@ -11,6 +11,14 @@ It prints, per configuration and λ, the final goal rate and deception (mean ove
 95 % t-interval) and the training wall time, and writes them to ``--csv``:
 
     python benchmarks/equal_results.py --out runs/equal --csv results/bench/equal_results.csv
+
+``--sam`` runs the Sharks and Minnows comparison instead, on the curriculum's first
+stage (the stationary shark) so that the naive pipeline finishes in minutes: PPO with
+SB3's defaults on one env against sadrl's SaM PPO (32 native arenas), λ = 0 and 0.5,
+five seeds, 1000 episodes, 300 sampled-action evaluation episodes:
+
+    python benchmarks/equal_results.py --sam --out runs/equal-sam \\
+        --csv results/bench/equal_results_sam.csv
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ import pandas as pd
 
 from sadrl.analysis import load_episodes
 from sadrl.analysis.stats import mean_ci
+from sadrl.experiments import sam
 from sadrl.experiments.agw import DQN_KWARGS, ENV_ID, HORIZON, fast_config
 from sadrl.io import atomic_write_csv, read_json
 from sadrl.sweep import run_sweep
@@ -58,6 +67,30 @@ def configs(variants: dict[str, dict] | None = None) -> dict[str, list[TrainConf
     }
 
 
+SAM_EPISODES = 1000
+
+
+def sam_configs() -> dict[str, list[TrainConfig]]:
+    """Naive and tuned SaM PPO on the stationary-shark stage."""
+    stage = {"shark_policy": "stationary"}
+    naive = TrainConfig(
+        env=sam.ENV_ID,
+        algo="ppo",
+        reward="paper",
+        timesteps=10**8,
+        episodes=SAM_EPISODES,
+        env_kwargs=stage,
+    )
+    return {
+        "sam-naive": [naive.replace(lam=lam, seed=s) for lam in LAMS for s in SEEDS],
+        "sam-tuned": [
+            sam.base_config(seed=s, lam=lam).replace(episodes=SAM_EPISODES, env_kwargs=stage)
+            for lam in LAMS
+            for s in SEEDS
+        ],
+    }
+
+
 def summarize(out: Path, names: list[str]) -> pd.DataFrame:
     """Per configuration and λ: evaluation goal rate and deception, training seconds."""
     rows = []
@@ -82,6 +115,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--csv", type=Path)
+    parser.add_argument("--sam", action="store_true", help="the Sharks and Minnows comparison")
     parser.add_argument(
         "--variant",
         action="append",
@@ -91,9 +125,15 @@ def main() -> None:
     )
     args = parser.parse_args()
     variants = {v.split("=", 1)[0]: json.loads(v.split("=", 1)[1]) for v in args.variant}
-    runs = configs(variants)
+    runs = sam_configs() if args.sam else configs(variants)
     for name, cfgs in runs.items():
-        result = run_sweep(cfgs, args.out / name, eval_episodes=EVAL_EPISODES, progress=False)
+        result = run_sweep(
+            cfgs,
+            args.out / name,
+            eval_episodes=EVAL_EPISODES,
+            deterministic=not args.sam,  # SaM's PPO is evaluated as trained, sampling
+            progress=False,
+        )
         if result.failed:
             raise SystemExit(f"{name}: {len(result.failed)} run(s) failed")
         print(f"{name}: {len(result.completed)} trained, {len(result.skipped)} found")

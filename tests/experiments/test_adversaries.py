@@ -113,7 +113,10 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, agw_smoke, sam_smoke):
     assert set(suite["adversary"]) >= {"tree-3", "tree-7", "tree-full", "knn", "mlp", "sequence"}
     assert ((suite["accuracy"] >= 0) & (suite["accuracy"] <= 1)).all()
     exploit = pd.read_csv(out / "exploitability.csv")
-    assert set(exploit["measure"]) == {"static", "learning", "exploitability"}
+    assert set(exploit["measure"]) == {"static", "learning", "lead", "exploitability", "model_gain"}
+    lead = exploit[exploit["measure"] == "lead"]  # the model-free control: SaM only
+    assert lead.loc[lead["domain"] == "sam", "value"].notna().all()
+    assert lead.loc[lead["domain"] == "agw", "value"].isna().all()
 
 
 def test_an_agent_that_gave_up_is_not_counted_as_robust():
