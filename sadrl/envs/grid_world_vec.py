@@ -13,13 +13,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.grid_world import DELTAS, N_FEATURES, START, GridParams, goal_candidates
+from sadrl.envs.native import NativeVecEnv
 from sadrl.errors import InvalidActionError, InvalidParameterError
 
 __all__ = [
@@ -142,7 +142,7 @@ def batch_observation(
     return obs.astype(np.float32)
 
 
-class AdversarialGridWorldVecEnv(VecEnv):
+class AdversarialGridWorldVecEnv(NativeVecEnv):
     """``num_envs`` grid worlds stepped together, auto-reset SB3-style.
 
     One generator, seeded from ``seed`` at the next ``reset()``, draws the goals and
@@ -250,20 +250,3 @@ class AdversarialGridWorldVecEnv(VecEnv):
 
     def close(self) -> None:
         self._batch = None
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        setattr(self, attr_name, value)
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs
-    ) -> list[Any]:
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(
-        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-    ) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]

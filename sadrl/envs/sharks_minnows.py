@@ -14,9 +14,10 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.utils.seeding import np_random
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.adversaries.opponent import OnlineOpponent
+from sadrl.envs.native import NativeVecEnv
 from sadrl.envs.sam_dynamics import (
     OBS_SIZE,
     SamParams,
@@ -219,7 +220,7 @@ class SharksAndMinnowsEnv(gym.Env):
         return render_arena(self._state, 0, self.params)
 
 
-class SharksAndMinnowsVecEnv(VecEnv):
+class SharksAndMinnowsVecEnv(NativeVecEnv):
     """``num_envs`` arenas stepped by one call of the array functions, auto-reset SB3-style.
 
     Arena i owns a generator, seeded at the next ``reset()`` from ``seed + i`` (an int,
@@ -333,23 +334,6 @@ class SharksAndMinnowsVecEnv(VecEnv):
 
     def close(self) -> None:
         self._state = None
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        setattr(self, attr_name, value)
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs
-    ) -> list[Any]:
-        method = getattr(self, method_name)
-        return [method(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
-
-    def env_is_wrapped(
-        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-    ) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         if self._state is None:
