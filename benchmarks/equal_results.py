@@ -15,7 +15,8 @@ It prints, per configuration and λ, the final goal rate and deception (mean ove
 ``--sam`` runs the Sharks and Minnows comparison instead, on the curriculum's first
 stage (the stationary shark) so that the naive pipeline finishes in minutes: PPO with
 SB3's defaults on one env against sadrl's SaM PPO (32 native arenas), λ = 0 and 0.5,
-five seeds, 1000 episodes, 300 sampled-action evaluation episodes:
+three seeds, 300,000 env steps each (early episodes run to the 6000-step limit, so an
+episode budget would not bound the time), 300 sampled-action evaluation episodes:
 
     python benchmarks/equal_results.py --sam --out runs/equal-sam \\
         --csv results/bench/equal_results_sam.csv
@@ -67,26 +68,22 @@ def configs(variants: dict[str, dict] | None = None) -> dict[str, list[TrainConf
     }
 
 
-SAM_EPISODES = 1000
+SAM_STEPS = 300_000
+SAM_SEEDS = (0, 1, 2)
 
 
 def sam_configs() -> dict[str, list[TrainConfig]]:
     """Naive and tuned SaM PPO on the stationary-shark stage."""
     stage = {"shark_policy": "stationary"}
     naive = TrainConfig(
-        env=sam.ENV_ID,
-        algo="ppo",
-        reward="paper",
-        timesteps=10**8,
-        episodes=SAM_EPISODES,
-        env_kwargs=stage,
+        env=sam.ENV_ID, algo="ppo", reward="paper", timesteps=SAM_STEPS, env_kwargs=stage
     )
     return {
-        "sam-naive": [naive.replace(lam=lam, seed=s) for lam in LAMS for s in SEEDS],
+        "sam-naive": [naive.replace(lam=lam, seed=s) for lam in LAMS for s in SAM_SEEDS],
         "sam-tuned": [
-            sam.base_config(seed=s, lam=lam).replace(episodes=SAM_EPISODES, env_kwargs=stage)
+            sam.base_config(seed=s, lam=lam).replace(timesteps=SAM_STEPS, env_kwargs=stage)
             for lam in LAMS
-            for s in SEEDS
+            for s in SAM_SEEDS
         ],
     }
 

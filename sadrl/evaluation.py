@@ -3,7 +3,8 @@
 Every model is evaluated on the same episode seeds (``EVAL_SEED + k`` for episode
 k), so differences between models are not differences between start states. Envs
 whose native batched VecEnv replays the single env (``REPLAYING_VEC_ENVS``) run all N
-episodes side by side, one per arena; the others run them one by one.
+episodes side by side, one per arena, however the model was trained; the others run
+them one by one.
 """
 
 from __future__ import annotations
@@ -179,7 +180,7 @@ def evaluate_model(
         phase="eval",
         checkpoint=checkpoint,
     )
-    if config.vec_env == "native" and config.env in REPLAYING_VEC_ENVS:
+    if config.env in REPLAYING_VEC_ENVS:  # however it was trained: the same episodes
         env = make_native_vec_env(config, episodes, seed=EVAL_SEED)
         rounds = -(-warmup // episodes)
         for r in range(rounds):
