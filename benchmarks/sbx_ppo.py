@@ -5,9 +5,9 @@ Both train on the same env pipeline (32 native arenas, SAD-RL VecEnv wrapper at
 after a 4096-step warm-up (which holds sbx's JIT compilation). sbx is an optional
 backend, so this runs in an environment that has it:
 
-    python -m venv /tmp/sbx && /tmp/sbx/bin/pip install -c constraints.txt torch==2.13.0
-    /tmp/sbx/bin/pip install -c constraints.txt sbx-rl -e .
-    /tmp/sbx/bin/python benchmarks/sbx_ppo.py 100000
+    python -m venv .venv-sbx && .venv-sbx/bin/pip install -c constraints.txt torch==2.13.0
+    .venv-sbx/bin/pip install -c constraints.txt sbx-rl -e .
+    .venv-sbx/bin/python benchmarks/sbx_ppo.py 100000
 """
 
 from __future__ import annotations
