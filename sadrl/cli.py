@@ -159,6 +159,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
         print(f"gif: {record_gif(runs[0], args.gif)}")
         return 0
+    if args.adversary and not args.adversaries:
+        raise SadrlError("--adversary picks families for --adversaries; add --adversaries")
     if args.adversaries:
         from sadrl.adversaries.families import family
         from sadrl.adversaries.suite import ADVERSARY_FILE, evaluate_adversaries

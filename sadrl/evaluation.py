@@ -18,6 +18,7 @@ import pandas as pd
 import torch
 
 from sadrl.envs import REPLAYING_VEC_ENVS
+from sadrl.errors import InvalidParameterError
 from sadrl.io import atomic_write_parquet, read_json
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import ALGORITHMS
@@ -82,7 +83,7 @@ class PairLog:
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(obs, actions, episode, step)``; discrete actions come back as (N,) ints."""
         if not self._obs:
-            raise ValueError("no pairs were recorded")
+            raise InvalidParameterError("no pairs were recorded (no episodes were played)")
         episode, step = np.concatenate(self._episode), np.concatenate(self._step)
         order = np.lexsort((step, episode))
         actions = np.concatenate(self._actions)[order]
@@ -131,6 +132,7 @@ def _batched_episodes(
     measured = False
     arenas = np.arange(episodes)
     obs = venv.reset()
+    venv.env_method("watch", None, indices=[0])
     while not finished.all():
         ent = policy_entropy(model, obs)
         if ent is not None:
@@ -143,8 +145,11 @@ def _batched_episodes(
             pairs.add(arenas[live], steps[live], obs[live], clipped[live])
         steps += ~finished
         obs, _, dones, infos = venv.step(actions)
-        for i in np.flatnonzero(dones & ~finished):
+        newly = np.flatnonzero(dones & ~finished)
+        for i in newly:
             finals[i], finished[i] = infos[i], True
+        if len(newly):  # a learning opponent learns only from the episodes played here
+            venv.env_method("watch", ~finished, indices=[0])
     for i, info in enumerate(finals):
         yield info, (float(entropy_sum[i] / steps[i]) if measured else None)
 

@@ -130,6 +130,11 @@ def make_surrogate(spec: str | Surrogate | None, action_space: spaces.Space) -> 
         raise IncompatibleSpaceError(
             f"{type(spec).__name__} is a classifier and cannot predict continuous actions"
         )
+    if type(spec) in _PLAIN_TREES:  # the fast fit path skips scikit-learn's own checks
+        try:
+            spec._validate_params()
+        except ValueError as err:
+            raise InvalidParameterError(f"{type(spec).__name__}: {err}") from None
     return spec
 
 
@@ -156,7 +161,7 @@ def _tree_fit_predict(
 
     scikit-learn's checks cost more than growing a depth-3 tree on a few dozen pairs:
     cloning, parameter validation and input conversion. The template is unfitted and
-    its parameters were validated when the wrapper was built, so a shallow copy,
+    :func:`make_surrogate` validated its parameters, so a shallow copy,
     ``skip_parameter_validation`` and ``check_input=False`` on float32 C-ordered inputs
     (what the checks would have produced) give the tree the checked path would give.
     """

@@ -116,3 +116,10 @@ def test_tree_fast_path_predicts_what_the_checked_path_predicts(name):
         checked = clone(template).set_params(random_state=11).fit(x[:k], y[:k]).predict(x[k:])
         np.testing.assert_array_equal(fit_predict(template, x[:k], y[:k], x[k:], seed=11), checked)
     assert template.__dict__.get("tree_") is None  # the template itself is never fitted
+
+
+def test_user_trees_are_validated_before_the_fast_path():
+    with pytest.raises(InvalidParameterError, match="max_depth"):
+        make_surrogate(DecisionTreeClassifier(max_depth=-1), spaces.Discrete(2))
+    with pytest.raises(InvalidParameterError, match="criterion"):
+        make_surrogate(DecisionTreeRegressor(criterion="bogus"), spaces.Box(-1, 1, (2,)))

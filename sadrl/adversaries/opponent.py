@@ -94,6 +94,9 @@ class OnlineOpponent:
         if not due or self.n_samples < self.spec.min_samples:
             return False
         model = family(self.spec.model).estimator(self.discrete, int(rng.integers(2**31)))
+        n_neighbors = getattr(model, "n_neighbors", None)
+        if isinstance(n_neighbors, int) and n_neighbors > self.n_samples:
+            model.set_params(n_neighbors=self.n_samples)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)
             fit_single_threaded(model, self._x[: self.n_samples], self._y[: self.n_samples])

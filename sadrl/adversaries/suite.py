@@ -10,27 +10,25 @@ interval over the held-out episodes' accuracies.
 from __future__ import annotations
 
 import time
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import torch
-from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
 from sadrl.adversaries.families import (
     FAMILIES,
     Family,
     family,
-    fit_single_threaded,
     window_features,
 )
 from sadrl.analysis.stats import mean_ci
-from sadrl.deception import split_indices
+from sadrl.deception import split_indices, surrogate_accuracy
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.io import atomic_write_csv
+from sadrl.surrogates import fit_predict
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import make_env
 
@@ -80,39 +78,45 @@ def episode_accuracies(
     epsilon: float = 0.5,
     max_train: int | None = None,
     seed: int = 0,
+    model_seed: int | None = None,
 ) -> tuple[pd.Series, int]:
     """Fit ``fam`` on the pairs of ``train_episodes``; each other episode's accuracy.
 
-    Returns the accuracies (indexed by episode) and the number of training pairs used
-    (at most ``max_train``, a seeded random subset). Training actions that are all the
-    same are predicted as that action (a classifier needs two classes).
+    Returns the accuracies (indexed by episode, equation 2 as
+    :func:`~sadrl.deception.surrogate_accuracy`) and the number of training pairs used:
+    at most ``max_train``, a random subset drawn from ``seed`` (so every family of one
+    table trains on the same pairs). The fit is :func:`~sadrl.surrogates.fit_predict`
+    (its one-class and k-NN rules included), on one OpenMP thread, seeded by
+    ``model_seed`` (default ``seed``).
     """
-    discrete = n_actions is not None
     x = _inputs(fam, obs, actions, step, n_actions)
     train = np.isin(episode, train_episodes)
     rows = np.flatnonzero(train)
-    rng = np.random.default_rng(seed)
     if max_train is not None and len(rows) > max_train:
-        rows = np.sort(rng.choice(rows, size=max_train, replace=False))
-    x_train, y_train = x[rows], actions[rows]
-    x_test, y_test = x[~train], actions[~train]
-    if discrete and np.all(y_train == y_train[0]):
-        predicted = np.full(len(x_test), y_train[0])
-    else:
-        model = fam.estimator(discrete, int(rng.integers(2**31)))
-        n_neighbors = getattr(model, "n_neighbors", None)
-        if isinstance(n_neighbors, int) and n_neighbors > len(x_train):
-            model.set_params(n_neighbors=len(x_train))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", ConvergenceWarning)
-            fit_single_threaded(model, x_train, y_train)
-        with threadpool_limits(limits=1, user_api="openmp"):
-            predicted = np.asarray(model.predict(x_test)).reshape(y_test.shape)
-    hits = (
-        predicted == y_test if discrete else np.max(np.abs(predicted - y_test), axis=1) <= epsilon
-    )
-    per_episode = pd.Series(hits.astype(float)).groupby(episode[~train]).mean()
-    return per_episode, len(rows)
+        pick = np.random.default_rng(seed).choice(rows, size=max_train, replace=False)
+        rows = np.sort(pick)
+    discrete = n_actions is not None
+    template = fam.estimator(discrete, 0)
+    with threadpool_limits(limits=1, user_api="openmp"):
+        predicted = fit_predict(
+            template,
+            x[rows],
+            actions[rows],
+            x[~train],
+            seed=seed if model_seed is None else model_seed,
+        )
+    y_test, test_episode = actions[~train], episode[~train]
+    predicted = np.asarray(predicted).reshape(y_test.shape)
+    per_episode = {
+        int(e): surrogate_accuracy(
+            predicted[test_episode == e],
+            y_test[test_episode == e],
+            discrete=discrete,
+            epsilon=epsilon,
+        )
+        for e in np.unique(test_episode)
+    }
+    return pd.Series(per_episode, dtype=float), len(rows)
 
 
 def adversary_table(
@@ -151,7 +155,8 @@ def adversary_table(
             n_actions=n_actions,
             epsilon=epsilon,
             max_train=max_train,
-            seed=seed + k,
+            seed=seed,
+            model_seed=seed + k,
         )
         mean, lo, hi = mean_ci(acc.to_numpy())
         rows.append(

@@ -18,6 +18,7 @@ __all__ = [
     "per_run_means",
     "rolling_mean",
     "summarize_by_lam",
+    "welch_p",
 ]
 
 #: The paper's four episode categories (Figure 4), in plotting order.
@@ -101,3 +102,18 @@ def summarize_by_lam(
             row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def welch_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
+    """Welch's two-sided p for mean(a) != mean(b); NaN with fewer than 2 values a side
+    or when it is undefined (identical samples)."""
+    import warnings
+
+    from scipy import stats
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if len(a) < 2 or len(b) < 2:
+        return float("nan")
+    with warnings.catch_warnings():  # identical samples: scipy warns and returns NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_ind(a, b, equal_var=False).pvalue)

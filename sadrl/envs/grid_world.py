@@ -398,7 +398,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             **self.opponent.status(),
             "model_placements": self._placements["model"],
             "fallback_placements": self._placements["fallback"],
-            "fallback": self._placements["fallback"] > 0 or not self.opponent.ready,
+            "fallback": self._placements["fallback"] > 0,
         }
         self.opponent.end_episodes(1, self.np_random)
         return report

@@ -18,6 +18,9 @@ __all__ = ["NativeVecEnv"]
 class NativeVecEnv(VecEnv):
     """An SB3 ``VecEnv`` whose arenas share one object (subclasses do the stepping)."""
 
+    def watch(self, mask: Any) -> None:
+        """Which arenas a learning opponent may learn from (None: all); no-op without one."""
+
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         return [getattr(self, attr_name) for _ in self._get_indices(indices)]
 

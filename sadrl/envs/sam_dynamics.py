@@ -310,7 +310,8 @@ def step_state(
     outcome on the final step. Arenas already done are left unchanged with zero reward.
     Actions must be finite (the shells check); they are clipped to [-1, 1].
     ``shark_target`` (N, 2), when given, is the point each shark steers toward instead
-    of the minnow's position (the learning shark's prediction).
+    of the minnow's position (the learning shark's prediction); the ``"lead"`` shark
+    computes its own (a straight, full-speed minnow ``shark_lead_steps`` ahead).
     """
     if shark_target is None and params.shark_policy == "lead":
         straight = np.broadcast_to(np.array([1.0, 0.0]), state.minnow_xy.shape)

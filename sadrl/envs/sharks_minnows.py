@@ -74,12 +74,21 @@ class LearningShark:
         self.opponent = OnlineOpponent(params.opponent_spec(), OBS_SIZE, 2)
         self.model_steps = np.zeros(n, dtype=np.int64)
         self.fallback_steps = np.zeros(n, dtype=np.int64)
+        #: Arenas the shark learns from (None: all). An evaluation that plays one episode
+        #: per arena unwatches finished arenas, whose auto-reset play is not scored.
+        self.watched: np.ndarray | None = None
+
+    def clear(self, index: np.ndarray) -> None:
+        """Zero the step counts of arenas ``index`` (a new episode starts there)."""
+        self.model_steps[index] = 0
+        self.fallback_steps[index] = 0
 
     def target(
         self, state: SamState, obs: np.ndarray, actions: np.ndarray, params: SamParams
     ) -> np.ndarray | None:
         """Remember this step's pairs; the point each shark should steer toward (or None)."""
-        self.opponent.add(obs, np.clip(actions, -1.0, 1.0))
+        seen = slice(None) if self.watched is None else self.watched
+        self.opponent.add(obs[seen], np.clip(actions, -1.0, 1.0)[seen])
         if not self.opponent.ready:
             self.fallback_steps += 1
             return None
@@ -99,9 +108,9 @@ class LearningShark:
             }
             for i in index.tolist()
         ]
-        self.model_steps[index] = 0
-        self.fallback_steps[index] = 0
-        self.opponent.end_episodes(len(index), rng)
+        self.clear(index)
+        watched = len(index) if self.watched is None else int(self.watched[index].sum())
+        self.opponent.end_episodes(watched, rng)
         return reports
 
 
@@ -194,6 +203,8 @@ class SharksAndMinnowsEnv(gym.Env):
         super().reset(seed=seed)
         self._state = reset_state(self.np_random, 1, self.params)
         self._obs = observe(self._state, self.params)
+        if self.shark is not None:  # an episode cut short (e.g. by an outer TimeLimit)
+            self.shark.clear(np.array([0]))
         return self._obs[0], {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -231,7 +242,9 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
     ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
 
     With ``shark_policy="surrogate"`` one :class:`LearningShark` learns from every
-    arena; its refits draw from a generator reseeded at each seeded ``reset()``.
+    arena (or those in ``watch``); its refits draw from a generator reseeded at each
+    seeded ``reset()``. Arenas then share what the shark learned, so only the static
+    sharks replay the single env arena by arena.
     """
 
     timeout_outcome = 0.0
@@ -263,6 +276,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._actions: np.ndarray | None = None
         self._obs: np.ndarray | None = None
         self.shark: LearningShark | None = None
+        self._watched: np.ndarray | None = None
         self._shark_rng = np_random(None)[0]
 
     @property
@@ -303,6 +317,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         if self.params.shark_policy == "surrogate":
             if self.shark is None:  # made on first use: set_params may switch the shark
                 self.shark = LearningShark(self.params, self.num_envs)
+                self.shark.watched = self._watched
             target = self.shark.target(self._state, self._obs, self._actions, self.params)
         state, reward, _, truncated, outcome = step_state(
             self._state, self._actions, self.params, shark_target=target
@@ -331,6 +346,12 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._state = state
         self._obs = obs.copy()
         return obs, reward.astype(np.float32), dones, infos
+
+    def watch(self, mask: np.ndarray | None) -> None:
+        """Let the learning shark learn only from the arenas in ``mask`` (None: all)."""
+        self._watched = None if mask is None else np.asarray(mask, dtype=bool).copy()
+        if self.shark is not None:
+            self.shark.watched = self._watched
 
     def close(self) -> None:
         self._state = None

@@ -10,18 +10,16 @@ against the learning one, per seed, then a t-interval across seeds.
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from sadrl.adversaries.families import FAMILIES
 from sadrl.adversaries.suite import WITHIN_EPISODE, suite_from_pairs, within_episode_row
-from sadrl.analysis.stats import mean_ci
+from sadrl.analysis.stats import mean_ci, welch_p
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
@@ -244,12 +242,7 @@ def per_seed_outcomes(episodes: pd.DataFrame) -> pd.DataFrame:
 
 def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     """Mean difference a − b and Welch's two-sided p (NaN when it is undefined)."""
-    if len(a) < 2 or len(b) < 2:
-        return float(np.mean(a) - np.mean(b)), float("nan")
-    with warnings.catch_warnings():  # identical samples: scipy warns and returns NaN
-        warnings.simplefilter("ignore", RuntimeWarning)
-        p = float(stats.ttest_ind(a, b, equal_var=False).pvalue)
-    return float(np.mean(a) - np.mean(b)), p
+    return float(np.mean(a) - np.mean(b)), welch_p(a, b)
 
 
 def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:

@@ -21,6 +21,7 @@ from sadrl.analysis.figures import (
     objective_paths_figure,
     tradeoff_figure,
 )
+from sadrl.analysis.stats import welch_p
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.entropy_control import control_section
@@ -135,12 +136,6 @@ def _final(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[frame["episode"] >= (1 - FINAL_FRACTION) * (last + 1)]
 
 
-def _welch(a: pd.Series, b: pd.Series) -> float:
-    if len(a) < 2 or len(b) < 2:
-        return float("nan")
-    return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
-
-
 def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     """Summary table, category shares and the three claims from the episode tables."""
     threshold = float(train["deception"].median())
@@ -162,8 +157,8 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     lo, hi = min(train["lam"]), max(train["lam"])
     at_lo = per_run_final[per_run_final["lam"] == lo]
     at_hi = per_run_final[per_run_final["lam"] == hi]
-    p_goal = _welch(at_lo["success"], at_hi["success"])
-    p_dec = _welch(at_hi["deception"], at_lo["deception"])
+    p_goal = welch_p(at_lo["success"], at_hi["success"])
+    p_dec = welch_p(at_hi["deception"], at_lo["deception"])
     gives_up = (
         at_hi["success"].mean() < at_lo["success"].mean()
         and at_hi["deception"].mean() > at_lo["deception"].mean()

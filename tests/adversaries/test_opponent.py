@@ -47,3 +47,10 @@ def test_learns_a_state_dependent_rule_and_continuous_actions():
     cont.add(x, np.stack([x[:, 0], -x[:, 1]], axis=1))
     cont.end_episodes(1, _rng())
     np.testing.assert_allclose(cont.predict(np.array([[0.5, 0.5]])), [[0.5, -0.5]], atol=0.2)
+
+
+def test_knn_opponent_fits_on_fewer_pairs_than_neighbours():
+    opp = OnlineOpponent(OpponentSpec(model="knn", memory=10, min_samples=3), 1, None)
+    opp.add(np.arange(3.0).reshape(3, 1), np.array([0, 1, 1]))
+    assert opp.end_episodes(1, _rng())
+    assert opp.predict(np.array([[2.0]]))[0] == 1

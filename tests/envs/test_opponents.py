@@ -165,3 +165,15 @@ def test_lead_shark_aims_at_a_straight_full_speed_minnow():
         state, hold, SamParams(), shark_target=np.array([[1.0 + 2.0 * 2.0, 25.0]])
     )
     np.testing.assert_allclose(got.shark_heading, aimed.shark_heading)
+
+
+def test_learning_shark_learns_only_from_watched_arenas():
+    venv = SharksAndMinnowsVecEnv(4, seed=0, shark_policy="surrogate", opponent_min_samples=50)
+    venv.reset()
+    venv.watch(np.array([True, False, True, False]))
+    for _ in range(5):
+        venv.step(np.tile([1.0, 0.0], (4, 1)))
+    assert venv.shark.opponent.n_samples == 2 * 5
+    venv.watch(None)
+    venv.step(np.tile([1.0, 0.0], (4, 1)))
+    assert venv.shark.opponent.n_samples == 2 * 5 + 4
