@@ -99,10 +99,12 @@ def summarize(out: Path, names: list[str]) -> pd.DataFrame:
             for column in ("success", "deception"):
                 mean, lo, hi = mean_ci(group[column].astype(float).to_numpy())
                 row |= {column: mean, f"{column}_low": lo, f"{column}_high": hi}
-            meta = [read_json(out / name / "runs" / run / TRAIN_FILE) for run in group["run_id"]]
-            row["train_seconds"] = float(pd.Series([m["seconds"] for m in meta]).mean())
-            row["train_steps_per_s"] = float(
-                sum(m["timesteps"] for m in meta) / sum(m["seconds"] for m in meta)
+            files = [out / name / "runs" / run / TRAIN_FILE for run in group["run_id"]]
+            meta = [read_json(f) for f in files if f.is_file()]  # older runs have none
+            seconds = sum(m["seconds"] for m in meta)
+            row["train_seconds"] = seconds / len(meta) if meta else float("nan")
+            row["train_steps_per_s"] = (
+                sum(m["timesteps"] for m in meta) / seconds if meta else float("nan")
             )
             rows.append(row)
     return pd.DataFrame(rows)
