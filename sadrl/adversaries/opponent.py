@@ -43,6 +43,17 @@ class OpponentSpec:
         if self.min_samples > self.memory:
             raise InvalidParameterError("opponent min_samples must not exceed its memory")
 
+    @classmethod
+    def from_params(cls, params: object) -> OpponentSpec:
+        """The spec in an env's parameters: its ``opponent_model``, ``opponent_memory``,
+        ``opponent_refit_every`` and ``opponent_min_samples`` fields."""
+        return cls(
+            model=params.opponent_model,  # type: ignore[attr-defined]
+            memory=params.opponent_memory,  # type: ignore[attr-defined]
+            refit_every=params.opponent_refit_every,  # type: ignore[attr-defined]
+            min_samples=params.opponent_min_samples,  # type: ignore[attr-defined]
+        )
+
 
 class OnlineOpponent:
     """A cross-episode model of the agent's policy, refitted on a rolling memory."""

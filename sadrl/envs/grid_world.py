@@ -103,12 +103,7 @@ class GridParams:
 
     def opponent_spec(self) -> OpponentSpec:
         """The learning observer's settings (used when ``observer_rule="surrogate"``)."""
-        return OpponentSpec(
-            model=self.opponent_model,
-            memory=self.opponent_memory,
-            refit_every=self.opponent_refit_every,
-            min_samples=self.opponent_min_samples,
-        )
+        return OpponentSpec.from_params(self)
 
 
 def in_bounds(cell: Cell, params: GridParams) -> bool:

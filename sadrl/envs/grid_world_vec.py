@@ -11,7 +11,6 @@ env's pure functions state by state, and that outcomes agree in distribution.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from gymnasium import spaces
@@ -19,7 +18,7 @@ from gymnasium.error import ResetNeeded
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.grid_world import DELTAS, N_FEATURES, START, GridParams, goal_candidates
-from sadrl.envs.native import NativeVecEnv
+from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.errors import InvalidActionError, InvalidParameterError
 
 __all__ = [
@@ -233,16 +232,9 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         outcome = np.where(reached, 1.0, np.where(walled | truncated, -1.0, 0.0))
         dones = reached | walled | truncated
         obs = batch_observation(b, p)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if dones.any():
-            done_rows = np.flatnonzero(dones)
-            for i in done_rows.tolist():
-                infos[i] = {
-                    "terminal_observation": obs[i].copy(),
-                    "task_outcome": float(outcome[i]),
-                    "is_success": bool(outcome[i] > 0),
-                    "TimeLimit.truncated": bool(truncated[i]),
-                }
+        done_rows = np.flatnonzero(dones)
+        infos = final_infos(self.num_envs, done_rows, obs, outcome, truncated)
+        if len(done_rows):
             self._reset_arenas(done_rows)
             obs[done_rows] = batch_observation(b, p, done_rows)
         self._actions = None

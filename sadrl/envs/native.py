@@ -10,9 +10,26 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-__all__ = ["NativeVecEnv"]
+__all__ = ["NativeVecEnv", "final_infos"]
+
+
+def final_infos(
+    n: int, done_rows: np.ndarray, obs: np.ndarray, outcome: np.ndarray, truncated: np.ndarray
+) -> list[dict[str, Any]]:
+    """SB3 step infos: empty, but for each finished arena its ``terminal_observation``,
+    ``task_outcome``, ``is_success`` and ``TimeLimit.truncated``."""
+    infos: list[dict[str, Any]] = [{} for _ in range(n)]
+    for i in done_rows.tolist():
+        infos[i] = {
+            "terminal_observation": obs[i].copy(),
+            "task_outcome": float(outcome[i]),
+            "is_success": bool(outcome[i] > 0),
+            "TimeLimit.truncated": bool(truncated[i]),
+        }
+    return infos
 
 
 class NativeVecEnv(VecEnv):

@@ -136,12 +136,7 @@ class SamParams:
 
     def opponent_spec(self) -> OpponentSpec:
         """The learning shark's model settings (used when ``shark_policy="surrogate"``)."""
-        return OpponentSpec(
-            model=self.opponent_model,
-            memory=self.opponent_memory,
-            refit_every=self.opponent_refit_every,
-            min_samples=self.opponent_min_samples,
-        )
+        return OpponentSpec.from_params(self)
 
     @property
     def shark_speed(self) -> float:

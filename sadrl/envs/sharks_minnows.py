@@ -17,7 +17,7 @@ from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.adversaries.opponent import OnlineOpponent
-from sadrl.envs.native import NativeVecEnv
+from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.sam_dynamics import (
     OBS_SIZE,
     SamParams,
@@ -325,16 +325,10 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._actions = None
         obs = observe(state, self.params)
         dones = state.done.copy()
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if dones.any():
-            index = np.flatnonzero(dones)
+        index = np.flatnonzero(dones)
+        infos = final_infos(self.num_envs, index, obs, outcome, truncated)
+        if len(index):
             for i in index.tolist():
-                infos[i] = {
-                    "terminal_observation": obs[i].copy(),
-                    "task_outcome": float(outcome[i]),
-                    "is_success": bool(outcome[i] > 0),
-                    "TimeLimit.truncated": bool(truncated[i]),
-                }
                 self.reset_infos[i] = {}
             if self.shark is not None and self.params.shark_policy == "surrogate":
                 reports = self.shark.finish(index, self._shark_rng)
