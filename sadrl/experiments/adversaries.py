@@ -248,36 +248,27 @@ def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
 def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
     """Each SAD agent against the baseline (λ = 0) of the same domain and training:
     accuracy of every adversary, and exploitability; Welch tests across seeds."""
+    keys = ["domain", "training", "lam", "seed"]
+    long = pd.concat(
+        [
+            suite.assign(measure="accuracy: " + suite["adversary"], value=suite["accuracy"]),
+            outcomes.assign(measure="exploitability", value=outcomes["exploitability"]),
+        ],
+        ignore_index=True,
+    )[[*keys, "measure", "value"]]
     rows = []
-    for (domain, training), group in suite.groupby(["domain", "training"]):
-        base = group[group["lam"] == 0.0]
+    for (domain, training, measure), group in long.groupby(
+        ["domain", "training", "measure"], sort=False
+    ):
+        base = group.loc[group["lam"] == 0.0, "value"].to_numpy()
         for lam in sorted(set(group["lam"]) - {0.0}):
-            sad = group[group["lam"] == lam]
-            for adversary in group["adversary"].unique():
-                a = sad.loc[sad["adversary"] == adversary, "accuracy"].to_numpy()
-                b = base.loc[base["adversary"] == adversary, "accuracy"].to_numpy()
-                diff, p = _welch(a, b)
-                rows.append(
-                    {
-                        "domain": domain,
-                        "training": training,
-                        "lam": lam,
-                        "measure": f"accuracy: {adversary}",
-                        "difference": diff,
-                        "p": p,
-                    }
-                )
-    for (domain, training), group in outcomes.groupby(["domain", "training"]):
-        base = group.loc[group["lam"] == 0.0, "exploitability"].to_numpy()
-        for lam in sorted(set(group["lam"]) - {0.0}):
-            a = group.loc[group["lam"] == lam, "exploitability"].to_numpy()
-            diff, p = _welch(a, base)
+            diff, p = _welch(group.loc[group["lam"] == lam, "value"].to_numpy(), base)
             rows.append(
                 {
                     "domain": domain,
                     "training": training,
                     "lam": lam,
-                    "measure": "exploitability",
+                    "measure": measure,
                     "difference": diff,
                     "p": p,
                 }
