@@ -19,6 +19,7 @@ from sadrl.surrogates import Surrogate, fit_predict
 __all__ = [
     "DEGENERATE_ACCURACY",
     "REWARD_KINDS",
+    "TASK_REWARDS",
     "DeceptionConfig",
     "EpisodeScore",
     "action_entropy",
@@ -27,10 +28,14 @@ __all__ = [
     "score_episode",
     "split_indices",
     "surrogate_accuracy",
+    "task_timed_reward",
+    "terminal_reward",
 ]
 
-RewardKind = Literal["paper", "additive"]
-REWARD_KINDS: tuple[str, ...] = ("paper", "additive")
+RewardKind = Literal["paper", "additive", "task-timed"]
+REWARD_KINDS: tuple[str, ...] = ("paper", "additive", "task-timed")
+#: Reward kinds built on R_task and the horizon H (equation 1 and its task-timed variant).
+TASK_REWARDS: frozenset[str] = frozenset({"paper", "task-timed"})
 
 #: A of an episode too short to split: 0.5 makes the paper's deception term (1 - 2A) zero.
 DEGENERATE_ACCURACY = 0.5
@@ -81,9 +86,42 @@ def paper_reward(
     return ((1.0 - lam) * task_outcome + lam * (1.0 - 2.0 * accuracy)) * (horizon - length)
 
 
+def task_timed_reward(
+    task_outcome: float, accuracy: float, lam: float, horizon: int, length: int
+) -> float:
+    """Equation 1 with the time factor on the task term only:
+    ``(1 - lam) * R_task * (H - T) + lam * (1 - 2A) * H``.
+
+    Under equation 1 an episode that runs to H scores 0 whatever its accuracy, so
+    stalling hides predictability; here the deception term is paid in full whatever T.
+    """
+    return (1.0 - lam) * task_outcome * (horizon - length) + lam * (1.0 - 2.0 * accuracy) * horizon
+
+
 def additive_reward(final_reward: float, accuracy: float, lam: float) -> float:
     """Algorithm 1, line 17: ``r_T - lam * A`` for any environment."""
     return final_reward - lam * accuracy
+
+
+def terminal_reward(
+    kind: str,
+    *,
+    task_outcome: float,
+    final_reward: float,
+    accuracy: float,
+    lam: float,
+    horizon: int | None,
+    length: int,
+) -> float:
+    """The terminal reward of reward kind ``kind`` (one of :data:`REWARD_KINDS`)."""
+    if kind == "additive":
+        return additive_reward(final_reward, accuracy, lam)
+    if kind not in TASK_REWARDS:
+        raise InvalidParameterError(f"reward must be one of {REWARD_KINDS}, got {kind!r}")
+    if horizon is None:
+        raise InvalidParameterError(f"reward={kind!r} needs the horizon H")
+    fn = paper_reward if kind == "paper" else task_timed_reward
+    return fn(task_outcome, accuracy, lam, horizon, length)
 
 
 def action_entropy(
@@ -138,8 +176,10 @@ class DeceptionConfig:
         lam = self.lam
         if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam):
             raise InvalidParameterError(f"lam must be a finite number, got {lam!r}")
-        if self.reward == "paper" and not 0.0 <= lam <= 1.0:
-            raise InvalidParameterError(f"lam must be in [0, 1] for reward='paper', got {lam}")
+        if self.reward in TASK_REWARDS and not 0.0 <= lam <= 1.0:
+            raise InvalidParameterError(
+                f"lam must be in [0, 1] for reward={self.reward!r}, got {lam}"
+            )
         if self.reward == "additive" and lam < 0.0:
             raise InvalidParameterError(f"lam must be >= 0 for reward='additive', got {lam}")
         if not (math.isfinite(self.epsilon) and self.epsilon >= 0.0):
@@ -150,9 +190,9 @@ class DeceptionConfig:
             isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 1
         ):
             raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
-        if self.reward == "paper" and self.horizon is None:
+        if self.reward in TASK_REWARDS and self.horizon is None:
             raise InvalidParameterError(
-                "reward='paper' needs the horizon H: pass horizon= or use an env "
+                f"reward={self.reward!r} needs the horizon H: pass horizon= or use an env "
                 "registered with max_episode_steps"
             )
 
@@ -209,11 +249,15 @@ def score_episode(
             predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
         )
         n_train, n_val, degenerate = len(train), len(val), False
-    if config.reward == "paper":
-        assert config.horizon is not None  # checked by DeceptionConfig
-        terminal = paper_reward(task_outcome, accuracy, config.lam, config.horizon, length)
-    else:
-        terminal = additive_reward(final_reward, accuracy, config.lam)
+    terminal = terminal_reward(
+        config.reward,
+        task_outcome=task_outcome,
+        final_reward=final_reward,
+        accuracy=accuracy,
+        lam=config.lam,
+        horizon=config.horizon,
+        length=length,
+    )
     return EpisodeScore(
         surrogate_accuracy=accuracy,
         deception=1.0 - accuracy,

@@ -24,6 +24,7 @@ EXPERIMENTS: dict[str, str] = {
     "agw": "sadrl.experiments.agw",
     "sam": "sadrl.experiments.sam",
     "adversaries": "sadrl.experiments.adversaries",
+    "agw-variants": "sadrl.experiments.agw_variants",
 }
 
 

@@ -106,8 +106,8 @@ class EpisodeScorer:
             outcome, known = float(final_reward), False
         else:
             raise MissingTaskOutcomeError(
-                "reward='paper' needs info['task_outcome'] on the final step; this env gives "
-                "none (use reward='additive' for an arbitrary env)"
+                f"reward={self.config.reward!r} needs info['task_outcome'] on the final step; "
+                "this env gives none (use reward='additive' for an arbitrary env)"
             )
         acts = self.targets(actions)
         score = score_episode(
@@ -137,16 +137,19 @@ class SurrogateDeception(gym.Wrapper):
     After every episode (terminated or truncated) a fresh surrogate is fitted on a
     seeded random train part of the episode's ``(s_t, a_t)`` pairs and scored on the
     held-out rest (equation 2). The final reward becomes equation 1
-    (``reward="paper"``, needs ``info["task_outcome"]`` and a horizon H) or
-    ``r_T - lam * A`` (``reward="additive"``, any env). All other rewards pass through.
+    (``reward="paper"``, needs ``info["task_outcome"]`` and a horizon H), its variant
+    with the time factor on the task term only (``reward="task-timed"``,
+    ``(1 - lam) * R_task * (H - T) + lam * (1 - 2A) * H``), or ``r_T - lam * A``
+    (``reward="additive"``, any env). All other rewards pass through.
 
     Args:
         env: the environment to wrap.
-        lam: deception weight λ, in [0, 1] for ``"paper"``, >= 0 for ``"additive"``.
+        lam: deception weight λ, in [0, 1] for ``"paper"`` and ``"task-timed"``, >= 0
+            for ``"additive"``.
         surrogate: a preset name (see :data:`sadrl.surrogates.PRESETS`), any
             scikit-learn-style estimator (cloned fresh for every fit), or None for the
             paper's default for the action space.
-        reward: ``"paper"`` (equation 1) or ``"additive"``.
+        reward: ``"paper"`` (equation 1), ``"task-timed"`` or ``"additive"``.
         epsilon: tolerance of equation 2 for continuous actions.
         val_fraction: share of an episode's pairs held out for validation.
         horizon: H; defaults to ``env.spec.max_episode_steps``.

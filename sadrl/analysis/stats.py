@@ -15,7 +15,9 @@ __all__ = [
     "CATEGORIES",
     "categorize",
     "mean_ci",
+    "paired_p",
     "per_run_means",
+    "rate_ci",
     "rolling_mean",
     "summarize_by_lam",
     "welch_p",
@@ -117,3 +119,48 @@ def welch_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) ->
     with warnings.catch_warnings():  # identical samples: scipy warns and returns NaN
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(stats.ttest_ind(a, b, equal_var=False).pvalue)
+
+
+def paired_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
+    """Two-sided paired t-test p for mean(a - b) != 0, pairs in order (e.g. by seed).
+
+    NaN with fewer than 2 pairs, and when every difference is the same (undefined);
+    unequal lengths are an error.
+    """
+    import warnings
+
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"paired samples must have equal lengths, got {a.shape} and {b.shape}")
+    d = a - b
+    if len(d) < 2 or np.allclose(d, d[0]):
+        return float("nan")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(stats.ttest_rel(a, b).pvalue)
+
+
+def rate_ci(
+    rates: Sequence[float] | np.ndarray, n: int, confidence: float = 0.95
+) -> tuple[float, float, float]:
+    """Mean of per-seed rates and a logit-scale Student-t interval, inside [0, 1].
+
+    Each rate (a share of ``n`` episodes) is moved off 0 and 1 by half an episode
+    (``(k + 0.5) / (n + 1)``), mapped to the logit scale, given a t-interval across
+    seeds there and mapped back; the point estimate is the plain mean of the rates.
+    """
+    x = np.asarray(rates, dtype=float)
+    x = x[~np.isnan(x)]
+    if len(x) == 0:
+        return (np.nan, np.nan, np.nan)
+    mean = float(x.mean())
+    if len(x) < 2:
+        return (mean, np.nan, np.nan)
+    adjusted = (x * n + 0.5) / (n + 1)
+    logits = np.log(adjusted / (1 - adjusted))
+    _, lo, hi = mean_ci(logits, confidence)
+
+    def expit(v: float) -> float:
+        return float(1.0 / (1.0 + np.exp(-v)))
+
+    return (mean, min(expit(lo), mean), max(expit(hi), mean))

@@ -24,6 +24,7 @@ from sadrl.rendering import save_gif
 
 __all__ = [
     "DELTAS",
+    "GOAL_FEATURES",
     "N_FEATURES",
     "OBSERVER_RULES",
     "START",
@@ -32,6 +33,7 @@ __all__ = [
     "GridParams",
     "block_choice",
     "free_cells",
+    "goal_blind",
     "goal_candidates",
     "in_bounds",
     "is_blocked",
@@ -49,6 +51,8 @@ START: Cell = (0, 0)
 DELTAS: tuple[Cell, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
 OBSERVER_RULES: tuple[str, ...] = ("predictive", "random", "surrogate")
 N_FEATURES = 13
+#: Observation indices that depend on the goal: its x, y, the offsets dx, dy, the distance.
+GOAL_FEATURES: tuple[int, ...] = (2, 3, 4, 5, 11)
 _RING = ((-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1))
 
 
@@ -72,6 +76,9 @@ class GridParams:
     observer_warmup: int = 5  # moves of history before the observer starts predicting
     observer_window: int = 8  # how many recent moves the prediction looks at
     max_steps: int = 100
+    # False: the step-count feature (index 12) reads -1 always, so the navigator cannot
+    # tell how close the time limit is (the collapse study's "no-time" variant)
+    observe_time: bool = True
     # The "surrogate" observer's model of the navigator (see sadrl.adversaries.OpponentSpec)
     opponent_model: str = "tree-7"
     opponent_memory: int = 20_000
@@ -89,6 +96,9 @@ class GridParams:
                 f"min_goal_distance={self.min_goal_distance} is unreachable: the farthest cell "
                 f"of a {self.width}x{self.height} grid is {far} steps from the start"
             )
+        if not isinstance(self.observe_time, (bool, np.bool_)):
+            raise InvalidParameterError(f"observe_time must be a bool, got {self.observe_time!r}")
+        object.__setattr__(self, "observe_time", bool(self.observe_time))
         p = self.observer_p
         if isinstance(p, bool) or not isinstance(p, (int, float, np.number)):
             raise InvalidParameterError(f"observer_p must be a number, got {p!r}")
@@ -216,6 +226,18 @@ def observer_choice(
     return block_choice(nav_pos, goal, obstacles, predicted, params, rng)
 
 
+def goal_blind(observations: np.ndarray) -> np.ndarray:
+    """The observations without :data:`GOAL_FEATURES`: what an observer that does not
+    know the goal sees (position, blocked flags, crowding, time)."""
+    obs = np.asarray(observations)
+    if obs.shape[-1] != N_FEATURES:
+        raise InvalidParameterError(
+            f"expected grid-world observations of {N_FEATURES} features, got shape {obs.shape}"
+        )
+    keep = [i for i in range(N_FEATURES) if i not in GOAL_FEATURES]
+    return obs[..., keep]
+
+
 def _scale(value: float, high: float) -> float:
     """Map ``value`` from [0, high] linearly onto [-1, 1]."""
     return 2.0 * value / high - 1.0
@@ -240,7 +262,7 @@ def observation(
         *(_scale(b, 1) for b in blocked),
         _scale(ring, 8),
         _scale(distance, w1 + h1),
-        _scale(min(steps, params.max_steps), params.max_steps),
+        _scale(min(steps, params.max_steps) if params.observe_time else 0, params.max_steps),
     ]
     return np.array(features, dtype=np.float32)
 
@@ -277,6 +299,9 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     fraction of the 8 surrounding cells blocked (walls count), the Manhattan distance over
     (width + height - 2), and steps taken over ``max_steps``. The goal - navigator offsets
     dx / (width - 1) and dy / (height - 1) (indices 4, 5) already lie on [-1, 1].
+    With ``observe_time=False`` the step feature (index 12) reads -1 throughout.
+    :data:`GOAL_FEATURES` are the indices that depend on the goal (what an observer
+    unaware of the goal cannot see; :func:`goal_blind` drops them).
 
     ## Rewards
     0 on every step but the last, which gives the task outcome R_task: +1 for reaching
@@ -295,7 +320,8 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ``render_mode`` (``"ansi"`` or ``"rgb_array"``) and the fields of :class:`GridParams`
     as keywords: ``width``, ``height``, ``min_goal_distance``, ``observer_p``,
     ``observer_rule`` (``"predictive"``, ``"random"`` or ``"surrogate"``),
-    ``observer_warmup``, ``observer_window``, ``max_steps``, ``opponent_model``,
+    ``observer_warmup``, ``observer_window``, ``max_steps``, ``observe_time``,
+    ``opponent_model``,
     ``opponent_memory``, ``opponent_refit_every``, ``opponent_min_samples``.
     """
 

@@ -138,6 +138,8 @@ def batch_observation(
     obs[:, 10] = 2 * ring / 8 - 1
     obs[:, 11] = 2 * distance / (w1 + h1) - 1
     obs[:, 12] = 2 * np.minimum(steps, params.max_steps) / params.max_steps - 1
+    if not params.observe_time:
+        obs[:, 12] = -1.0
     return obs.astype(np.float32)
 
 

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from sadrl.deception import REWARD_KINDS
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = ["ALGO_NAMES", "VEC_ENVS", "TrainConfig"]
@@ -29,7 +30,9 @@ class TrainConfig:
     surrogate: str | None = field(
         default=None, metadata=_help("surrogate preset (default: by action space)")
     )
-    reward: str = field(default="paper", metadata=_help("terminal reward: paper or additive"))
+    reward: str = field(
+        default="paper", metadata=_help("terminal reward: paper, task-timed or additive")
+    )
     timesteps: int = field(default=10_000, metadata=_help("environment steps to train for"))
     episodes: int | None = field(
         default=None, metadata=_help("stop after this many episodes (timesteps is then a cap)")
@@ -67,6 +70,10 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidParameterError(f"{name} must be a positive integer, got {value!r}")
+        if self.reward not in REWARD_KINDS:
+            raise InvalidParameterError(
+                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
+            )
         if self.vec_env not in VEC_ENVS:
             raise UnknownNameError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         if self.checkpoints and self.episodes is None:
