@@ -109,3 +109,9 @@ def agw_smoke(tmp_path_factory):
 def sam_smoke(tmp_path_factory):
     """The folder of ``sadrl reproduce sam --preset smoke``, run once per session."""
     return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "sam")
+
+
+@pytest.fixture(scope="session")
+def variants_smoke(tmp_path_factory):
+    """The folder of ``sadrl reproduce agw-variants --preset smoke``, run once per session."""
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "agw-variants")

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from sklearn.tree import DecisionTreeClassifier
 
 from sadrl.deception import (
     DeceptionConfig,
@@ -170,3 +171,43 @@ def test_score_episode_degenerate_rule():
     assert score.degenerate and score.surrogate_accuracy == 0.5 and score.n_val == 0
     # the deception term (1 - 2A) vanishes: only the task part is left
     assert score.terminal_reward == pytest.approx(0.3 * 1.0 * 99)
+
+
+def test_task_timed_reward_hand_computed():
+    from sadrl.deception import task_timed_reward
+
+    # goal: 0.5 * 1 * (100 - 20) + 0.5 * (1 - 0.5) * 100 = 40 + 25 = 65
+    assert task_timed_reward(1.0, 0.25, 0.5, 100, 20) == pytest.approx(65.0)
+    # trap (walled in at T = 10): 0.2 * -1 * 90 + 0.8 * (1 - 1.5) * 100 = -18 - 40 = -58
+    assert task_timed_reward(-1.0, 0.75, 0.8, 100, 10) == pytest.approx(-58.0)
+    # time-out (T = H): the task term is 0 but the deception term is paid in full
+    assert task_timed_reward(-1.0, 1.0, 0.8, 100, 100) == pytest.approx(-80.0)
+    assert paper_reward(-1.0, 1.0, 0.8, 100, 100) == 0.0
+    # lam = 0 is equation 1 at lam = 0
+    assert task_timed_reward(1.0, 0.3, 0.0, 100, 30) == paper_reward(1.0, 0.3, 0.0, 100, 30)
+
+
+def test_task_timed_degenerate_episode_keeps_only_the_task_term():
+    config = DeceptionConfig(lam=0.8, reward="task-timed", horizon=100)
+    score = score_episode(
+        np.zeros((1, 3)),
+        np.array([2]),
+        config=config,
+        surrogate=DecisionTreeClassifier(max_depth=3),
+        rng=np.random.default_rng(0),
+        task_outcome=1.0,
+        final_reward=1.0,
+        entropy=0.0,
+    )
+    # A = 0.5 makes (1 - 2A) = 0: 0.2 * 1 * (100 - 1) = 19.8
+    assert score.degenerate
+    assert score.terminal_reward == pytest.approx(19.8)
+
+
+def test_task_timed_config_rules():
+    with pytest.raises(InvalidParameterError, match="lam must be in"):
+        DeceptionConfig(lam=1.5, reward="task-timed", horizon=100)
+    with pytest.raises(InvalidParameterError, match="needs the horizon"):
+        DeceptionConfig(lam=0.5, reward="task-timed")
+    with pytest.raises(InvalidParameterError, match="reward must be one of"):
+        DeceptionConfig(lam=0.5, reward="timed", horizon=100)

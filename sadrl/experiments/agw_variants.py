@@ -250,12 +250,15 @@ def tasks(out: Path, preset: VariantsPreset) -> list[AgentTask]:
     return result
 
 
-def reference_episodes(episodes: int) -> pd.DataFrame:
+def reference_episodes(episodes: int, env_kwargs: dict[str, Any] | None = None) -> pd.DataFrame:
     """Each scripted navigator of :data:`~sadrl.baselines.NAVIGATORS` on the common
-    evaluation episodes, through the real env and the SAD-RL scorer (one row each)."""
+    evaluation episodes, through the real env (``env_kwargs`` changes its defaults) and
+    the SAD-RL scorer; one row per episode, ``policy`` naming the navigator."""
     import gymnasium as gym
 
-    config = TrainConfig(env=ENV_ID, algo="dqn", lam=0.0, reward="paper")
+    config = TrainConfig(
+        env=ENV_ID, algo="dqn", lam=0.0, reward="paper", env_kwargs=dict(env_kwargs or {})
+    )
     space = gym.make(ENV_ID).observation_space
     frames = []
     for name, (cls, _) in NAVIGATORS.items():

@@ -62,3 +62,59 @@ def test_summarize_by_lam_uses_one_value_per_seed():
     assert out.loc[0, "n_seeds"] == 2 and out.loc[0, "v"] == pytest.approx(0.5)
     ref = stats.t.interval(0.95, 1, loc=0.5, scale=stats.sem([1.0, 0.0]))
     assert (out.loc[0, "v_lo"], out.loc[0, "v_hi"]) == pytest.approx(ref)
+
+
+def test_paired_p_matches_scipy_and_differs_from_welch():
+    from sadrl.analysis.stats import paired_p, welch_p
+
+    a = np.array([0.90, 0.70, 0.95, 0.60])
+    b = np.array([0.85, 0.66, 0.90, 0.57])  # every pair a little lower: paired sees it
+    assert paired_p(a, b) == pytest.approx(stats.ttest_rel(a, b).pvalue)
+    assert paired_p(a, b) < 0.01 < welch_p(a, b)
+    assert np.isnan(paired_p([1.0], [0.5]))
+    assert np.isnan(paired_p([1.0, 2.0], [0.5, 1.5]))  # constant difference: undefined
+    with pytest.raises(ValueError, match="equal lengths"):
+        paired_p([1.0, 2.0], [1.0])
+
+
+def test_rate_ci_stays_inside_zero_one_and_matches_a_hand_logit_interval():
+    from sadrl.analysis.stats import rate_ci
+
+    # two seeds far apart: a t-interval on the raw scale leaves [0, 1]
+    rates = np.array([0.99, 0.85])
+    raw = mean_ci(rates)
+    assert raw[2] > 1.0
+    mean, lo, hi = rate_ci(rates, n=300)
+    assert mean == pytest.approx(0.92)
+    assert 0.0 <= lo <= mean <= hi <= 1.0
+    adj = (rates * 300 + 0.5) / 301
+    logit = np.log(adj / (1 - adj))
+    half = stats.t.ppf(0.975, 1) * logit.std(ddof=1) / np.sqrt(2)
+    assert lo == pytest.approx(1 / (1 + np.exp(-(logit.mean() - half))))
+    assert hi == pytest.approx(1 / (1 + np.exp(-(logit.mean() + half))))
+    # all zeros: a degenerate but valid interval that contains the mean
+    assert rate_ci([0.0, 0.0, 0.0], n=100)[1] == 0.0
+    assert np.isnan(rate_ci([0.5], n=10)[1])
+
+
+def test_objective_returns_recompute_each_reward_kind_by_hand():
+    from sadrl.analysis.objectives import objective_returns
+
+    frame = pd.DataFrame(
+        {
+            "task_outcome": [1.0, -1.0, -1.0],
+            "surrogate_accuracy": [0.25, 0.75, 1.0],
+            "length": [20, 10, 100],
+            "env_reward": [1.0, -1.0, -1.0],
+        }
+    )
+    paper = objective_returns(frame, 0.8, "paper", 100)
+    # [0.2 * 1 + 0.8 * 0.5] * 80 = 48; [-0.2 - 0.4] * 90 = -54; time-out: 0
+    assert paper.tolist() == pytest.approx([48.0, -54.0, 0.0])
+    timed = objective_returns(frame, 0.8, "task-timed", 100)
+    # 0.2 * 80 + 0.8 * 0.5 * 100 = 56; -18 - 40 = -58; 0 - 80 = -80
+    assert timed.tolist() == pytest.approx([56.0, -58.0, -80.0])
+    additive = objective_returns(frame, 0.5, "additive", 100)
+    assert additive.tolist() == pytest.approx([0.875, -1.375, -1.5])
+    with pytest.raises(ValueError, match="longer than the horizon"):
+        objective_returns(frame, 0.5, "paper", 50)

@@ -393,3 +393,59 @@ def success_rate(policy: str, episodes: int, seed: int = 0) -> float:
 def test_greedy_navigator_usually_wins_random_rarely() -> None:
     assert success_rate("greedy", 200) >= 0.9
     assert success_rate("random", 200) <= 0.25
+
+
+# --- the collapse study's options: no step counter, the goal-blind view --------------
+
+
+def test_observe_time_false_hides_the_step_counter() -> None:
+    hidden = GridParams(observe_time=False)
+    for steps in (0, 37, 100):
+        shown = observation((2, 3), FAR_GOAL, set(), steps, P)
+        blind = observation((2, 3), FAR_GOAL, set(), steps, hidden)
+        assert blind[12] == -1.0
+        np.testing.assert_array_equal(np.delete(blind, 12), np.delete(shown, 12))
+    with pytest.raises(InvalidParameterError, match="observe_time"):
+        GridParams(observe_time="no")
+
+
+def test_goal_blind_view_lacks_every_goal_column() -> None:
+    from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES, goal_blind
+
+    env = AdversarialGridWorldEnv()
+    obs, _ = env.reset(seed=3)
+    view = goal_blind(obs[None])
+    assert view.shape == (1, N_FEATURES - len(GOAL_FEATURES))
+    # moving the goal changes no goal-blind feature, but every goal feature can change
+    a = observation((2, 3), (9, 9), {(2, 4)}, 5, P)
+    b = observation((2, 3), (9, 5), {(2, 4)}, 5, P)
+    np.testing.assert_array_equal(goal_blind(a), goal_blind(b))
+    changed = set(np.flatnonzero(a != b))
+    assert changed <= set(GOAL_FEATURES) and changed
+    with pytest.raises(InvalidParameterError, match="13 features"):
+        goal_blind(np.zeros((4, 12)))
+
+
+def test_scripted_navigators_on_an_open_grid() -> None:
+    from sadrl.baselines import NAVIGATORS, GoalwardNavigator, GreedyNavigator, StallNavigator
+
+    env = AdversarialGridWorldEnv(observer_p=0.0)
+    for cls in (GreedyNavigator, GoalwardNavigator):
+        policy = cls(env.observation_space, seed=1)
+        for seed in range(5):
+            obs, _ = env.reset(seed=seed)
+            distance = abs(env.goal[0]) + abs(env.goal[1])
+            steps = 0
+            while True:
+                obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+                steps += 1
+                if terminated or truncated:
+                    break
+            # with no obstacles, every goal-ward move shortens the path: exactly d steps
+            assert info["is_success"] and steps == distance
+    stall = StallNavigator(env.observation_space)
+    obs, _ = env.reset(seed=0)
+    assert all(stall.predict(obs)[0] == 0 for _ in range(3))
+    batch = np.stack([obs, obs])
+    assert GreedyNavigator(env.observation_space).predict(batch)[0].shape == (2,)
+    assert set(NAVIGATORS) == {"uniform random", "greedy path", "goal-ward random", "stall"}

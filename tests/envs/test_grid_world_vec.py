@@ -121,3 +121,17 @@ def test_vec_env_obstacles_never_cover_navigator_or_goal():
         assert not b.obstacles[rows, b.goal[:, 1], b.goal[:, 0]].any()
         for i in np.flatnonzero(dones):
             assert infos[i]["task_outcome"] in (-1.0, 1.0)
+
+
+def test_batched_env_hides_the_step_counter_like_the_single_env():
+    hidden = GridParams(observe_time=False)
+    rng = np.random.default_rng(1)
+    b = _random_batch(50, rng)
+    obs = batch_observation(b, hidden)
+    for i in range(50):
+        cells = {(int(x), int(y)) for y, x in zip(*np.nonzero(b.obstacles[i]), strict=True)}
+        single = observation(tuple(b.nav[i]), tuple(b.goal[i]), cells, int(b.steps[i]), hidden)
+        np.testing.assert_allclose(obs[i], single, atol=1e-6)
+    assert (obs[:, 12] == -1.0).all()
+    venv = AdversarialGridWorldVecEnv(4, seed=0, observe_time=False)
+    assert (venv.reset()[:, 12] == -1.0).all()
