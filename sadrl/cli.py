@@ -110,20 +110,46 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated numbers, got {text!r}"
         ) from None
+    if not values:
+        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
+    return values
 
 
 def _ints(text: str) -> list[int]:
     try:
-        return [int(x) for x in text.split(",") if x.strip()]
+        values = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated integers, got {text!r}"
         ) from None
+    if not values:
+        raise argparse.ArgumentTypeError(f"expected at least one integer, got {text!r}")
+    return values
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {value}")
+    return value
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
@@ -131,8 +157,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from sadrl.training import TrainConfig
 
     base = config_from_args(TrainConfig, args)
+    configs = grid(base, args.lams, args.seeds)  # every (λ, seed) is validated before any run
     result = run_sweep(
-        grid(base, args.lams, args.seeds),
+        configs,
         args.out,
         eval_episodes=args.eval_episodes,
         workers=args.workers,
@@ -140,6 +167,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     )
     print(
         f"sweep: {len(result.completed)} run(s) done, {len(result.skipped)} already finished, "
+        f"{len(result.elsewhere)} being built by another process, "
         f"{len(result.failed)} failed ({result.seconds:.0f} s)"
     )
     for name, error in result.failed.items():
@@ -156,6 +184,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         raise SadrlError(f"no finished run folders under {', '.join(args.runs)}")
     if args.gif:
         from sadrl.evaluation import record_gif
+        from sadrl.rendering import check_gif_path
+
+        check_gif_path(args.gif)  # before the episode is played
 
         print(f"gif: {record_gif(runs[0], args.gif)}")
         return 0
@@ -221,21 +252,37 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from sadrl.errors import CorruptFileError
     from sadrl.io import read_json
-    from sadrl.reproduce import experiment
+    from sadrl.reproduce import experiment, missing_runs
 
     out = Path(args.out)
     meta_path = out / "reproduce.json"
     if not meta_path.is_file():
         raise SadrlError(f"{args.out} is not a reproduction folder (no reproduce.json)")
     meta = read_json(meta_path)
+    if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
+        raise CorruptFileError(f"{meta_path} is not a reproduction record")
     exp = experiment(meta["experiment"])
+    preset = exp.PRESETS[meta["preset"]]
+    missing = missing_runs(exp, out, preset)
+    if missing and not args.allow_incomplete:
+        shown = ", ".join(missing[:3]) + (
+            f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        )
+        raise SadrlError(
+            f"{out} is incomplete: {len(missing)} run(s) of preset {meta['preset']} are missing "
+            f"or unevaluated ({shown}); finish it with sadrl reproduce, or pass "
+            "--allow-incomplete"
+        )
     seconds = sum(i["seconds"] for i in meta["invocations"])
     command = meta.get(
         "command", f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {out}"
     )
     # the wall time stays that of the reproduce invocations: rewriting a report is not one
-    report = exp.write_report(out, exp.PRESETS[meta["preset"]], seconds, command)
+    report = exp.write_report(out, preset, seconds, command)
+    if missing:
+        print(f"sadrl: warning: the report covers an incomplete run set ({len(missing)} missing)")
     print(f"report: {report}")
     return 0
 
@@ -277,15 +324,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_arguments(sweep, TrainConfig, skip={"lam", "seed"})
     sweep.add_argument("--lams", type=_floats, required=True, help="comma-separated λ values")
     sweep.add_argument("--seeds", type=_ints, default=[0], help="comma-separated seeds")
-    sweep.add_argument("--eval-episodes", type=int, default=0, help="evaluate each run after it")
+    sweep.add_argument(
+        "--eval-episodes", type=_non_negative_int, default=0, help="evaluate each run after it"
+    )
     sweep.add_argument("--out", required=True, help="sweep folder (runs go to OUT/runs/)")
-    sweep.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    sweep.add_argument(
+        "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
+    )
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     sweep.set_defaults(func=_cmd_sweep)
 
     evaluate = sub.add_parser("evaluate", help="evaluate finished runs on common episodes")
     evaluate.add_argument("runs", nargs="+", help="run folders or folders holding them")
-    evaluate.add_argument("--episodes", type=int, default=100, help="episodes per model")
+    evaluate.add_argument(
+        "--episodes", type=_positive_int, default=100, help="episodes per model (>= 1)"
+    )
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
     evaluate.add_argument("--gif", help="instead, save one episode of the first run as a GIF")
     evaluate.add_argument(
@@ -308,16 +361,22 @@ def build_parser() -> argparse.ArgumentParser:
     entropy.add_argument(
         "--entropy", default="action_entropy", choices=["action_entropy", "policy_entropy"]
     )
-    entropy.add_argument("--bootstrap", type=int, default=1000, help="bootstrap resamples")
+    entropy.add_argument(
+        "--bootstrap", type=_positive_int, default=1000, help="bootstrap resamples (>= 1)"
+    )
     entropy.set_defaults(func=_cmd_analyze_entropy)
 
     from sadrl.reproduce import EXPERIMENTS
 
     repro = sub.add_parser("reproduce", help="sweep, evaluate, analyse and report a domain")
     repro.add_argument("experiment", choices=list(EXPERIMENTS), help="which domain")
-    repro.add_argument("--preset", default="smoke", choices=["smoke", "demo", "quick", "paper"])
+    repro.add_argument(
+        "--preset", default="smoke", help="smoke, demo, quick or paper (as the experiment has)"
+    )
     repro.add_argument("--out", required=True, help="output folder (resumes if it exists)")
-    repro.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    repro.add_argument(
+        "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
+    )
     repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     repro.set_defaults(func=_cmd_reproduce)
 
@@ -328,6 +387,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="rewrite the report of a reproduction folder")
     report.add_argument("out", help="a folder made by sadrl reproduce")
+    report.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="write the report even if some runs of the preset are missing",
+    )
     report.set_defaults(func=_cmd_report)
     return parser
 

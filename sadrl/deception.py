@@ -8,12 +8,13 @@ Algorithm 1, lines 13-20.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
-from sadrl.errors import InvalidParameterError
+from sadrl.errors import HorizonError, InvalidParameterError
 from sadrl.surrogates import Surrogate, fit_predict
 
 __all__ = [
@@ -24,7 +25,9 @@ __all__ = [
     "EpisodeScore",
     "action_entropy",
     "additive_reward",
+    "check_lam",
     "paper_reward",
+    "resolve_horizon",
     "score_episode",
     "split_indices",
     "surrogate_accuracy",
@@ -157,6 +160,40 @@ def action_entropy(
     return float(-(p * np.log(p)).sum())
 
 
+def resolve_horizon(
+    explicit: int | None, limits: Sequence[int | None], *, reward: str
+) -> int | None:
+    """The horizon H of a run: ``explicit`` if given, else the smallest of ``limits``
+    (every step limit that can end an episode: the registered ``TimeLimit``, the env's
+    own ``max_episode_steps``).
+
+    An explicit H below one of the limits is an :class:`HorizonError` for the task
+    rewards: episodes could run past H, and ``H - T < 0`` would flip the reward's sign.
+    """
+    known = [int(x) for x in limits if x is not None]
+    natural = min(known) if known else None
+    if explicit is None:
+        return natural
+    if reward in TASK_REWARDS and natural is not None and explicit < natural:
+        raise HorizonError(
+            f"horizon {explicit} is shorter than the env's step limit {natural}: episodes "
+            f"could run past H and flip the sign of reward={reward!r}; use a horizon of at "
+            f"least {natural} (or leave it to the env)"
+        )
+    return int(explicit)
+
+
+def check_lam(lam: Any, reward: str) -> None:
+    """Raise :class:`InvalidParameterError` unless ``lam`` is valid for ``reward``:
+    in [0, 1] for the task rewards (``paper``, ``task-timed``), >= 0 for ``additive``."""
+    if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam):
+        raise InvalidParameterError(f"lam must be a finite number, got {lam!r}")
+    if reward in TASK_REWARDS and not 0.0 <= lam <= 1.0:
+        raise InvalidParameterError(f"lam must be in [0, 1] for reward={reward!r}, got {lam}")
+    if reward == "additive" and lam < 0.0:
+        raise InvalidParameterError(f"lam must be >= 0 for reward='additive', got {lam}")
+
+
 @dataclass(frozen=True)
 class DeceptionConfig:
     """Everything that fixes how an episode is scored (one per wrapper)."""
@@ -173,15 +210,7 @@ class DeceptionConfig:
             raise InvalidParameterError(
                 f"reward must be one of {REWARD_KINDS}, got {self.reward!r}"
             )
-        lam = self.lam
-        if isinstance(lam, bool) or not isinstance(lam, (int, float)) or not math.isfinite(lam):
-            raise InvalidParameterError(f"lam must be a finite number, got {lam!r}")
-        if self.reward in TASK_REWARDS and not 0.0 <= lam <= 1.0:
-            raise InvalidParameterError(
-                f"lam must be in [0, 1] for reward={self.reward!r}, got {lam}"
-            )
-        if self.reward == "additive" and lam < 0.0:
-            raise InvalidParameterError(f"lam must be >= 0 for reward='additive', got {lam}")
+        check_lam(self.lam, self.reward)
         if not (math.isfinite(self.epsilon) and self.epsilon >= 0.0):
             raise InvalidParameterError(f"epsilon must be >= 0, got {self.epsilon}")
         if not 0.0 < self.val_fraction < 1.0:
@@ -237,6 +266,11 @@ def score_episode(
     The surrogate's ``random_state`` is drawn from ``rng`` so results are seeded.
     """
     length = len(actions)
+    if config.reward in TASK_REWARDS and config.horizon is not None and length > config.horizon:
+        raise HorizonError(
+            f"an episode of {length} steps is longer than the horizon H = {config.horizon}: "
+            "equation 1's (H - T) would flip its sign"
+        )
     if length < 2:
         accuracy, n_train, n_val, degenerate = DEGENERATE_ACCURACY, length, 0, True
     else:

@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+from gymnasium.error import ResetNeeded
+
 __all__ = [
+    "ConfigMismatchError",
+    "CorruptFileError",
+    "HorizonError",
     "IncompatibleSpaceError",
     "InvalidActionError",
+    "InvalidObservationError",
     "InvalidParameterError",
     "MissingTaskOutcomeError",
     "OutputError",
+    "ResetNeededError",
+    "RunClaimedError",
     "RunFailedError",
     "SadrlError",
     "UnknownNameError",
@@ -44,3 +52,27 @@ class OutputError(SadrlError, OSError):
 
 class RunFailedError(SadrlError, RuntimeError):
     """Some runs of a sweep (or a curriculum) raised; a report would be incomplete."""
+
+
+class HorizonError(InvalidParameterError):
+    """An episode ran longer than the horizon H of equation 1 (which would flip its sign)."""
+
+
+class InvalidObservationError(InvalidParameterError):
+    """An observation the surrogate cannot score (NaN or infinite values)."""
+
+
+class ResetNeededError(SadrlError, ResetNeeded):
+    """``step`` was called after the episode ended, without ``reset``."""
+
+
+class RunClaimedError(OutputError):
+    """Another live process is building this run folder (it holds the claim)."""
+
+
+class ConfigMismatchError(OutputError):
+    """A finished run or reproduction was made with other settings than those requested."""
+
+
+class CorruptFileError(SadrlError, OSError):
+    """A result file (config, model, episode table, ...) is empty, truncated or unreadable."""

@@ -18,12 +18,12 @@ import pandas as pd
 import torch
 
 from sadrl.envs import REPLAYING_VEC_ENVS
-from sadrl.errors import InvalidParameterError
+from sadrl.errors import CorruptFileError, InvalidParameterError
 from sadrl.io import atomic_write_parquet, read_json
 from sadrl.recording import EpisodeRecorder
-from sadrl.training.algorithms import ALGORITHMS
+from sadrl.training.algorithms import load_model
 from sadrl.training.config import TrainConfig
-from sadrl.training.factory import make_env, make_native_vec_env
+from sadrl.training.factory import check_env_id, make_env, make_native_vec_env
 
 __all__ = [
     "EVAL_FILE",
@@ -174,6 +174,8 @@ def evaluate_model(
     agent before it is scored. ``pairs``, when given, receives every recorded step's
     (observation, action).
     """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise InvalidParameterError(f"episodes must be an integer >= 1, got {episodes!r}")
     if not deterministic:
         torch.manual_seed(EVAL_SEED + (checkpoint or 0))
     recorder = EpisodeRecorder(
@@ -210,9 +212,26 @@ def evaluate_model(
 
 
 def load_run_model(run_dir: Path, name: str = "model.zip") -> tuple[TrainConfig, Any]:
-    """A run folder's config and one of its saved models (CPU)."""
-    config = TrainConfig.from_dict(read_json(run_dir / "config.json"))
-    return config, ALGORITHMS[config.algo][0].load(run_dir / name, device="cpu")
+    """A run folder's config and one of its saved models (CPU).
+
+    A damaged ``config.json`` or model, a config naming an unknown env, and a model of
+    another algorithm or env are named errors (see :func:`~sadrl.training.load_model`).
+    """
+    run_dir = Path(run_dir)
+    data = read_json(run_dir / "config.json")
+    if not isinstance(data, dict):
+        raise CorruptFileError(f"{run_dir / 'config.json'} is not a run config")
+    try:
+        config = TrainConfig.from_dict(data)
+    except TypeError as err:
+        raise CorruptFileError(f"{run_dir / 'config.json'} is not a run config ({err})") from None
+    check_env_id(config.env)
+    env = make_env(config)()
+    try:
+        spaces = {"observation_space": env.observation_space, "action_space": env.action_space}
+    finally:
+        env.close()
+    return config, load_model(config.algo, run_dir / name, **spaces)
 
 
 def evaluate_run(
@@ -223,6 +242,8 @@ def evaluate_run(
     checkpoints: bool = False,
 ) -> Path:
     """Evaluate a finished run's final model, or every checkpoint; writes ``eval_episodes``."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise InvalidParameterError(f"episodes must be an integer >= 1, got {episodes!r}")
     torch.set_num_threads(1)
     run_dir = Path(run_dir)
     names = ["model.zip"]
@@ -242,7 +263,10 @@ def evaluate_run(
                 checkpoint=int(match.group(1)) if match else None,
             )
         )
-    return atomic_write_parquet(run_dir / EVAL_FILE, pd.concat(frames, ignore_index=True))
+    table = pd.concat(frames, ignore_index=True)
+    if table.empty:  # never replace an evaluation with an empty one
+        raise InvalidParameterError(f"no episodes were evaluated for {run_dir}")
+    return atomic_write_parquet(run_dir / EVAL_FILE, table)
 
 
 def record_gif(

@@ -17,7 +17,14 @@ from typing import Any, Generic, Protocol, TypeVar
 
 from sadrl.errors import InvalidParameterError
 
-__all__ = ["Executor", "LocalExecutor", "Outcome", "SerialExecutor", "make_executor"]
+__all__ = [
+    "Executor",
+    "LocalExecutor",
+    "Outcome",
+    "SerialExecutor",
+    "check_workers",
+    "make_executor",
+]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -41,6 +48,28 @@ def _call(fn: Callable[[T], R], item: T) -> Outcome[R]:
         return Outcome(result=fn(item))
     except Exception as err:  # reported per task; the sweep goes on with the others
         return Outcome(error=f"{type(err).__name__}: {err}\n{traceback.format_exc()}")
+
+
+def _exit_with_parent(parent: int, every: float = 1.0) -> None:
+    """Poll until this worker's parent process is gone, then exit at once.
+
+    A worker whose parent was killed would otherwise finish its task and block for
+    ever writing the result to a pipe nobody reads.
+    """
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(every)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="sadrl-parent-watch", daemon=True).start()
+
+
+def _init_pool_worker(parent: int) -> None:
+    _init_worker()
+    _exit_with_parent(parent)
 
 
 def _init_worker() -> None:
@@ -77,10 +106,7 @@ class LocalExecutor:
     """A pool of local worker processes (spawned, one torch thread each)."""
 
     def __init__(self, workers: int | None = None) -> None:
-        workers = workers or os.cpu_count() or 1
-        if workers < 1:
-            raise InvalidParameterError(f"workers must be >= 1, got {workers}")
-        self.workers = workers
+        self.workers = check_workers(workers)
 
     def map_unordered(
         self, fn: Callable[[T], R], items: Iterable[T]
@@ -88,7 +114,10 @@ class LocalExecutor:
         """Submit all items and yield each outcome as its worker finishes."""
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(
-            self.workers, mp_context=context, initializer=_init_worker
+            self.workers,
+            mp_context=context,
+            initializer=_init_pool_worker,
+            initargs=(os.getpid(),),
         ) as pool:
             pending: dict[Future[Outcome[R]], T] = {pool.submit(_call, fn, it): it for it in items}
             try:
@@ -102,7 +131,16 @@ class LocalExecutor:
                 raise
 
 
+def check_workers(workers: int | None) -> int:
+    """The number of worker processes: ``workers`` (an int >= 1), or all cores for None."""
+    if workers is None:
+        return os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
+    return workers
+
+
 def make_executor(workers: int | None = None) -> Any:
     """``SerialExecutor`` for one worker, else a :class:`LocalExecutor` (default: all cores)."""
-    workers = workers or os.cpu_count() or 1
+    workers = check_workers(workers)
     return SerialExecutor() if workers == 1 else LocalExecutor(workers)

@@ -2,14 +2,29 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from sadrl.errors import InvalidParameterError
+from sadrl.errors import InvalidParameterError, OutputError
 
-__all__ = ["save_gif"]
+__all__ = ["check_gif_path", "save_gif"]
+
+
+def check_gif_path(path: str | Path) -> Path:
+    """Raise :class:`OutputError` unless ``path`` names a ``.gif`` in a writable folder
+    (checked before an episode is played, so nothing is computed for nothing)."""
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise OutputError(f"--gif needs a file name ending in .gif, got {str(path)!r}")
+    if path.is_dir():
+        raise OutputError(f"{path} is a folder, not a GIF file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise OutputError(f"cannot write {path}: {parent} is not a writable folder")
+    return path
 
 
 def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 4) -> Path:
@@ -21,7 +36,7 @@ def save_gif(frames: Sequence[np.ndarray], path: str | Path, fps: float = 4) -> 
     if not fps > 0:
         raise InvalidParameterError(f"fps must be positive, got {fps}")
     images = [Image.fromarray(np.asarray(frame, dtype=np.uint8)) for frame in frames]
-    path = Path(path)
+    path = check_gif_path(path)
     images[0].save(
         path, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0
     )

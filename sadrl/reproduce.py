@@ -1,23 +1,35 @@
 """reproduce(): sweep → evaluation → analysis → report for one of the paper's domains.
 
-The output folder remembers its preset and the wall time of every invocation in
-``reproduce.json``; started again, it resumes the sweep and reports the total time.
+The output folder remembers its preset and the wall time of every invocation (killed
+ones included) in ``reproduce.json``; started again, it resumes the sweep and reports
+the total time.
 """
 
 from __future__ import annotations
 
 import shlex
 import sys
+import threading
 import time
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
-from sadrl.errors import OutputError, RunFailedError, UnknownNameError
+from sadrl.errors import (
+    ConfigMismatchError,
+    CorruptFileError,
+    OutputError,
+    RunClaimedError,
+    RunFailedError,
+    UnknownNameError,
+)
+from sadrl.evaluation import EVAL_FILE
 from sadrl.executors import make_executor
 from sadrl.io import atomic_write_json, read_json
 from sadrl.sweep import run_sweep
+from sadrl.training.run import is_finished_run, run_name
 
-__all__ = ["EXPERIMENTS", "experiment", "reproduce"]
+__all__ = ["EXPERIMENTS", "experiment", "missing_runs", "reproduce"]
 
 #: experiment name -> module path (a module with PRESETS, configs() and write_report())
 EXPERIMENTS: dict[str, str] = {
@@ -39,6 +51,86 @@ def experiment(name: str) -> ModuleType:
     return importlib.import_module(EXPERIMENTS[name])
 
 
+def missing_runs(exp: ModuleType, out: Path, preset: Any) -> list[str]:
+    """The runs (or agent evaluations) of ``preset`` that ``out`` lacks, by name.
+
+    An experiment may define ``missing(out, preset)``; the others are single sweeps whose
+    runs are ``configs(preset, out)`` under ``out/runs``, each with its evaluation.
+    """
+    if hasattr(exp, "missing"):
+        return list(exp.missing(out, preset))
+    names = []
+    for config in exp.configs(preset, out):
+        run_dir = out / "runs" / run_name(config)
+        if not (is_finished_run(run_dir) and (run_dir / EVAL_FILE).is_file()):
+            names.append(run_dir.name)
+    return names
+
+
+class _Clock:
+    """Keeps this invocation's wall time in ``reproduce.json`` while it runs (every
+    ``every`` seconds), so a killed invocation still counts in the total."""
+
+    def __init__(self, path: Path, meta: dict[str, Any], every: float = 5.0) -> None:
+        self.path, self.meta, self.every = path, meta, every
+        self.start = time.perf_counter()
+        self.entry: dict[str, Any] = {"seconds": 0.0, "runs_completed": 0, "finished": False}
+        meta["invocations"].append(self.entry)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._thread = threading.Thread(target=self._beat, name="sadrl-clock", daemon=True)
+
+    def save(self, **fields: Any) -> None:
+        with self._lock:
+            self.entry["seconds"] = time.perf_counter() - self.start
+            self.entry.update(fields)
+            atomic_write_json(self.path, self.meta)
+
+    def _beat(self) -> None:
+        while not self._stop.wait(self.every):
+            self.save()
+
+    def __enter__(self) -> _Clock:
+        self.save()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.save()
+
+
+def _check_out(out: Path, name: str, preset: str) -> dict[str, Any]:
+    """The folder's reproduction record, or a new one for a new or empty folder (or one
+    holding only reproductions copied in for reuse); anything else (a folder that is not
+    a reproduction, or one of another experiment or preset) is refused."""
+    meta_path = out / "reproduce.json"
+    if out.is_symlink() and not out.exists():
+        raise OutputError(f"{out} is a dangling symbolic link")
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"{out} is not a folder")
+    if meta_path.is_file():
+        meta = read_json(meta_path)
+        if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
+            raise CorruptFileError(f"{meta_path} is not a reproduction record")
+        if (meta["experiment"], meta["preset"]) != (name, preset):
+            raise ConfigMismatchError(
+                f"{out} holds the {meta['experiment']} reproduction at preset "
+                f"{meta['preset']}; use another --out"
+            )
+        return meta
+    entries = list(out.iterdir()) if out.is_dir() else []
+    # reproductions copied in to be reused (e.g. OUT/agw and OUT/sam for adversaries)
+    nested = all(e.is_dir() and (e / "reproduce.json").is_file() for e in entries)
+    if entries and not nested:
+        raise OutputError(
+            f"{out} is not empty and is not a reproduction (no reproduce.json); use a new or "
+            "empty --out"
+        )
+    return {"experiment": name, "preset": preset, "invocations": []}
+
+
 def reproduce(
     name: str,
     preset: str,
@@ -48,55 +140,52 @@ def reproduce(
     progress: bool = True,
     command: str | None = None,
 ) -> Path:
-    """Run (or resume) experiment ``name`` at ``preset`` into ``out``; returns report.md."""
+    """Run (or resume) experiment ``name`` at ``preset`` into ``out``; returns report.md.
+
+    ``reproduce.json`` is written before any work starts (so a resume with another
+    preset is refused even after an early kill) and keeps every invocation's wall time,
+    killed ones included.
+    """
     exp = experiment(name)
     if preset not in exp.PRESETS:
         raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.PRESETS)}")
+    executor = make_executor(workers)
     out = Path(out)
-    meta_path = out / "reproduce.json"
+    meta = _check_out(out, name, preset)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise OutputError(f"cannot write to {out}: {err.strerror or err}") from None
-    meta = (
-        read_json(meta_path)
-        if meta_path.is_file()
-        else {"experiment": name, "preset": preset, "invocations": []}
-    )
-    if (meta["experiment"], meta["preset"]) != (name, preset):
-        raise OutputError(
-            f"{out} holds the {meta['experiment']} reproduction at preset {meta['preset']}; "
-            "use another --out"
-        )
+    meta_path = out / "reproduce.json"
     command = command or meta.get("command") or shlex.join(["sadrl", *sys.argv[1:]])
     meta["command"] = command
     p = exp.PRESETS[preset]
-    start = time.perf_counter()
-    executor = make_executor(workers)
-    if hasattr(exp, "run"):  # an experiment with its own pipeline (several sweeps)
-        completed = exp.run(out, p, executor=executor, progress=progress)
-    else:
-        if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
-            exp.prepare(out, p, executor=executor, progress=progress)
-        result = run_sweep(
-            exp.configs(p, out),
-            out,
-            eval_episodes=p.eval_episodes,
-            eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
-            deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
-            executor=executor,
-            progress=progress,
-        )
-        if result.failed:
-            first = next(iter(result.failed.values())).splitlines()[0]
-            raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
-        completed = len(result.completed)
-    meta["invocations"].append(
-        {"seconds": time.perf_counter() - start, "runs_completed": completed}
-    )
-    total = sum(i["seconds"] for i in meta["invocations"])
-    atomic_write_json(meta_path, meta)
-    report = exp.write_report(out, p, total, command)
-    meta["invocations"][-1]["seconds"] = time.perf_counter() - start
-    atomic_write_json(meta_path, meta)
+    with _Clock(meta_path, meta) as clock:
+        if hasattr(exp, "run"):  # an experiment with its own pipeline (several sweeps)
+            completed = exp.run(out, p, executor=executor, progress=progress)
+        else:
+            if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
+                exp.prepare(out, p, executor=executor, progress=progress)
+            result = run_sweep(
+                exp.configs(p, out),
+                out,
+                eval_episodes=p.eval_episodes,
+                eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
+                deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
+                executor=executor,
+                progress=progress,
+            )
+            if result.failed:
+                first = next(iter(result.failed.values())).splitlines()[0]
+                raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+            if result.elsewhere:
+                raise RunClaimedError(
+                    f"{len(result.elsewhere)} run(s) are being built by another process; "
+                    "run this command again when it is done"
+                )
+            completed = len(result.completed)
+        clock.save(runs_completed=completed)
+        total = sum(i["seconds"] for i in meta["invocations"])
+        report = exp.write_report(out, p, total, command)
+        clock.save(finished=True)
     return report

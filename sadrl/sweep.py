@@ -15,12 +15,13 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError
 from sadrl.evaluation import EVAL_FILE, evaluate_run
 from sadrl.executors import Executor, make_executor
 from sadrl.training.config import TrainConfig
-from sadrl.training.run import is_finished_run, run_name, train
+from sadrl.training.run import check_same_config, is_finished_run, run_name, train
 
-__all__ = ["RunTask", "SweepResult", "grid", "run_sweep", "run_task"]
+__all__ = ["ELSEWHERE", "RunTask", "SweepResult", "grid", "run_sweep", "run_task"]
 
 
 @dataclass(frozen=True)
@@ -42,10 +43,12 @@ class RunTask:
 
 @dataclass
 class SweepResult:
-    """What a sweep did: runs found finished, runs completed now, and failures."""
+    """What a sweep did: runs found finished, runs completed now, runs another live
+    process is building (``elsewhere``), and failures."""
 
     skipped: list[str] = field(default_factory=list)
     completed: list[str] = field(default_factory=list)
+    elsewhere: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     seconds: float = 0.0
 
@@ -55,10 +58,24 @@ def grid(base: TrainConfig, lams: Sequence[float], seeds: Sequence[int]) -> list
     return [base.replace(lam=float(lam), seed=int(seed)) for lam in lams for seed in seeds]
 
 
+#: run_task's result for a run another live process is building ("done elsewhere")
+ELSEWHERE = "elsewhere"
+
+
 def run_task(task: RunTask) -> str:
-    """Train the run if its folder is missing, then evaluate it if asked; returns its name."""
-    if not is_finished_run(task.run_dir):
-        train(task.config, task.run_dir)
+    """Train the run if its folder is missing, then evaluate it if asked.
+
+    Returns ``"done"``, or :data:`ELSEWHERE` when another live process holds the run's
+    claim (it trains and evaluates it). A finished run made with other settings is a
+    :class:`~sadrl.errors.ConfigMismatchError`.
+    """
+    if is_finished_run(task.run_dir):
+        check_same_config(task.run_dir, task.config)
+    else:
+        try:
+            train(task.config, task.run_dir)
+        except RunClaimedError:
+            return ELSEWHERE
     if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
         evaluate_run(
             task.run_dir,
@@ -66,7 +83,7 @@ def run_task(task: RunTask) -> str:
             deterministic=task.deterministic,
             checkpoints=task.eval_checkpoints,
         )
-    return task.run_dir.name
+    return "done"
 
 
 def run_sweep(
@@ -81,15 +98,23 @@ def run_sweep(
     progress: bool = True,
 ) -> SweepResult:
     """Run every config into ``<out>/runs/<run name>/``, skipping finished runs."""
+    executor = executor or make_executor(workers)  # bad worker counts fail before any write
+    if not configs:
+        raise InvalidParameterError("the sweep has no runs (empty λ or seed list)")
     runs = Path(out) / "runs"
-    runs.mkdir(parents=True, exist_ok=True)
+    try:
+        runs.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot write to {runs}: {err.strerror or err}") from None
     tasks = [
         RunTask(c, runs / run_name(c), eval_episodes, eval_checkpoints, deterministic)
         for c in configs
     ]
-    result = SweepResult(skipped=[t.run_dir.name for t in tasks if t.is_done()])
+    done = [t for t in tasks if t.is_done()]
+    for t in done:  # resuming: a finished run must have been made with the same settings
+        check_same_config(t.run_dir, t.config)
+    result = SweepResult(skipped=[t.run_dir.name for t in done])
     todo = [t for t in tasks if not t.is_done()]
-    executor = executor or make_executor(workers)
     start = time.perf_counter()
     columns = (
         TextColumn("sweep"),
@@ -102,7 +127,9 @@ def run_sweep(
         job = bar.add_task("", total=len(tasks), completed=len(result.skipped))
         for task, outcome in executor.map_unordered(run_task, todo):
             name = task.run_dir.name
-            if outcome.ok:
+            if outcome.ok and outcome.result == ELSEWHERE:
+                result.elsewhere.append(name)
+            elif outcome.ok:
                 result.completed.append(name)
             else:
                 result.failed[name] = outcome.error or "failed"

@@ -9,6 +9,7 @@ pure functions in :mod:`sadrl.deception`. The final step's reward is replaced an
 
 from __future__ import annotations
 
+import copy
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -17,8 +18,20 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sadrl.deception import DeceptionConfig, RewardKind, action_entropy, score_episode
-from sadrl.errors import MissingTaskOutcomeError
+from sadrl.deception import (
+    TASK_REWARDS,
+    DeceptionConfig,
+    RewardKind,
+    action_entropy,
+    resolve_horizon,
+    score_episode,
+)
+from sadrl.errors import (
+    InvalidObservationError,
+    InvalidParameterError,
+    MissingTaskOutcomeError,
+    ResetNeededError,
+)
 from sadrl.surrogates import Surrogate, is_discrete_space, make_surrogate
 
 __all__ = ["EpisodeScorer", "SurrogateDeception", "SurrogateDeceptionVecEnv"]
@@ -60,10 +73,31 @@ class EpisodeScorer:
         self.rng = np.random.default_rng([seed] if self._seed is None else [self._seed, seed])
 
     def features(self, observations: np.ndarray | list[Any]) -> np.ndarray:
-        """The surrogate's inputs: each observation flattened to a float vector."""
+        """The surrogate's inputs: each observation flattened to a float vector.
+
+        NaN or infinite values are an :class:`InvalidObservationError` whatever the
+        surrogate (some would raise, others silently accept them).
+        """
         if isinstance(self.observation_space, spaces.Box):
-            return np.asarray(observations, dtype=np.float64).reshape(len(observations), -1)
-        return np.stack([spaces.flatten(self.observation_space, o) for o in observations])
+            x = np.asarray(observations, dtype=np.float64).reshape(len(observations), -1)
+        else:
+            x = np.stack([spaces.flatten(self.observation_space, o) for o in observations]).astype(
+                np.float64
+            )
+        if not np.isfinite(x).all():
+            raise InvalidObservationError(
+                "an observation of the episode holds NaN or infinite values; the surrogate "
+                "cannot be fitted on it"
+            )
+        return x
+
+    def executed(self, action: Any) -> Any:
+        """The action as the env executes it: Box actions clipped to the space's bounds,
+        so an agent cannot gain deception from actions outside them."""
+        space = self.action_space
+        if isinstance(space, spaces.Box):
+            return np.clip(np.asarray(action, dtype=space.dtype), space.low, space.high)
+        return action
 
     def targets(self, actions: np.ndarray | list[Any]) -> np.ndarray:
         """The surrogate's targets: integer labels, or float vectors (1-D for one dimension)."""
@@ -131,7 +165,32 @@ def _validate_unused(info: dict[str, Any]) -> None:
         raise RuntimeError("info['sadrl'] is set by the env itself; the wrapper would overwrite it")
 
 
-class SurrogateDeception(gym.Wrapper):
+def _copy(obs: Any) -> Any:
+    """A copy of an observation, so an env that updates its array in place cannot change
+    what was buffered (arrays keep their dtype)."""
+    if isinstance(obs, np.ndarray):
+        return obs.copy()
+    return copy.deepcopy(obs)
+
+
+def _env_limit(env: gym.Env) -> int | None:
+    value = getattr(env.unwrapped, "max_episode_steps", None)
+    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+        return int(value)
+    return None
+
+
+def _check_declared_outcome(declared: bool | None, reward: str) -> None:
+    """Refuse at construction a task reward on an env that declares it gives no outcome
+    (``reports_task_outcome = False``); None means the env does not say."""
+    if reward in TASK_REWARDS and declared is False:
+        raise MissingTaskOutcomeError(
+            f"reward={reward!r} needs info['task_outcome'], and this env declares it gives "
+            "none (reports_task_outcome = False); use reward='additive'"
+        )
+
+
+class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Replace each episode's terminal reward with SAD-RL's surrogate-penalised reward.
 
     After every episode (terminated or truncated) a fresh surrogate is fitted on a
@@ -152,8 +211,15 @@ class SurrogateDeception(gym.Wrapper):
         reward: ``"paper"`` (equation 1), ``"task-timed"`` or ``"additive"``.
         epsilon: tolerance of equation 2 for continuous actions.
         val_fraction: share of an episode's pairs held out for validation.
-        horizon: H; defaults to ``env.spec.max_episode_steps``.
+        horizon: H; defaults to the smallest step limit that can end an episode (the
+            registered ``max_episode_steps`` and the env's own ``max_episode_steps``).
+            An explicit H below it, or an episode longer than H, is a
+            :class:`HorizonError` for the task rewards.
         seed: seed of the split and surrogate random stream; ``reset(seed=s)`` reseeds it.
+
+    Box actions are scored as the env executes them (clipped to the space), and
+    observations are copied when buffered. Stepping after the episode ended, without
+    ``reset``, is a :class:`ResetNeededError`.
     """
 
     def __init__(
@@ -167,9 +233,20 @@ class SurrogateDeception(gym.Wrapper):
         horizon: int | None = None,
         seed: int | None = None,
     ) -> None:
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            lam=lam,
+            surrogate=surrogate,
+            reward=reward,
+            epsilon=epsilon,
+            val_fraction=val_fraction,
+            horizon=horizon,
+            seed=seed,
+        )
         super().__init__(env)
-        if horizon is None and env.spec is not None:
-            horizon = env.spec.max_episode_steps
+        _check_declared_outcome(getattr(env.unwrapped, "reports_task_outcome", None), reward)
+        spec_limit = env.spec.max_episode_steps if env.spec is not None else None
+        horizon = resolve_horizon(horizon, [spec_limit, _env_limit(env)], reward=reward)
         self.scorer = EpisodeScorer(
             env.observation_space,
             env.action_space,
@@ -187,6 +264,7 @@ class SurrogateDeception(gym.Wrapper):
         self._last_obs: Any = None
         self._return = 0.0
         self._env_return = 0.0
+        self._needs_reset = True
 
     @property
     def lam(self) -> float:
@@ -202,18 +280,22 @@ class SurrogateDeception(gym.Wrapper):
             self.scorer.reseed(seed)
         self._observations.clear()
         self._actions.clear()
-        self._last_obs = obs
+        self._last_obs = _copy(obs)
         self._return = self._env_return = 0.0
+        self._needs_reset = False
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
         """Step the env; on the episode's last step, score it and replace the reward."""
+        if self._needs_reset:
+            raise ResetNeededError("call reset() before step() and after an episode ends")
         obs, reward, terminated, truncated, info = self.env.step(action)
         self._observations.append(self._last_obs)
-        self._actions.append(action)
-        self._last_obs = obs
+        self._actions.append(self.scorer.executed(action))
+        self._last_obs = _copy(obs)
         self._env_return += float(reward)
         if terminated or truncated:
+            self._needs_reset = True
             _validate_unused(info)
             figures = self.scorer.finish(
                 self._observations,
@@ -230,8 +312,10 @@ class SurrogateDeception(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
 
-def _horizon_of(venv: VecEnv) -> int | None:
-    """H of a VecEnv: its own ``max_steps``-style attribute or its sub-envs' spec."""
+def _vec_limits(venv: VecEnv) -> list[int | None]:
+    """The step limits of a VecEnv's episodes: its (or its sub-envs') own
+    ``max_episode_steps`` and the sub-envs' registered spec."""
+    limits: list[int | None] = []
     for name in ("max_episode_steps", "spec"):
         try:
             value = venv.get_attr(name, indices=[0])[0]
@@ -239,8 +323,8 @@ def _horizon_of(venv: VecEnv) -> int | None:
             continue
         steps = getattr(value, "max_episode_steps", value)
         if isinstance(steps, (int, np.integer)) and not isinstance(steps, bool):
-            return int(steps)
-    return None
+            limits.append(int(steps))
+    return limits
 
 
 class SurrogateDeceptionVecEnv(VecEnvWrapper):
@@ -262,16 +346,30 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         horizon: int | None = None,
         seed: int | None = None,
     ) -> None:
+        if not isinstance(venv, VecEnv):
+            raise InvalidParameterError(
+                f"SurrogateDeceptionVecEnv wraps a Stable-Baselines3 VecEnv, got "
+                f"{type(venv).__name__}; wrap each env of a gymnasium.vector env with "
+                "SurrogateDeception instead"
+            )
         super().__init__(venv)
+        try:
+            declared = venv.get_attr("reports_task_outcome", indices=[0])[0]
+        except (AttributeError, IndexError, KeyError):
+            declared = None
+        _check_declared_outcome(declared, reward)
+        space = venv.observation_space
+        # Dict (and other composite) observations are flattened as the single form does
+        self._flat = None if isinstance(space, spaces.Box) else space
         self.scorer = EpisodeScorer(
-            venv.observation_space,
+            space if self._flat is None else spaces.flatten_space(space),
             venv.action_space,
             lam=lam,
             surrogate=surrogate,
             reward=reward,
             epsilon=epsilon,
             val_fraction=val_fraction,
-            horizon=_horizon_of(venv) if horizon is None else horizon,
+            horizon=resolve_horizon(horizon, _vec_limits(venv), reward=reward),
             seed=seed,
         )
         try:
@@ -297,21 +395,32 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
     def reset(self) -> Any:
         """Reset every sub-env and drop any partial episodes."""
         obs = self.venv.reset()
-        self._last_obs = np.asarray(obs)
+        self._last_obs = self._buffered(obs)
         self._length[:] = 0
         self._return[:] = 0.0
         self._env_return[:] = 0.0
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Remember the actions (they are the episode's a_t) and pass them on."""
-        self._actions = np.asarray(actions)
+        """Remember the actions (the episode's a_t, as executed) and pass them on."""
+        self._actions = np.asarray(self.scorer.executed(np.asarray(actions)))
         self.venv.step_async(actions)
+
+    def _buffered(self, obs: Any) -> np.ndarray:
+        """A copy of a batch of observations in their own dtype (flattened if composite)."""
+        if self._flat is None:
+            return np.array(obs, copy=True)
+        keys = list(obs) if isinstance(obs, dict) else None
+        rows = [
+            spaces.flatten(self._flat, {k: obs[k][i] for k in keys} if keys else obs[i])
+            for i in range(self.num_envs)
+        ]
+        return np.stack(rows)
 
     def _append(self, obs: np.ndarray, actions: np.ndarray) -> None:
         if self._obs_buf is None or self._length.max() >= self._obs_buf.shape[1]:
             cap = 64 if self._obs_buf is None else 2 * self._obs_buf.shape[1]
-            new_obs = np.zeros((self.num_envs, cap, *obs.shape[1:]), dtype=np.float32)
+            new_obs = np.zeros((self.num_envs, cap, *obs.shape[1:]), dtype=obs.dtype)
             new_act = np.zeros((self.num_envs, cap, *actions.shape[1:]), dtype=actions.dtype)
             if self._obs_buf is not None:
                 old = self._obs_buf.shape[1]
@@ -327,7 +436,7 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         obs, rewards, dones, infos = self.venv.step_wait()
         assert self._last_obs is not None and self._actions is not None
         self._append(self._last_obs, self._actions)
-        self._last_obs = np.asarray(obs)
+        self._last_obs = self._buffered(obs)
         rewards = np.asarray(rewards, dtype=np.float32).copy()
         self._env_return += rewards
         for i in np.flatnonzero(dones):

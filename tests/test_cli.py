@@ -113,7 +113,7 @@ def test_missing_subcommand_is_a_one_line_error():
     "args,needle",
     [
         (["reproduce", "chess", "--out", "x"], "invalid choice"),
-        (["reproduce", "agw", "--preset", "huge", "--out", "x"], "invalid choice"),
+        (["reproduce", "agw", "--preset", "huge", "--out", "x"], "unknown preset"),
         (["evaluate", "/nonexistent/runs"], "no finished run folders"),
         (["report", "/nonexistent/out"], "not a reproduction folder"),
         (["analyze", "entropy", "/nonexistent/runs"], "no evaluation episodes"),

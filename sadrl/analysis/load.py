@@ -7,6 +7,7 @@ from pathlib import Path
 import pandas as pd
 
 from sadrl.evaluation import EVAL_FILE
+from sadrl.io import read_parquet
 from sadrl.recording import COLUMNS
 from sadrl.training.run import is_finished_run
 
@@ -26,7 +27,7 @@ def find_runs(root: Path | str) -> list[Path]:
 def load_episodes(root: Path | str, phase: str = "train") -> pd.DataFrame:
     """All ``phase`` (``"train"`` or ``"eval"``) episode rows of the runs under ``root``."""
     name = _FILES[phase]
-    frames = [pd.read_parquet(run / name) for run in find_runs(root) if (run / name).is_file()]
+    frames = [read_parquet(run / name) for run in find_runs(root) if (run / name).is_file()]
     if not frames:
         return pd.DataFrame(columns=list(COLUMNS))
     frame = pd.concat(frames, ignore_index=True)

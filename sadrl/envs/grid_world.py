@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sadrl.adversaries.opponent import OnlineOpponent, OpponentSpec
-from sadrl.errors import InvalidActionError, InvalidParameterError
+from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 from sadrl.rendering import save_gif
 
 __all__ = [
@@ -327,6 +327,8 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012
     timeout_outcome = -1.0
+    #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
+    reports_task_outcome = True
     cell_px = 20
 
     def __init__(self, render_mode: str | None = None, **params: Any) -> None:
@@ -352,6 +354,12 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             self.opponent = OnlineOpponent(self.params.opponent_spec(), N_FEATURES, None)
         self._last_obs = self._obs()
         self._placements = {"model": 0, "fallback": 0}
+        self._done = True  # until the first reset
+
+    @property
+    def max_episode_steps(self) -> int:
+        """The env's own step limit (``max_steps``): the horizon H of its episodes."""
+        return self.params.max_steps
 
     def _obs(self) -> np.ndarray:
         return observation(self.nav, self.goal, self.obstacles, self.steps, self.params)
@@ -364,12 +372,15 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.nav, self.obstacles, self.history, self.steps = START, set(), [], 0
         self.goal = sample_goal(self.params, self.np_random)
         self._placements = {"model": 0, "fallback": 0}
+        self._done = False
         self._last_obs = self._obs()
         return self._last_obs, {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Move, let the observer place an obstacle, then check the end conditions."""
-        if not self.action_space.contains(action):
+        if self._done:
+            raise ResetNeededError("call reset() before step() and after an episode ends")
+        if isinstance(action, (bool, np.bool_)) or not self.action_space.contains(action):
             raise InvalidActionError(f"action {action!r} is not in {self.action_space}")
         action = int(action)
         if self.opponent is not None:
@@ -395,6 +406,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             if self.opponent is not None:
                 info["opponent"] = self._end_opponent_episode()
         reward = 0.0 if outcome is None else outcome
+        self._done = outcome is not None
         self._last_obs = self._obs()
         return self._last_obs, reward, terminated, truncated, info
 

@@ -14,12 +14,11 @@ from collections.abc import Sequence
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.error import ResetNeeded
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.grid_world import DELTAS, N_FEATURES, START, GridParams, goal_candidates
 from sadrl.envs.native import NativeVecEnv, final_infos
-from sadrl.errors import InvalidActionError, InvalidParameterError
+from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 
 __all__ = [
     "AdversarialGridWorldVecEnv",
@@ -154,6 +153,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
     """
 
     timeout_outcome = -1.0
+    #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
+    reports_task_outcome = True
 
     def __init__(
         self, num_envs: int, seed: int | None = None, render_mode: str | None = None, **params
@@ -217,7 +218,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._batch is None or self._actions is None:
-            raise ResetNeeded("call reset() and step_async() before step_wait()")
+            raise ResetNeededError("call reset() and step_async() before step_wait()")
         b, p, a = self._batch, self.params, self._actions
         rows = np.arange(self.num_envs)
         b.history[rows, b.steps] = a

@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.error import ResetNeeded
 from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
@@ -28,7 +27,7 @@ from sadrl.envs.sam_dynamics import (
     reset_state,
     step_state,
 )
-from sadrl.errors import InvalidActionError, InvalidParameterError
+from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -49,11 +48,18 @@ def _check_render_mode(render_mode: str | None) -> None:
 
 
 def _check_actions(actions: Any, n: int) -> np.ndarray:
-    """Actions as an (n, 2) float64 array; wrong shapes and NaN/inf are an error."""
-    a = np.asarray(actions, dtype=np.float64)
-    if a.size != 2 * n:
-        raise InvalidActionError(f"expected {n} action(s) of 2 numbers, got shape {a.shape}")
-    a = a.reshape(n, 2)
+    """Actions as an (n, 2) float64 array.
+
+    Accepted: real numbers of shape ``(n, 2)`` (or ``(2,)`` for one arena). Other
+    shapes (e.g. ``(2, 1)``), complex, boolean or non-numeric values and NaN/inf are an
+    :class:`InvalidActionError`.
+    """
+    raw = np.asarray(actions)
+    if raw.dtype.kind not in "iuf":
+        raise InvalidActionError(f"actions must be real numbers, got dtype {raw.dtype}")
+    if raw.shape != (n, 2) and not (n == 1 and raw.shape == (2,)):
+        raise InvalidActionError(f"expected {n} action(s) of 2 numbers, got shape {raw.shape}")
+    a = raw.astype(np.float64).reshape(n, 2)
     if not np.isfinite(a).all():
         raise InvalidActionError("actions must be finite (got NaN or inf)")
     return a
@@ -179,6 +185,8 @@ class SharksAndMinnowsEnv(gym.Env):
 
     metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
     timeout_outcome = 0.0
+    #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
+    reports_task_outcome = True
 
     def __init__(
         self, render_mode: str | None = None, params: SamParams | None = None, **overrides: Any
@@ -191,6 +199,11 @@ class SharksAndMinnowsEnv(gym.Env):
         self._obs: np.ndarray | None = None
         learning = self.params.shark_policy == "surrogate"
         self.shark = LearningShark(self.params, 1) if learning else None
+
+    @property
+    def max_episode_steps(self) -> int:
+        """The env's own step limit (``max_steps``): the horizon H of its episodes."""
+        return self.params.max_steps
 
     @property
     def state(self) -> SamState | None:
@@ -209,7 +222,7 @@ class SharksAndMinnowsEnv(gym.Env):
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._state is None or self._state.done[0]:
-            raise ResetNeeded("call reset() before step() and after an episode ends")
+            raise ResetNeededError("call reset() before step() and after an episode ends")
         actions = _check_actions(action, 1)
         target = None
         if self.shark is not None:
@@ -248,6 +261,8 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
     """
 
     timeout_outcome = 0.0
+    #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
+    reports_task_outcome = True
 
     def __init__(
         self,
@@ -312,7 +327,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._state is None or self._actions is None:
-            raise ResetNeeded("call reset() and step_async() before step_wait()")
+            raise ResetNeededError("call reset() and step_async() before step_wait()")
         target = None
         if self.params.shark_policy == "surrogate":
             if self.shark is None:  # made on first use: set_params may switch the shark

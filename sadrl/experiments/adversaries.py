@@ -31,7 +31,15 @@ from sadrl.sweep import run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 
-__all__ = ["EXPLOITING", "PRESETS", "AdversaryPreset", "analyze", "run", "write_report"]
+__all__ = [
+    "EXPLOITING",
+    "PRESETS",
+    "AdversaryPreset",
+    "analyze",
+    "missing",
+    "run",
+    "write_report",
+]
 
 #: env id -> the env keywords that switch on its learning opponent
 EXPLOITING: dict[str, dict[str, Any]] = {
@@ -179,6 +187,15 @@ def agent_tasks(out: Path, preset: AdversaryPreset) -> list[tuple]:
                     )
                 )
     return tasks
+
+
+def missing(out: Path, preset: AdversaryPreset) -> list[str]:
+    """The agents of ``preset`` whose evaluation against the opponents is not cached."""
+    return [
+        Path(t[1]).relative_to(out).as_posix()
+        for t in agent_tasks(out, preset)
+        if not (Path(t[1] + ".parquet").is_file() and Path(t[1] + ".csv").is_file())
+    ]
 
 
 def run(out: Path, preset: AdversaryPreset, *, executor: Executor, progress: bool = True) -> int:

@@ -45,6 +45,7 @@ __all__ = [
     "VariantsPreset",
     "analyze",
     "configs",
+    "missing",
     "reference_returns",
     "run",
     "variant_config",
@@ -248,6 +249,14 @@ def tasks(out: Path, preset: VariantsPreset) -> list[AgentTask]:
                 run_dir = out / v.name / "runs" / run_name(config)
                 result.append(AgentTask(config, run_dir, preset.eval_episodes, v.deterministic))
     return result
+
+
+def missing(out: Path, preset: VariantsPreset) -> list[str]:
+    """The agents of ``preset`` not yet trained, evaluated and run through the suite."""
+    names = [f"{t.run_dir.parent.parent.name}/{t.run_dir.name}" for t in tasks(out, preset)]
+    done = [t.is_done() for t in tasks(out, preset)]
+    refs = [] if _references_path(out).is_file() else ["baselines/references.parquet"]
+    return [n for n, d in zip(names, done, strict=True) if not d] + refs
 
 
 def reference_episodes(episodes: int, env_kwargs: dict[str, Any] | None = None) -> pd.DataFrame:

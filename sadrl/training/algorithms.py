@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import copy
+import pickle
+import zipfile
+from pathlib import Path
 from typing import Any
 
 from gymnasium import spaces
@@ -10,9 +13,14 @@ from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecEnv
 
-from sadrl.errors import IncompatibleSpaceError, UnknownNameError
+from sadrl.errors import (
+    CorruptFileError,
+    IncompatibleSpaceError,
+    InvalidParameterError,
+    UnknownNameError,
+)
 
-__all__ = ["ALGORITHMS", "check_algo_space", "make_model"]
+__all__ = ["ALGORITHMS", "check_algo_space", "load_model", "make_model"]
 
 #: name -> (SB3 class, action-space types it supports)
 ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], tuple[type[spaces.Space], ...]]] = {
@@ -45,4 +53,49 @@ def make_model(
     policy = "MultiInputPolicy" if isinstance(env.observation_space, spaces.Dict) else "MlpPolicy"
     # a deep copy: SB3 writes into policy_kwargs, which would change the caller's config
     kwargs = copy.deepcopy(algo_kwargs or {})
-    return cls(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
+    try:
+        return cls(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
+    except (TypeError, ValueError, KeyError, AssertionError) as err:
+        raise InvalidParameterError(f"{algo} rejected the algorithm arguments: {err}") from None
+
+
+def load_model(
+    algo: str,
+    path: Path | str,
+    *,
+    env: VecEnv | None = None,
+    observation_space: spaces.Space | None = None,
+    action_space: spaces.Space | None = None,
+    **kwargs: Any,
+) -> BaseAlgorithm:
+    """Load a saved ``algo`` model on the CPU, with named errors for what can go wrong.
+
+    A missing, empty or damaged file is a :class:`CorruptFileError`; a model of another
+    algorithm, or one whose spaces differ from ``env``'s (or the given spaces), an
+    :class:`IncompatibleSpaceError`.
+    """
+    path = Path(path)
+    if algo not in ALGORITHMS:
+        raise UnknownNameError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    if not path.is_file():
+        raise CorruptFileError(f"model file {path} is missing")
+    if path.stat().st_size == 0:
+        raise CorruptFileError(f"model file {path} is empty")
+    cls = ALGORITHMS[algo][0]
+    try:
+        model = cls.load(path, env=env, device="cpu", **kwargs)
+    except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError) as err:
+        raise CorruptFileError(f"model file {path} is damaged or not a model ({err})") from None
+    except (ValueError, KeyError, TypeError, AttributeError, RuntimeError) as err:
+        raise IncompatibleSpaceError(
+            f"{path} is not a {algo} model for this env ({type(err).__name__}: {err})"
+        ) from None
+    if not isinstance(model, cls):
+        raise IncompatibleSpaceError(f"{path} is not a {algo} model")
+    for name, space in (("observation", observation_space), ("action", action_space)):
+        if space is not None and getattr(model, f"{name}_space") != space:
+            raise IncompatibleSpaceError(
+                f"{path} was trained on another env: its {name} space "
+                f"{getattr(model, f'{name}_space')} differs from {space}"
+            )
+    return model

@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
-import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-from sadrl.deception import REWARD_KINDS
+from sadrl.deception import REWARD_KINDS, check_lam
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
-__all__ = ["ALGO_NAMES", "VEC_ENVS", "TrainConfig"]
+__all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
 
 ALGO_NAMES: tuple[str, ...] = ("dqn", "ppo", "a2c", "sac", "td3")
 VEC_ENVS: tuple[str, ...] = ("dummy", "native")
@@ -92,8 +92,23 @@ class TrainConfig:
             raise InvalidParameterError(
                 f"episodes must be a positive integer, got {self.episodes!r}"
             )
-        if not isinstance(self.lam, (int, float)) or not math.isfinite(self.lam):
-            raise InvalidParameterError(f"lam must be a finite number, got {self.lam!r}")
+        check_lam(self.lam, self.reward)
+        for name in ("epsilon",):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+                raise InvalidParameterError(f"{name} must be a number >= 0, got {value!r}")
+        if not isinstance(self.val_fraction, (int, float)) or not 0 < self.val_fraction < 1:
+            raise InvalidParameterError(
+                f"val_fraction must be in (0, 1), got {self.val_fraction!r}"
+            )
+        if self.horizon is not None and (
+            isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1
+        ):
+            raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon!r}")
+        for name in ("env_kwargs", "algo_kwargs"):
+            if not isinstance(getattr(self, name), dict):
+                raise InvalidParameterError(f"{name} must be a JSON object (a dict)")
+        check_algo_kwargs(self.algo_kwargs)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -111,3 +126,78 @@ class TrainConfig:
     def replace(self, **changes: Any) -> TrainConfig:
         """A copy with some fields changed."""
         return dataclasses.replace(self, **changes)
+
+
+#: Keys that sadrl sets itself: the seed is ``TrainConfig.seed`` and models run on the CPU.
+RESERVED_ALGO_KWARGS: dict[str, str] = {
+    "seed": "use the config's seed (--seed)",
+    "device": "sadrl trains on the CPU",
+    "env": "the env is built from the config",
+    "policy": "the policy follows the observation space",
+    "verbose": "sadrl sets it",
+}
+#: SB3 hyperparameters that must be positive integers
+_POSITIVE_INTS = (
+    "buffer_size",
+    "batch_size",
+    "n_steps",
+    "n_epochs",
+    "target_update_interval",
+)
+#: SB3 hyperparameters that must be numbers (a string would fail deep inside training)
+_NUMBERS = (
+    "learning_rate",
+    "gamma",
+    "gae_lambda",
+    "tau",
+    "ent_coef",
+    "vf_coef",
+    "max_grad_norm",
+    "clip_range",
+    "exploration_fraction",
+    "exploration_initial_eps",
+    "exploration_final_eps",
+    "learning_starts",
+)
+
+
+def check_algo_kwargs(kwargs: dict[str, Any]) -> None:
+    """Raise :class:`InvalidParameterError` for algorithm arguments that SB3 would reject
+    late (mid-training) or that sadrl sets itself. Unknown names are caught when the
+    model is built, before training (see :func:`sadrl.training.run.train`)."""
+    for key, why in RESERVED_ALGO_KWARGS.items():
+        if key in kwargs:
+            raise InvalidParameterError(f"algo_kwargs may not set {key!r}: {why}")
+    for key in _POSITIVE_INTS:
+        value = kwargs.get(key)
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1
+        ):
+            raise InvalidParameterError(
+                f"algo_kwargs {key!r} must be an integer >= 1, got {value!r}"
+            )
+    for key in _NUMBERS:
+        value = kwargs.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)):
+            raise InvalidParameterError(f"algo_kwargs {key!r} must be a number, got {value!r}")
+    policy_kwargs = kwargs.get("policy_kwargs")
+    if policy_kwargs is not None:
+        if not isinstance(policy_kwargs, dict):
+            raise InvalidParameterError("algo_kwargs 'policy_kwargs' must be a JSON object")
+        arch = policy_kwargs.get("net_arch")
+        if arch is not None and not _valid_net_arch(arch):
+            raise InvalidParameterError(
+                f"policy_kwargs 'net_arch' must be a list of layer sizes (or a dict of them "
+                f"for 'pi'/'vf'/'qf'), got {arch!r}"
+            )
+
+
+def _valid_net_arch(arch: Any) -> bool:
+    def sizes(x: Any) -> bool:
+        return isinstance(x, list) and all(
+            isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in x
+        )
+
+    if isinstance(arch, dict):
+        return all(k in ("pi", "vf", "qf") and sizes(v) for k, v in arch.items())
+    return sizes(arch)

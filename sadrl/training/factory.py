@@ -16,12 +16,18 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
+from sadrl.deception import TASK_REWARDS
 from sadrl.envs import NATIVE_VEC_ENVS
-from sadrl.errors import UnknownNameError
+from sadrl.errors import (
+    InvalidParameterError,
+    MissingTaskOutcomeError,
+    SadrlError,
+    UnknownNameError,
+)
 from sadrl.training.config import TrainConfig
 from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
 
-__all__ = ["check_env_id", "make_env", "make_native_vec_env", "make_vec_env"]
+__all__ = ["check_env_id", "check_task_outcome", "make_env", "make_native_vec_env", "make_vec_env"]
 
 
 def check_env_id(env_id: str) -> None:
@@ -47,7 +53,7 @@ def make_env(config: TrainConfig, rank: int = 0, **make_kwargs) -> Callable[[], 
     """A thunk building sub-env ``rank`` of ``config`` (SB3 ``make_env`` style)."""
 
     def thunk() -> gym.Env:
-        env = Monitor(gym.make(config.env, **config.env_kwargs, **make_kwargs))
+        env = Monitor(_make_gym_env(config, **make_kwargs))
         return SurrogateDeception(env, seed=config.seed + rank, **_deception_kwargs(config))
 
     return thunk
@@ -62,8 +68,63 @@ def make_native_vec_env(config: TrainConfig, num_envs: int, seed: int) -> VecEnv
         )
     module, name = NATIVE_VEC_ENVS[config.env].split(":")
     cls = getattr(importlib.import_module(module), name)
-    venv = VecMonitor(cls(num_envs, seed=seed, **config.env_kwargs))
+    try:
+        native = cls(num_envs, seed=seed, **config.env_kwargs)
+    except TypeError as err:
+        raise InvalidParameterError(f"{config.env} rejected the env arguments: {err}") from None
+    venv = VecMonitor(native)
     return SurrogateDeceptionVecEnv(venv, seed=seed, **_deception_kwargs(config))
+
+
+def _make_gym_env(config: TrainConfig, **make_kwargs) -> gym.Env:
+    """``gymnasium.make`` with the config's env arguments; a rejected argument is an
+    :class:`InvalidParameterError`, not the env's own exception."""
+    check_env_id(config.env)
+    try:
+        return gym.make(config.env, **config.env_kwargs, **make_kwargs)
+    except SadrlError:
+        raise
+    except (TypeError, ValueError, AssertionError, gym.error.Error) as err:
+        raise InvalidParameterError(
+            f"{config.env} rejected the env arguments {config.env_kwargs}: {err}"
+        ) from None
+
+
+def check_task_outcome(config: TrainConfig, max_steps: int = 10_000) -> None:
+    """Before training: a task reward (``paper``, ``task-timed``) needs an env that puts
+    ``info["task_outcome"]`` on its final step.
+
+    An env that declares it (``reports_task_outcome``) is believed; for any other, one
+    seeded episode of random actions is played on a separate instance (so training's
+    episodes are untouched), and a final step without ``task_outcome`` (and no
+    ``timeout_outcome`` for a time-out) is a :class:`MissingTaskOutcomeError` now rather
+    than at the end of the first training episode.
+    """
+    if config.reward not in TASK_REWARDS:
+        return
+    env = _make_gym_env(config)
+    try:
+        declared = getattr(env.unwrapped, "reports_task_outcome", None)
+        if declared is True:
+            return
+        if declared is None:
+            env.action_space.seed(config.seed)
+            env.reset(seed=config.seed)
+            for _ in range(max_steps):
+                _, _, terminated, truncated, info = env.step(env.action_space.sample())
+                if terminated or truncated:
+                    timeout = getattr(env.unwrapped, "timeout_outcome", None)
+                    if "task_outcome" in info or (truncated and timeout is not None):
+                        return
+                    break
+            else:
+                return  # no episode ended within max_steps: nothing to judge by
+        raise MissingTaskOutcomeError(
+            f"reward={config.reward!r} needs info['task_outcome'] on the final step, and "
+            f"{config.env} gives none; use --reward additive (r_T - λ·A) for this env"
+        )
+    finally:
+        env.close()
 
 
 def make_vec_env(config: TrainConfig, normalize_stats: Path | None = None) -> VecEnv:

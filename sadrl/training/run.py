@@ -7,26 +7,31 @@ the end, so a run folder that exists is complete: ``config.json``,
 
 from __future__ import annotations
 
+import hashlib
+import json
 import time
 from pathlib import Path
+from typing import Any
 
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sadrl.errors import InvalidParameterError
-from sadrl.io import atomic_write_json, building_folder, check_destination
+from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
+from sadrl.io import atomic_write_json, building_folder, check_destination, read_json
 from sadrl.recording import EpisodeRecorder
-from sadrl.training.algorithms import ALGORITHMS, check_algo_space, make_model
+from sadrl.training.algorithms import check_algo_space, load_model, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig
-from sadrl.training.factory import make_vec_env
+from sadrl.training.factory import check_task_outcome, make_vec_env
 
 __all__ = [
     "NORMALIZE_FILE",
     "RUN_FILES",
     "TRAIN_FILE",
+    "check_same_config",
+    "config_hash",
     "is_finished_run",
     "run_name",
     "save_model",
@@ -39,10 +44,46 @@ RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 TRAIN_FILE = "train.json"
 
 
+def _comparable(config: TrainConfig) -> dict[str, Any]:
+    """The config as JSON would store it; ``init_model`` by its last two path parts
+    (e.g. ``seed0/model.zip``), so a moved output folder still matches its runs."""
+    data = json.loads(json.dumps(config.to_dict(), sort_keys=True, default=str))
+    if data.get("init_model"):
+        data["init_model"] = "/".join(Path(data["init_model"]).parts[-2:])
+    return data
+
+
+def config_hash(config: TrainConfig) -> str:
+    """Eight hex digits of SHA-256 over every field of ``config`` (see :func:`_comparable`)."""
+    text = json.dumps(_comparable(config), sort_keys=True)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:8]
+
+
 def run_name(config: TrainConfig) -> str:
-    """``<env>__<algo>__lam<λ>__seed<s>``, safe as a folder name."""
+    """``<env>__<algo>__lam<λ>__seed<s>__<hash>``, safe as a folder name.
+
+    The readable prefix says what the run is; the hash of the full config keeps runs
+    that differ in anything else (surrogate, reward, env or algorithm arguments,
+    budget) in different folders.
+    """
     env = config.env.replace("/", "-")
-    return f"{env}__{config.algo}__lam{config.lam:g}__seed{config.seed}"
+    return f"{env}__{config.algo}__lam{config.lam:g}__seed{config.seed}__{config_hash(config)}"
+
+
+def check_same_config(run_dir: Path | str, config: TrainConfig) -> None:
+    """Raise :class:`ConfigMismatchError` unless ``run_dir`` was made with ``config``."""
+    run_dir = Path(run_dir)
+    try:
+        stored = TrainConfig.from_dict(read_json(run_dir / "config.json"))
+    except InvalidParameterError as err:
+        raise CorruptFileError(f"{run_dir / 'config.json'} is not a run config ({err})") from None
+    mine, theirs = _comparable(config), _comparable(stored)
+    if mine != theirs:
+        keys = sorted(k for k in mine if mine[k] != theirs.get(k))
+        raise ConfigMismatchError(
+            f"{run_dir} was made with other settings ({', '.join(keys)} differ); "
+            "use another output folder"
+        )
 
 
 def is_finished_run(path: Path | str) -> bool:
@@ -58,7 +99,7 @@ def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
     path = Path(config.init_model)
     if not path.is_file():
         raise InvalidParameterError(f"init_model {path} does not exist")
-    model = ALGORITHMS[config.algo][0].load(path, env=venv, device="cpu", **config.algo_kwargs)
+    model = load_model(config.algo, path, env=venv, **config.algo_kwargs)
     model.set_random_seed(config.seed)
     return model
 
@@ -82,16 +123,18 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
     check_destination(out)
     torch.set_num_threads(1)
     stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
+    check_task_outcome(config)
     venv = make_vec_env(config, normalize_stats=stats)
-    check_algo_space(config.algo, venv.action_space)
     try:
+        check_algo_space(config.algo, venv.action_space)
+        # the model is built before any folder is written: bad arguments fail here
+        start = time.perf_counter()
+        model = _build_model(config, venv)
         with building_folder(out) as tmp:
             atomic_write_json(tmp / "config.json", config.to_dict())
             recorder = EpisodeRecorder(
                 run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
             )
-            start = time.perf_counter()
-            model = _build_model(config, venv)
             callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
             if config.checkpoints:
                 assert config.episodes is not None  # checked by TrainConfig

@@ -89,4 +89,17 @@ def test_existing_results_are_never_overwritten(tmp_path):
 
 def test_run_name():
     config = TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.8, seed=3)
-    assert run_name(config) == "sadrl-AdversarialGridWorld-v0__dqn__lam0.8__seed3"
+    name = run_name(config)
+    prefix, digest = name.rsplit("__", 1)
+    assert prefix == "sadrl-AdversarialGridWorld-v0__dqn__lam0.8__seed3"
+    assert len(digest) == 8 and int(digest, 16) >= 0
+    # configs that differ only outside the readable prefix never share a folder
+    for change in (
+        {"surrogate": "knn"},
+        {"reward": "additive"},
+        {"env_kwargs": {"observer_p": 0.9}},
+        {"algo_kwargs": {"gamma": 0.9}},
+        {"timesteps": 3000},
+    ):
+        assert run_name(config.replace(**change)) != name
+    assert run_name(config.replace()) == name
