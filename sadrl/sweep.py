@@ -76,6 +76,11 @@ def run_task(task: RunTask) -> str:
             train(task.config, task.run_dir)
         except RunClaimedError:
             return ELSEWHERE
+        except OutputError:
+            if not is_finished_run(task.run_dir):
+                raise
+            check_same_config(task.run_dir, task.config)
+            return ELSEWHERE  # finished by another process meanwhile, which evaluates it
     if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
         evaluate_run(
             task.run_dir,

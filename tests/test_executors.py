@@ -27,3 +27,52 @@ def test_make_executor():
     assert isinstance(make_executor(2), LocalExecutor)
     with pytest.raises(InvalidParameterError):
         LocalExecutor(-1)
+
+
+def write_pid_and_sleep(path: str) -> int:
+    import os
+    import time
+
+    with open(path, "w") as handle:
+        handle.write(str(os.getpid()))
+    time.sleep(120)
+    return 0
+
+
+def test_workers_exit_when_their_parent_is_killed(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    pidfile = tmp_path / "worker.pid"
+    script = (
+        f"import sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
+        "from test_executors import write_pid_and_sleep\n"
+        "from sadrl.executors import LocalExecutor\n"
+        f"for _ in LocalExecutor(2).map_unordered(write_pid_and_sleep, [{str(pidfile)!r}]): pass\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script])
+    deadline = time.time() + 60
+    while not (pidfile.is_file() and pidfile.read_text()) and time.time() < deadline:
+        time.sleep(0.1)
+    worker = int(pidfile.read_text())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline:
+        try:
+            os.kill(worker, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.2)
+    else:
+        os.kill(worker, signal.SIGKILL)
+        pytest.fail("the worker outlived its parent")
+
+
+def test_worker_counts_are_validated():
+    for bad in (0, -1, True, 1.5):
+        with pytest.raises(InvalidParameterError):
+            make_executor(bad)

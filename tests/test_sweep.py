@@ -8,6 +8,7 @@ import sys
 import time
 
 import pandas as pd
+import pytest
 
 from sadrl.evaluation import EVAL_FILE
 from sadrl.executors import SerialExecutor
@@ -98,3 +99,55 @@ def test_a_killed_sweep_resumes_to_the_same_finished_runs(tmp_path):
         pd.testing.assert_frame_equal(a[name], b[name])
         assert (killed / "runs" / name / EVAL_FILE).is_file()
     assert not [p for p in (killed / "runs").iterdir() if p.name.startswith(".")]
+
+
+def _concurrent_cmd(out) -> list[str]:
+    cmd = _sweep_cmd(out)
+    cmd[cmd.index("0,0.5,1")] = "0,1"
+    return cmd
+
+
+def test_two_sweeps_on_one_out_train_every_run_once(tmp_path):
+    out = tmp_path / "shared"
+    first = subprocess.Popen(_concurrent_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    time.sleep(1.5)
+    second = subprocess.Popen(_concurrent_cmd(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    outputs = [p.communicate(timeout=300) for p in (first, second)]
+    assert [p.returncode for p in (first, second)] == [0, 0], [e for _, e in outputs]
+    done = [int(o.decode().split(" run(s) done")[0].split()[-1]) for o, _ in outputs]
+    assert sum(done) == 2  # each run trained by exactly one of the two sweeps
+    runs = [p for p in (out / "runs").iterdir() if not p.name.startswith(".")]
+    assert len(runs) == 2
+    for run in runs:
+        for name in ("config.json", "episodes.parquet", "model.zip", EVAL_FILE):
+            assert (run / name).is_file()
+    assert not [p for p in (out / "runs").iterdir() if p.name.startswith(".")]
+    third = subprocess.run(_concurrent_cmd(out), capture_output=True, text=True, check=True)
+    assert "0 run(s) done, 2 already finished" in third.stdout
+
+
+def test_resume_refuses_a_finished_run_made_with_other_settings(tmp_path):
+    from sadrl.errors import ConfigMismatchError
+    from sadrl.io import atomic_write_json, read_json
+
+    configs = grid(TINY, [0.0], [0])
+    run_sweep(configs, tmp_path, executor=SerialExecutor(), progress=False)
+    run = next((tmp_path / "runs").iterdir())
+    stored = read_json(run / "config.json")
+    atomic_write_json(run / "config.json", {**stored, "timesteps": 3000})
+    with pytest.raises(ConfigMismatchError, match="timesteps"):
+        run_sweep(configs, tmp_path, executor=SerialExecutor(), progress=False)
+    # a config that differs only in the reward or env arguments gets its own folder
+    other = [c.replace(reward="additive", env_kwargs={"observer_p": 0.9}) for c in configs]
+    result = run_sweep(other, tmp_path / "b", executor=SerialExecutor(), progress=False)
+    assert result.completed and result.completed[0] != run.name
+
+
+def test_a_bad_worker_count_or_empty_grid_writes_nothing(tmp_path):
+    from sadrl.errors import InvalidParameterError
+
+    with pytest.raises(InvalidParameterError, match="workers"):
+        run_sweep(grid(TINY, [0.0], [0]), tmp_path / "a", workers=-1, progress=False)
+    with pytest.raises(InvalidParameterError, match="no runs"):
+        run_sweep([], tmp_path / "b", progress=False)
+    assert list(tmp_path.iterdir()) == []

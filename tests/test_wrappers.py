@@ -214,3 +214,145 @@ def test_vecenv_twin_matches_the_single_wrapper():
         vec_figs += [info["sadrl"] for info in infos if "sadrl" in info]
     assert len(vec_figs) == 1 and single_fig is not None
     assert vec_figs[0] == pytest.approx(single_fig)
+
+
+# --- never a silently wrong number ----------------------------------------------------
+
+
+class InPlaceEnv(gym.Env):
+    """Writes every observation into one array (as some envs do); obs = t % 2."""
+
+    metadata: dict = {"render_modes": []}  # noqa: RUF012
+
+    def __init__(self, length: int = 60) -> None:
+        self.observation_space = gym.spaces.Box(0, 255, (1,), np.uint8)
+        self.action_space = gym.spaces.Discrete(2)
+        self.buf = np.zeros(1, np.uint8)
+        self.length, self.t = length, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        self.buf[0] = 0
+        return self.buf, {}
+
+    def step(self, action):
+        self.t += 1
+        self.buf[0] = self.t % 2
+        done = self.t >= self.length
+        return self.buf, 0.0, done, False, {"task_outcome": 1.0} if done else {}
+
+
+def test_in_place_observations_are_copied_when_buffered():
+    # the action is the observation's parity: a copied buffer is modelled perfectly, a
+    # buffer of references (every entry the last observation) would score about 0.5
+    env = wrap(InPlaceEnv(), seed=0)
+    _, info = run_episode(env, lambda o: int(o[0]), seed=0)
+    assert info["sadrl"]["surrogate_accuracy"] == 1.0
+    vec = SurrogateDeceptionVecEnv(DummyVecEnv([InPlaceEnv]), lam=0.5, horizon=100, seed=0)
+    obs = vec.reset()
+    for _ in range(60):
+        obs, _, _dones, infos = vec.step(np.array([int(obs[0, 0])]))
+    assert infos[0]["sadrl"]["surrogate_accuracy"] == 1.0
+    assert vec._obs_buf.dtype == np.uint8  # stored in the observation's own dtype
+
+
+def test_stepping_after_the_end_needs_a_reset():
+    from sadrl.errors import ResetNeededError
+
+    env = wrap(ScriptedEnv(length=3), seed=0)
+    with pytest.raises(ResetNeededError):
+        env.step(0)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(0)
+    with pytest.raises(ResetNeededError):
+        env.step(0)
+    env.reset()
+    env.step(0)  # fine again
+
+
+def test_out_of_bounds_box_actions_are_scored_as_executed():
+    def figures(scale: float):
+        env = wrap(ScriptedEnv(continuous=True, length=40), seed=3)
+        rng = np.random.default_rng(0)
+        _, info = run_episode(env, lambda o: scale * rng.choice([-1.0, 1.0], 2), seed=3)
+        return info["sadrl"]
+
+    # ±5 executes as ±1: the same episode to the env, so the same score
+    assert figures(5.0) == figures(1.0)
+
+
+def test_horizon_is_the_smallest_step_limit_and_an_explicit_shorter_one_is_refused():
+    from sadrl.errors import HorizonError
+
+    grid = gym.make("sadrl/AdversarialGridWorld-v0", max_steps=50, observer_p=0.0)
+    env = SurrogateDeception(grid, lam=0.5)
+    assert env.scorer.config.horizon == 50
+    env.reset(seed=0)
+    while True:  # stall in the start cell with no observer: a time-out at T = 50
+        _, reward, te, tr, info = env.step(0)
+        if te or tr:
+            break
+    assert tr and info["sadrl"]["episode_length"] == 50 and reward == 0.0
+    with pytest.raises(HorizonError, match="shorter than the env's step limit 100"):
+        SurrogateDeception(gym.make("sadrl/AdversarialGridWorld-v0"), lam=0.5, horizon=5)
+    # an episode longer than H is an error, never a reward of the wrong sign
+    long = wrap(ScriptedEnv(length=30), horizon=20, seed=0)
+    long.reset(seed=0)
+    with pytest.raises(HorizonError, match="longer than the horizon"):
+        for _ in range(30):
+            long.step(0)
+
+
+def test_nan_observations_are_the_same_named_error_for_every_surrogate():
+    from sadrl.errors import InvalidObservationError
+
+    for surrogate in ("tree", "knn", "random-forest"):
+        env = wrap(ScriptedEnv(length=10, obs_values=(np.nan, 0.5)), surrogate=surrogate, seed=0)
+        with pytest.raises(InvalidObservationError):
+            run_episode(env, lambda o: 0, seed=0)
+
+
+def test_an_env_that_declares_no_outcome_is_refused_at_construction():
+    class NoOutcome(ScriptedEnv):
+        reports_task_outcome = False
+
+    with pytest.raises(MissingTaskOutcomeError, match="declares"):
+        wrap(NoOutcome())
+    wrap(NoOutcome(), reward="additive")  # fine
+
+
+def test_vecenv_form_refuses_gymnasium_vector_envs_and_flattens_dict_observations():
+    vector = gym.vector.SyncVectorEnv([lambda: ScriptedEnv()])
+    with pytest.raises(InvalidParameterError, match="Stable-Baselines3 VecEnv"):
+        SurrogateDeceptionVecEnv(vector, lam=0.5, horizon=100)
+
+    class DictEnv(ScriptedEnv):
+        def __init__(self):
+            super().__init__(length=25)
+            self.observation_space = gym.spaces.Dict(
+                {"a": gym.spaces.Box(-1, 1, (2,), np.float32), "b": gym.spaces.Discrete(3)}
+            )
+
+        def _obs(self):
+            a = self.np_random.choice(self.obs_values, size=2).astype(np.float32)
+            return {"a": a, "b": int(self.np_random.integers(3))}
+
+    single = wrap(DictEnv(), seed=4)
+    vec = SurrogateDeceptionVecEnv(DummyVecEnv([DictEnv]), lam=0.5, horizon=100, seed=4)
+    vec.seed(1)
+    vec.reset()
+    single.scorer.reseed(1)
+    single.reset(seed=1)
+    for _ in range(25):
+        _, _, _, infos = vec.step(np.array([1]))
+        _, _, te, _, info = single.step(1)
+    assert te and infos[0]["sadrl"] == pytest.approx(info["sadrl"])
+
+
+def test_the_wrapper_records_its_arguments_in_the_env_spec():
+    env = SurrogateDeception(gym.make("sadrl/AdversarialGridWorld-v0"), lam=0.3, seed=2)
+    spec = env.spec.additional_wrappers[-1]
+    assert spec.name == "SurrogateDeception" and spec.kwargs["lam"] == 0.3
+    gym_check_env(env, skip_render_check=True)

@@ -449,3 +449,27 @@ def test_scripted_navigators_on_an_open_grid() -> None:
     batch = np.stack([obs, obs])
     assert GreedyNavigator(env.observation_space).predict(batch)[0].shape == (2,)
     assert set(NAVIGATORS) == {"uniform random", "greedy path", "goal-ward random", "stall"}
+
+
+def test_stepping_after_the_end_or_before_reset_raises_reset_needed() -> None:
+    from sadrl.errors import ResetNeededError
+
+    env = AdversarialGridWorldEnv(observer_p=0.0, max_steps=3)
+    with pytest.raises(ResetNeededError):
+        env.step(UP)
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, _terminated, truncated, _ = env.step(UP)
+    assert truncated
+    with pytest.raises(ResetNeededError):
+        env.step(UP)  # before: scored again as steps 4, 5, ...
+    env.reset()
+    env.step(UP)
+
+
+def test_booleans_are_not_actions() -> None:
+    env = AdversarialGridWorldEnv()
+    env.reset(seed=0)
+    for action in (True, np.bool_(False)):
+        with pytest.raises(InvalidActionError):
+            env.step(action)

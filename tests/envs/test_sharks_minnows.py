@@ -320,3 +320,18 @@ def test_render_and_trajectory_figure() -> None:
     venv = SharksAndMinnowsVecEnv(4, seed=0, render_mode="rgb_array")
     venv.reset()
     assert venv.render().ndim == 3
+
+
+@pytest.mark.parametrize(
+    "action",
+    [np.array([0.5 + 1j, 0.0]), np.array([[0.5], [0.0]]), np.array(["a", "b"]), [True, False]],
+)
+def test_complex_misshapen_or_non_numeric_actions_are_refused(action) -> None:
+    from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
+    from sadrl.errors import InvalidActionError
+
+    env = SharksAndMinnowsEnv()
+    env.reset(seed=0)
+    with pytest.raises(InvalidActionError):
+        env.step(action)
+    env.step(np.array([0.5, 0.0], dtype=np.float32))  # a good one still works

@@ -1,0 +1,200 @@
+"""The CLI as a hostile user drives it: each bad input is one line on stderr and exit 2,
+and nothing that was there is lost."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import run_sadrl
+
+from sadrl.cli import main
+from sadrl.evaluation import EVAL_FILE
+from sadrl.io import read_json
+
+GRID = ["--env", "sadrl/AdversarialGridWorld-v0", "--algo", "dqn"]
+TINY = ["--timesteps", "300", "--episodes", "5"]
+
+
+@pytest.fixture
+def run_dir(agw_smoke, tmp_path) -> Path:
+    """A copy of one finished, evaluated grid-world run of the smoke reproduction."""
+    source = next(p for p in sorted((agw_smoke / "runs").iterdir()) if not p.name.startswith("."))
+    return Path(shutil.copytree(source, tmp_path / "copies" / source.name))
+
+
+def _one_line_error(capsys, argv: list[str]) -> str:
+    try:
+        code = main(argv)
+    except SystemExit as stop:  # argparse's own errors (same one-line format)
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("sadrl: error:"), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+BAD_TRAIN = [
+    (["--algo-kwargs", '{"foo": 1}'], "rejected the algorithm arguments"),
+    (["--algo-kwargs", '{"device": "cuda"}'], "device"),
+    (["--algo-kwargs", '{"seed": 3}'], "seed"),
+    (["--algo-kwargs", '{"learning_rate": "x"}'], "learning_rate"),
+    (["--algo-kwargs", '{"gamma": "0.9"}'], "gamma"),
+    (["--algo-kwargs", '{"policy_kwargs": {"net_arch": "abc"}}'], "net_arch"),
+    (["--algo-kwargs", '{"buffer_size": -1}'], "buffer_size"),
+    (["--env-kwargs", '{"max_episode_steps": -3}'], "max_episode_steps"),
+    (["--env-kwargs", '{"observer_p": 2}'], "observer_p"),
+    (["--horizon", "5"], "shorter than the env's step limit"),
+    (["--lam", "2"], "lam must be in"),
+    (["--reward", "timed"], "reward must be one of"),
+]
+
+
+@pytest.mark.parametrize(("extra", "message"), BAD_TRAIN)
+def test_bad_train_arguments_fail_before_training(tmp_path, capsys, extra, message):
+    out = tmp_path / "run"
+    line = _one_line_error(capsys, ["train", *GRID, *TINY, *extra, "--out", str(out)])
+    assert message in line
+    assert list(tmp_path.iterdir()) == []  # nothing was written
+
+
+def test_train_defaults_on_an_env_without_outcome_fail_at_once(tmp_path, capsys):
+    line = _one_line_error(capsys, ["train", "--out", str(tmp_path / "r"), *TINY])
+    assert "task_outcome" in line and "--reward additive" in line
+    assert _one_line_error(capsys, ["train", "--env", "NoSuchEnv-v9", "--out", str(tmp_path)])
+
+
+def test_a_dangling_out_symlink_is_refused_before_training(tmp_path, capsys):
+    link = tmp_path / "out"
+    link.symlink_to(tmp_path / "nowhere" / "run")
+    assert "dangling" in _one_line_error(capsys, ["train", *GRID, *TINY, "--out", str(link)])
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--lams", "0,2"], "lam must be in"),
+        (["--lams", ""], "at least one number"),
+        (["--lams", "0", "--seeds", ","], "at least one integer"),
+        (["--lams", "0", "--workers", "0"], ">= 1"),
+        (["--lams", "0", "--workers", "-1"], ">= 1"),
+        (["--lams", "0", "--eval-episodes", "-2"], ">= 0"),
+    ],
+)
+def test_bad_sweep_grids_fail_before_any_run(tmp_path, capsys, extra, message):
+    out = tmp_path / "sweep"
+    assert message in _one_line_error(capsys, ["sweep", *GRID, *TINY, *extra, "--out", str(out)])
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("episodes", ["0", "-1"])
+def test_evaluate_refuses_non_positive_counts_and_keeps_the_evaluation(run_dir, capsys, episodes):
+    before = (run_dir / EVAL_FILE).read_bytes()
+    assert ">= 1" in _one_line_error(capsys, ["evaluate", str(run_dir), "--episodes", episodes])
+    assert (run_dir / EVAL_FILE).read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    ("gif", "message"), [("episode.png", "ending in .gif"), ("/no/such/dir/e.gif", "writable")]
+)
+def test_gif_paths_are_checked_before_playing(run_dir, tmp_path, capsys, gif, message):
+    path = gif if gif.startswith("/") else str(tmp_path / gif)
+    assert message in _one_line_error(capsys, ["evaluate", str(run_dir), "--gif", path])
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda d: (d / "model.zip").write_bytes(b""), "empty"),
+        (lambda d: (d / "model.zip").write_bytes(b"PK\x03\x04 truncated"), "damaged"),
+        (lambda d: (d / "config.json").write_text(""), "config.json"),
+        (lambda d: (d / "config.json").write_text('{"env": "Nope-v0", "algo": "dqn"}'), "Nope"),
+        (lambda d: (d / "config.json").write_text('{"algo": "ppo"}'), "not a ppo model"),
+    ],
+)
+def test_damaged_runs_give_named_errors(run_dir, capsys, damage, message):
+    if "ppo" in message:  # a DQN model under a config that says PPO
+        data = read_json(run_dir / "config.json")
+        (run_dir / "config.json").write_text(json.dumps({**data, "algo": "ppo"}))
+    else:
+        damage(run_dir)
+    assert message in _one_line_error(capsys, ["evaluate", str(run_dir), "--episodes", "2"])
+
+
+def test_a_truncated_episode_table_is_a_named_error(run_dir, capsys):
+    data = (run_dir / EVAL_FILE).read_bytes()
+    (run_dir / EVAL_FILE).write_bytes(data[: len(data) // 2])
+    line = _one_line_error(capsys, ["analyze", "entropy", str(run_dir.parent)])
+    assert "not Parquet" in line
+    assert ">= 1" in _one_line_error(
+        capsys, ["analyze", "entropy", str(run_dir.parent), "--bootstrap", "0"]
+    )
+
+
+def test_reproduce_refuses_a_folder_that_is_not_a_reproduction(tmp_path, capsys):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "report.md").write_text("my own report")
+    line = _one_line_error(capsys, ["reproduce", "agw", "--preset", "smoke", "--out", str(out)])
+    assert "not a reproduction" in line
+    assert (out / "report.md").read_text() == "my own report"
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "reproduce.json").write_text("{")
+    assert "reproduce.json" in _one_line_error(capsys, ["report", str(tmp_path / "bad")])
+
+
+def test_report_refuses_an_incomplete_run_set_unless_allowed(agw_smoke, tmp_path, capsys):
+    out = Path(shutil.copytree(agw_smoke, tmp_path / "agw"))
+    victim = next(p for p in sorted((out / "runs").iterdir()) if not p.name.startswith("."))
+    shutil.rmtree(victim)
+    line = _one_line_error(capsys, ["report", str(out)])
+    assert "incomplete" in line and victim.name in line
+    assert main(["report", str(out), "--allow-incomplete"]) == 0
+    assert "incomplete" in capsys.readouterr().out
+
+
+def test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_early_kill(
+    tmp_path,
+):
+    out = tmp_path / "agw"
+    cmd = [sys.executable, "-m", "sadrl.cli", "reproduce", "agw", "--preset", "smoke"]
+    proc = subprocess.Popen([*cmd, "--out", str(out), "--no-progress"], stderr=subprocess.PIPE)
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "reproduce.json").is_file():
+        time.sleep(0.05)
+    time.sleep(6)  # past one beat of the invocation clock
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    meta = read_json(out / "reproduce.json")
+    assert meta["preset"] == "smoke"
+    # the killed invocation's time is kept (it ran for about six seconds)
+    assert meta["invocations"][0]["seconds"] >= 4 and not meta["invocations"][0]["finished"]
+    other = run_sadrl("reproduce", "agw", "--preset", "demo", "--out", str(out))
+    assert other.returncode == 2 and "preset smoke" in other.stderr
+    assert other.stderr.count("\n") == 1
+
+
+def test_reported_wall_time_sums_every_invocation_killed_ones_included(agw_smoke, tmp_path):
+    from sadrl.io import atomic_write_json
+
+    out = Path(shutil.copytree(agw_smoke, tmp_path / "agw"))
+    meta = read_json(out / "reproduce.json")
+    killed = {"seconds": 600.0, "runs_completed": 0, "finished": False}
+    atomic_write_json(
+        out / "reproduce.json", {**meta, "invocations": [killed, *meta["invocations"]]}
+    )
+    assert main(["reproduce", "agw", "--preset", "smoke", "--out", str(out), "--no-progress"]) == 0
+    meta = read_json(out / "reproduce.json")
+    assert len(meta["invocations"]) == 3 and meta["invocations"][-1]["finished"]
+    total = sum(i["seconds"] for i in meta["invocations"])
+    text = (out / "report.md").read_text()
+    minutes = float(text.split("Wall time: ")[1].split(" min")[0])
+    assert 10.0 <= minutes <= total / 60 + 0.05
