@@ -198,3 +198,22 @@ def test_reported_wall_time_sums_every_invocation_killed_ones_included(agw_smoke
     text = (out / "report.md").read_text()
     minutes = float(text.split("Wall time: ")[1].split(" min")[0])
     assert 10.0 <= minutes <= total / 60 + 0.05
+
+
+def test_a_model_of_another_algorithm_as_init_model_is_refused(run_dir, tmp_path, capsys):
+    argv = ["train", "--env", "sadrl/AdversarialGridWorld-v0", "--algo", "ppo", *TINY]
+    argv += ["--init-model", str(run_dir / "model.zip"), "--out", str(tmp_path / "r")]
+    assert "not a ppo model" in _one_line_error(capsys, argv)
+
+
+def test_the_horizon_is_the_same_through_every_factory_path():
+    from sadrl.training import TrainConfig, make_vec_env
+
+    base = TrainConfig(
+        env="sadrl/AdversarialGridWorld-v0", algo="dqn", env_kwargs={"max_steps": 50}, n_envs=2
+    )
+    for vec_env in ("dummy", "native"):
+        venv = make_vec_env(base.replace(vec_env=vec_env))
+        scorer = venv.scorer if vec_env == "native" else venv.envs[0].scorer
+        assert scorer.config.horizon == 50, vec_env
+        venv.close()
