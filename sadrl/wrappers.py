@@ -233,31 +233,21 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
         horizon: int | None = None,
         seed: int | None = None,
     ) -> None:
-        gym.utils.RecordConstructorArgs.__init__(
-            self,
-            lam=lam,
-            surrogate=surrogate,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
-            horizon=horizon,
-            seed=seed,
-        )
+        options = {
+            "lam": lam,
+            "surrogate": surrogate,
+            "reward": reward,
+            "epsilon": epsilon,
+            "val_fraction": val_fraction,
+            "horizon": horizon,
+            "seed": seed,
+        }
+        gym.utils.RecordConstructorArgs.__init__(self, **options)
         super().__init__(env)
         _check_declared_outcome(getattr(env.unwrapped, "reports_task_outcome", None), reward)
         spec_limit = env.spec.max_episode_steps if env.spec is not None else None
-        horizon = resolve_horizon(horizon, [spec_limit, _env_limit(env)], reward=reward)
-        self.scorer = EpisodeScorer(
-            env.observation_space,
-            env.action_space,
-            lam=lam,
-            surrogate=surrogate,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
-            horizon=horizon,
-            seed=seed,
-        )
+        options["horizon"] = resolve_horizon(horizon, [spec_limit, _env_limit(env)], reward=reward)
+        self.scorer = EpisodeScorer(env.observation_space, env.action_space, **options)
         self._timeout_outcome = getattr(env.unwrapped, "timeout_outcome", None)
         self._observations: list[Any] = []
         self._actions: list[Any] = []

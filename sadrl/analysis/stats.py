@@ -32,17 +32,28 @@ CATEGORIES: tuple[str, ...] = (
 )
 
 
+def _finite_or_early(
+    values: Sequence[float] | np.ndarray,
+) -> tuple[np.ndarray, tuple[float, float, float] | None]:
+    """The non-NaN values, and the answer of an interval function when there are too few
+    of them (no values: all NaN; one: its mean with NaN bounds)."""
+    x = np.asarray(values, dtype=float)
+    x = x[~np.isnan(x)]
+    if len(x) == 0:
+        return x, (np.nan, np.nan, np.nan)
+    if len(x) < 2:
+        return x, (float(x.mean()), np.nan, np.nan)
+    return x, None
+
+
 def mean_ci(
     values: Sequence[float] | np.ndarray, confidence: float = 0.95
 ) -> tuple[float, float, float]:
     """Mean and Student-t ``confidence`` interval of ``values`` (NaN bounds for one value)."""
-    x = np.asarray(values, dtype=float)
-    x = x[~np.isnan(x)]
-    if len(x) == 0:
-        return (np.nan, np.nan, np.nan)
+    x, early = _finite_or_early(values)
+    if early is not None:
+        return early
     mean = float(x.mean())
-    if len(x) < 2:
-        return (mean, np.nan, np.nan)
     sem = float(x.std(ddof=1) / np.sqrt(len(x)))
     if sem == 0.0:
         return (mean, mean, mean)
@@ -149,13 +160,10 @@ def rate_ci(
     (``(k + 0.5) / (n + 1)``), mapped to the logit scale, given a t-interval across
     seeds there and mapped back; the point estimate is the plain mean of the rates.
     """
-    x = np.asarray(rates, dtype=float)
-    x = x[~np.isnan(x)]
-    if len(x) == 0:
-        return (np.nan, np.nan, np.nan)
+    x, early = _finite_or_early(rates)
+    if early is not None:
+        return early
     mean = float(x.mean())
-    if len(x) < 2:
-        return (mean, np.nan, np.nan)
     adjusted = (x * n + 0.5) / (n + 1)
     logits = np.log(adjusted / (1 - adjusted))
     _, lo, hi = mean_ci(logits, confidence)

@@ -28,7 +28,7 @@ from sadrl.envs.grid_world import goal_blind
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
-from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, FAST_N_ENVS, HORIZON
+from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
@@ -162,18 +162,8 @@ def variant_config(variant: Variant, lam: float, seed: int, episodes: int) -> Tr
     kwargs = {**FAST_DQN_KWARGS, **variant.algo_kwargs}
     if variant.budget != 1:  # keep ε's decay over the same number of steps
         kwargs["exploration_fraction"] = FAST_DQN_KWARGS["exploration_fraction"] / variant.budget
-    base = TrainConfig(
-        env=ENV_ID,
-        algo="dqn",
-        lam=lam,
-        reward="paper",
-        seed=seed,
-        timesteps=n * HORIZON,
-        episodes=n,
-        vec_env="native",
-        n_envs=FAST_N_ENVS,
-        algo_kwargs=kwargs,
-        env_kwargs=dict(variant.env_kwargs),
+    base = fast_config(seed, lam, n).replace(
+        algo_kwargs=kwargs, env_kwargs=dict(variant.env_kwargs)
     )
     return base.replace(**variant.config)
 
