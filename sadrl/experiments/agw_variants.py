@@ -45,6 +45,8 @@ __all__ = [
     "VariantsPreset",
     "analyze",
     "configs",
+    "explanations",
+    "fixes",
     "missing",
     "reference_returns",
     "run",
@@ -650,7 +652,57 @@ def _reading(result: dict[str, Any]) -> str:
             f"- At λ = {lam:g} the paper variant's agents earn {paper.loc[lam, 'eq1_return']:.1f} "
             f"under equation 1; the best scripted navigator ({best}) earns {at[best]:.1f}."
         )
+    lines.append("")
+    lines.append(explanations(collapse))
     return "\n".join(lines)
+
+
+#: The explanations of the collapse the variants test, and the variants that test each.
+EXPLANATIONS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "stalling is a safe harbour: under equation 1 a time-out pays 0 whatever A, and a "
+        "DQN target bootstraps through it",
+        ("task-timed", "timeout-terminal", "no-time"),
+    ),
+    ("equation 1's time factor (H − T) as a whole", ("additive",)),
+    (
+        "a near-deterministic learner cannot find play that is both unpredictable and "
+        "goal-reaching",
+        ("eps-0.2", "ppo"),
+    ),
+    ("too little training", ("budget-2x",)),
+)
+
+
+def fixes(row: pd.Series) -> bool:
+    """A variant fixes the collapse when its λ ≥ 0.8 agents reach the goal in at least
+    half the episodes and its paired-by-seed difference from ``paper`` has a 95 %
+    interval above 0."""
+    return bool(not row["collapses"] and row["diff_lo"] > 0)
+
+
+def explanations(collapse: pd.DataFrame) -> str:
+    """One paragraph: which explanation of the collapse each variant supports (the
+    variant fixes it, see :func:`fixes`) or not, from the collapse table."""
+    table = collapse.set_index("variant")
+    parts = []
+    for text, names in EXPLANATIONS:
+        present = [n for n in names if n in table.index]
+        if not present:
+            continue
+        fixed = [n for n in present if fixes(table.loc[n])]
+        verdict = (
+            f"supported: {', '.join(fixed)} fix{'es' if len(fixed) == 1 else ''} the collapse"
+            if fixed
+            else f"not supported: {', '.join(present)} still collapse or do not differ "
+            "from paper with a 95 % paired interval above 0"
+        )
+        parts.append(f"*{text}* — {verdict}")
+    return (
+        "Explanations tested (a variant fixes the collapse when its λ ≥ 0.8 agents reach "
+        "the goal in ≥ half the episodes and its paired difference from paper has a 95 % "
+        "interval above 0): " + "; ".join(parts) + "."
+    )
 
 
 def write_report(out: Path, preset: VariantsPreset, seconds: float, command: str) -> Path:

@@ -91,3 +91,18 @@ def test_smoke_reproduction_writes_every_table_and_a_report(variants_smoke):
     # the equation-1 return of a paper-reward agent is its own training reward
     per_model = pd.read_csv(out / "per_model.csv")
     assert per_model["eq1_return"].notna().all()
+
+
+def test_explanations_follow_the_collapse_table():
+    collapse = pd.DataFrame(
+        {
+            "variant": ["paper", "task-timed", "ppo", "budget-2x"],
+            "collapses": [True, False, False, True],
+            "diff_lo": [np.nan, 0.3, -0.2, -0.1],
+        }
+    )
+    text = av.explanations(collapse)
+    assert "bootstraps through it* — supported: task-timed fixes" in text
+    # PPO keeps its agents effective but not surely better than paper: not a fix
+    assert "cannot find play that is both unpredictable and goal-reaching* — not supported" in text
+    assert "too little training* — not supported" in text
