@@ -21,13 +21,13 @@ from sadrl.analysis.figures import (
     objective_paths_figure,
     tradeoff_figure,
 )
-from sadrl.analysis.stats import welch_p
+from sadrl.analysis.stats import mean_ci, welch_p
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.entropy_control import control_section
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_parquet, atomic_write_text
-from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
+from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 
 __all__ = [
@@ -245,6 +245,42 @@ def load(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return tuple(f.assign(success=f["success"].astype(float)) for f in frames)  # type: ignore[return-value]
 
 
+def _reference_section(out: Path, preset: Preset, evals: pd.DataFrame) -> str:
+    """Equation-1 returns of scripted navigators beside the agents' (see the collapse
+    study, ``sadrl reproduce agw-variants``); the navigators' episodes are cached."""
+    from sadrl.analysis.objectives import objective_returns
+    from sadrl.experiments.agw_variants import reference_episodes, reference_returns
+
+    path = out / "baselines" / "references.parquet"
+    if path.is_file():
+        episodes = pd.read_parquet(path)
+    else:
+        episodes = reference_episodes(preset.eval_episodes)
+        atomic_write_parquet(path, episodes)
+    refs = reference_returns(preset.lams, frame=episodes)
+    rows = []
+    for lam in preset.lams:
+        row = {"λ": f"{lam:g}"}
+        for _, r in refs[refs["lam"] == lam].iterrows():
+            row[r["policy"]] = f"{r['return']:.1f}"
+        agents = evals[evals["lam"] == lam]
+        per_seed = [
+            objective_returns(g, lam, "paper", HORIZON).mean() for _, g in agents.groupby("seed")
+        ]
+        mean, lo, hi = mean_ci(per_seed)
+        row["DQN agents [95 % over seeds]"] = fmt_ci(mean, lo, hi, 1)
+        rows.append(row)
+    return f"""## Does DQN find what equation 1 pays for?
+
+Mean equation-1 return on the evaluation episodes of scripted navigators (through the
+same env and scorer) and of the trained agents. A λ where a scripted navigator earns
+more than the agents is one where DQN did not find equation 1's optimum; the collapse
+study (`sadrl reproduce agw-variants`) tests why.
+
+{markdown_table(pd.DataFrame(rows))}
+"""
+
+
 SAD_LAM = 0.8  # the SAD agent the entropy-matched control is compared with (§4.3)
 
 
@@ -264,6 +300,7 @@ def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Pat
         noise="a random-action probability",
     )
     rand = random_baseline(out, preset)
+    references = _reference_section(out, preset, evals)
     figs = out / "figures"
     f3 = save_figure(
         tradeoff_figure(train, ROLL_WINDOW, FINAL_FRACTION), figs / "fig3_tradeoff.png"
@@ -308,6 +345,7 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
 
 The numbers are in `summary.csv`.
 
+{references}
 ## Figures
 
 Figure 3 — goal rate and deception over training (rolling {ROLL_WINDOW}, mean over seeds)
