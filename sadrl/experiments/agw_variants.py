@@ -29,7 +29,7 @@ from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config
-from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text
+from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import is_finished_run, run_name, train
@@ -154,7 +154,9 @@ class VariantsPreset:
 PRESETS: dict[str, VariantsPreset] = {
     "smoke": VariantsPreset("smoke", (0.0, 0.8), (0, 1), 40, 10, 20, "what the test suite runs"),
     "quick": VariantsPreset("quick", LAMS, (0, 1), 1000, 100, 200, "2 seeds, 1000 episodes"),
-    "paper": VariantsPreset("paper", LAMS, (0, 1, 2), 3000, 300, 500, "the paper preset's budget"),
+    "paper": VariantsPreset(
+        "paper", LAMS, (0, 1, 2, 3, 4), 3000, 300, 500, "the paper preset's budget, 5 seeds"
+    ),
 }
 
 
@@ -495,7 +497,7 @@ def load(out: Path) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
             target.append(frame.assign(variant=v.name, run_id=v.name + "/" + frame["run_id"]))
         for run in sorted(runs.iterdir()):
             if (run / SUITE_FILE).is_file():
-                cfg = pd.read_json(run / "config.json", typ="series")
+                cfg = read_json(run / "config.json")  # exact floats (pandas' reader is not)
                 table = pd.read_csv(run / SUITE_FILE)
                 suites.append(
                     table.assign(variant=v.name, lam=float(cfg["lam"]), seed=int(cfg["seed"]))
