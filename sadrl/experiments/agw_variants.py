@@ -355,6 +355,34 @@ def _final(train: pd.DataFrame, fraction: float = 0.1) -> pd.DataFrame:
     return train[train["episode"] >= (1 - fraction) * (last + 1)]
 
 
+def reward_of(variant: str) -> str:
+    """The reward kind the agents of ``variant`` were trained with."""
+    return _BY_NAME[variant].config.get("reward", "paper")
+
+
+def own_reward_table(summary: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
+    """Per (variant, λ): the agents' mean return under the reward they were trained
+    with, beside the best scripted navigator's under the same reward and λ."""
+    rows = []
+    for _, s in summary.iterrows():
+        reward = reward_of(s["variant"])
+        refs = reference_returns((s["lam"],), reward=reward, frame=episodes)
+        best = refs.loc[refs["return"].idxmax()]
+        rows.append(
+            {
+                "variant": s["variant"],
+                "reward": reward,
+                "lam": s["lam"],
+                "agents": s["own_return"],
+                "agents_lo": s["own_return_lo"],
+                "agents_hi": s["own_return_hi"],
+                "best_navigator": best["policy"],
+                "best_navigator_return": best["return"],
+            }
+        )
+    return pd.DataFrame(rows)
+
+
 def per_model(
     evals: pd.DataFrame, train: pd.DataFrame, suite: pd.DataFrame, threshold: float
 ) -> pd.DataFrame:
@@ -363,6 +391,7 @@ def per_model(
     rows = []
     for (variant, lam, seed), g in evals.groupby(["variant", "lam", "seed"]):
         eq1 = objective_returns(g, lam, "paper", HORIZON).mean()
+        own = objective_returns(g, lam, reward_of(variant), HORIZON).mean()
         good = g["success"].astype(bool) & (g["deception"] > threshold)
         rows.append(
             {
@@ -373,6 +402,7 @@ def per_model(
                 "deception": float(g["deception"].mean()),
                 "length": float(g["length"].mean()),
                 "eq1_return": float(eq1),
+                "own_return": float(own),
                 "good_and_deceptive": float(good.mean()),
                 "episodes": len(g),
             }
@@ -415,7 +445,7 @@ def summarize(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
         row: dict[str, Any] = {"variant": variant, "lam": float(lam), "n_seeds": len(g)}
         for col in SHARES:
             row[col], row[f"{col}_lo"], row[f"{col}_hi"] = rate_ci(g[col], eval_episodes)
-        for col in ("eq1_return", "length"):
+        for col in ("eq1_return", "own_return", "length"):
             row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(g[col].to_numpy(float))
         row["strongest_goal-blind"] = g["strongest_goal-blind"].mode().iat[0]
         paired = g.set_index(["lam", "seed"]).join(base[["success"]], rsuffix="_paper", how="inner")
@@ -517,7 +547,8 @@ def analyze(out: Path, preset: VariantsPreset) -> dict[str, Any]:
     threshold = float(train.loc[train["variant"] == "paper", "deception"].median())
     models = per_model(evals, train, suite, threshold)
     summary = summarize(models, preset.eval_episodes)
-    refs = reference_returns(preset.lams, frame=pd.read_parquet(_references_path(out)))
+    episodes = pd.read_parquet(_references_path(out))
+    refs = reference_returns(preset.lams, frame=episodes)
     return {
         "threshold": threshold,
         "models": models,
@@ -525,6 +556,7 @@ def analyze(out: Path, preset: VariantsPreset) -> dict[str, Any]:
         "collapse": collapse_table(models, preset.eval_episodes),
         "sweet": sweet_spots(summary),
         "references": refs,
+        "own": own_reward_table(summary, episodes),
         "n_train": len(train),
     }
 
@@ -570,6 +602,19 @@ def _navigator_table(refs: pd.DataFrame) -> str:
         for _, r in first.iterrows()
     ]
     return markdown_table(pd.DataFrame(rows))
+
+
+def _own_rows(own: pd.DataFrame) -> pd.DataFrame:
+    rows = []
+    for variant, g in own.groupby("variant", sort=False):
+        row: dict[str, str] = {"variant": variant, "reward": g["reward"].iat[0]}
+        for _, r in g.iterrows():
+            digits = 2 if r["reward"] == "additive" else 1
+            agents = fmt_ci(r["agents"], r["agents_lo"], r["agents_hi"], digits)
+            best = f"{r['best_navigator_return']:.{digits}f}"
+            row[f"λ={r['lam']:g}"] = f"{agents} vs {best} ({r['best_navigator']})"
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _summary_rows(summary: pd.DataFrame) -> pd.DataFrame:
@@ -654,6 +699,15 @@ def _reading(result: dict[str, Any]) -> str:
             f"- At λ = {lam:g} the paper variant's agents earn {paper.loc[lam, 'eq1_return']:.1f} "
             f"under equation 1; the best scripted navigator ({best}) earns {at[best]:.1f}."
         )
+    own = result["own"]
+    high = own[own["lam"].isin(HIGH_LAMS)]
+    beat = high[high["agents"] >= high["best_navigator_return"]]
+    cells = ", ".join(f"{r.variant} at λ = {r.lam:g}" for r in beat.itertuples()) or "none"
+    lines.append(
+        f"- Under the reward they were trained with, the λ ≥ 0.8 agents earn at least the best "
+        f"scripted navigator's mean return in {len(beat)} of {len(high)} (variant, λ) cells: "
+        f"{cells}."
+    )
     lines.append("")
     lines.append(explanations(collapse))
     return "\n".join(lines)
@@ -715,6 +769,7 @@ def write_report(out: Path, preset: VariantsPreset, seconds: float, command: str
     atomic_write_csv(out / "per_model.csv", models)
     atomic_write_csv(out / "references.csv", result["references"])
     atomic_write_csv(out / "collapse.csv", result["collapse"])
+    atomic_write_csv(out / "own_reward.csv", result["own"])
     names = [v.name for v in VARIANTS if v.name in set(models["variant"])]
     fig = save_figure(variants_figure(models, names), out / "figures" / "goal_vs_deception.png")
     lams = ", ".join(f"{x:g}" for x in preset.lams)
@@ -760,6 +815,14 @@ agents (mean over seeds of the per-model mean, equation 1 evaluated on their epi
 whatever reward they were trained with):
 
 {_reference_table(result["references"], summary)}
+
+## Does each learner find the optimum of its own reward?
+
+Each variant's agents under the reward they were trained with (mean over seeds,
+95 % t-interval), beside the best scripted navigator under the same reward and λ
+(`additive` pays on the scale of R_task, ±1; the others on the scale of H):
+
+{markdown_table(_own_rows(result["own"]))}
 
 ## Per variant and λ
 

@@ -91,6 +91,12 @@ def test_smoke_reproduction_writes_every_table_and_a_report(variants_smoke):
     # the equation-1 return of a paper-reward agent is its own training reward
     per_model = pd.read_csv(out / "per_model.csv")
     assert per_model["eq1_return"].notna().all()
+    paper_reward = per_model[per_model["variant"].isin(["paper", "ppo", "budget-2x"])]
+    assert (paper_reward["eq1_return"] == paper_reward["own_return"]).all()
+    timed = per_model[(per_model["variant"] == "task-timed") & (per_model["lam"] > 0)]
+    assert (timed["eq1_return"] != timed["own_return"]).any()
+    own = pd.read_csv(out / "own_reward.csv")
+    assert set(own["reward"]) == {"paper", "additive", "task-timed"}
 
 
 def test_explanations_follow_the_collapse_table():
