@@ -192,8 +192,9 @@ def test_reported_wall_time_sums_every_invocation_killed_ones_included(agw_smoke
         out / "reproduce.json", {**meta, "invocations": [killed, *meta["invocations"]]}
     )
     assert main(["reproduce", "agw", "--preset", "smoke", "--out", str(out), "--no-progress"]) == 0
+    before = len(meta["invocations"])
     meta = read_json(out / "reproduce.json")
-    assert len(meta["invocations"]) == 3 and meta["invocations"][-1]["finished"]
+    assert len(meta["invocations"]) == before + 2 and meta["invocations"][-1]["finished"]
     total = sum(i["seconds"] for i in meta["invocations"])
     text = (out / "report.md").read_text()
     minutes = float(text.split("Wall time: ")[1].split(" min")[0])
