@@ -785,7 +785,8 @@ def write_report(out: Path, preset: VariantsPreset, seconds: float, command: str
   depth-3 entropy tree on a 30 % held-out split of each episode.
 - Every DQN variant runs on the fast path (16 batched arenas, 4 updates of 64 per 16
   transitions; equal results to the single-env pipeline were checked at λ = 0 and 0.5
-  only, `BENCHMARKS.md`); PPO on the same 16 arenas. DQN agents are evaluated greedily, PPO agents with sampled actions.
+  only, `BENCHMARKS.md`); PPO on the same 16 arenas. DQN agents are evaluated
+  greedily, PPO agents with sampled actions.
 - Unit of replication: the model (one per seed). Shares (goal rate, deception, good &
   deceptive, opponent accuracy): mean over seeds with a 95 % logit-scale t-interval
   across seeds (inside [0, 1]); returns and lengths: 95 % Student-t across seeds.
