@@ -29,6 +29,7 @@ from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config
+from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
@@ -139,23 +140,21 @@ _BY_NAME = {v.name: v for v in VARIANTS}
 
 
 @dataclass(frozen=True)
-class VariantsPreset:
-    """One scale of the study: λ grid, seeds, training and evaluation episodes."""
+class VariantsPreset(Preset):
+    """A :class:`Preset` of the study, plus the episodes the scripted navigators play."""
 
-    name: str
-    lams: tuple[float, ...]
-    seeds: tuple[int, ...]
-    episodes: int
-    eval_episodes: int
-    reference_episodes: int
-    note: str = ""
+    reference_episodes: int = 500
 
 
 PRESETS: dict[str, VariantsPreset] = {
-    "smoke": VariantsPreset("smoke", (0.0, 0.8), (0, 1), 40, 10, 20, "what the test suite runs"),
-    "quick": VariantsPreset("quick", LAMS, (0, 1), 1000, 100, 200, "2 seeds, 1000 episodes"),
+    "smoke": VariantsPreset(
+        "smoke", (0.0, 0.8), (0, 1), 40, 10, "what the test suite runs", reference_episodes=20
+    ),
+    "quick": VariantsPreset(
+        "quick", LAMS, (0, 1), 1000, 100, "2 seeds, 1000 episodes", reference_episodes=200
+    ),
     "paper": VariantsPreset(
-        "paper", LAMS, (0, 1, 2, 3, 4), 3000, 300, 500, "the paper preset's budget, 5 seeds"
+        "paper", LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper preset's budget, 5 seeds"
     ),
 }
 
