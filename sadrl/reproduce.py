@@ -23,11 +23,10 @@ from sadrl.errors import (
     RunFailedError,
     UnknownNameError,
 )
-from sadrl.evaluation import EVAL_FILE
 from sadrl.executors import make_executor
 from sadrl.io import atomic_write_json, read_json
-from sadrl.sweep import run_sweep
-from sadrl.training.run import is_finished_run, run_name
+from sadrl.sweep import RunTask, run_sweep
+from sadrl.training.run import run_name
 
 __all__ = ["EXPERIMENTS", "experiment", "missing_runs", "reproduce"]
 
@@ -59,12 +58,11 @@ def missing_runs(exp: ModuleType, out: Path, preset: Any) -> list[str]:
     """
     if hasattr(exp, "missing"):
         return list(exp.missing(out, preset))
-    names = []
-    for config in exp.configs(preset, out):
-        run_dir = out / "runs" / run_name(config)
-        if not (is_finished_run(run_dir) and (run_dir / EVAL_FILE).is_file()):
-            names.append(run_dir.name)
-    return names
+    tasks = [
+        RunTask(c, out / "runs" / run_name(c), preset.eval_episodes)
+        for c in exp.configs(preset, out)
+    ]
+    return [t.run_dir.name for t in tasks if not t.is_done()]
 
 
 class _Clock:
