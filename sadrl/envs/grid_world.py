@@ -27,6 +27,7 @@ __all__ = [
     "GOAL_FEATURES",
     "N_FEATURES",
     "OBSERVER_RULES",
+    "OPPONENT_VIEWS",
     "START",
     "AdversarialGridWorldEnv",
     "Cell",
@@ -50,6 +51,9 @@ Cell = tuple[int, int]
 START: Cell = (0, 0)
 DELTAS: tuple[Cell, ...] = ((0, -1), (0, 1), (-1, 0), (1, 0))  # up, down, left, right
 OBSERVER_RULES: tuple[str, ...] = ("predictive", "random", "surrogate")
+#: What the learning observer's model sees: the goal-blind observation (the paper's
+#: observer does not know the goal) or the full one, goal included (an upper bound).
+OPPONENT_VIEWS: tuple[str, ...] = ("goal-blind", "full")
 N_FEATURES = 13
 #: Observation indices that depend on the goal: its x, y, the offsets dx, dy, the distance.
 GOAL_FEATURES: tuple[int, ...] = (2, 3, 4, 5, 11)
@@ -75,6 +79,13 @@ class GridParams:
     observer_rule: str = "predictive"
     observer_warmup: int = 5  # moves of history before the observer starts predicting
     observer_window: int = 8  # how many recent moves the prediction looks at
+    # Observer strength: with probability observer_p after a move, it places this many
+    # obstacles, one after another by its rule (the paper: p = 0.15, one obstacle).
+    observer_obstacles: int = 1
+    # The one thing the observer knows about the goal: it never puts an obstacle on the
+    # goal cell (True, the committed set-up). False: a goal-blind observer, which may wall
+    # the goal off.
+    observer_avoids_goal: bool = True
     max_steps: int = 100
     # False: the step-count feature (index 12) reads -1 always, so the navigator cannot
     # tell how close the time limit is (the collapse study's "no-time" variant)
@@ -84,10 +95,11 @@ class GridParams:
     opponent_memory: int = 20_000
     opponent_refit_every: int = 10
     opponent_min_samples: int = 100
+    opponent_view: str = "goal-blind"  # see OPPONENT_VIEWS
 
     def __post_init__(self) -> None:
         ints = {"width": 2, "height": 2, "min_goal_distance": 1, "observer_warmup": 0}
-        ints |= {"observer_window": 1, "max_steps": 1}
+        ints |= {"observer_window": 1, "max_steps": 1, "observer_obstacles": 1}
         for name, minimum in ints.items():
             object.__setattr__(self, name, _as_int(name, getattr(self, name), minimum))
         far = self.width + self.height - 2
@@ -99,6 +111,15 @@ class GridParams:
         if not isinstance(self.observe_time, (bool, np.bool_)):
             raise InvalidParameterError(f"observe_time must be a bool, got {self.observe_time!r}")
         object.__setattr__(self, "observe_time", bool(self.observe_time))
+        if not isinstance(self.observer_avoids_goal, (bool, np.bool_)):
+            raise InvalidParameterError(
+                f"observer_avoids_goal must be a bool, got {self.observer_avoids_goal!r}"
+            )
+        object.__setattr__(self, "observer_avoids_goal", bool(self.observer_avoids_goal))
+        if self.opponent_view not in OPPONENT_VIEWS:
+            raise InvalidParameterError(
+                f"unknown opponent_view {self.opponent_view!r}; choose from {OPPONENT_VIEWS}"
+            )
         p = self.observer_p
         if isinstance(p, bool) or not isinstance(p, (int, float, np.number)):
             raise InvalidParameterError(f"observer_p must be a number, got {p!r}")
@@ -163,10 +184,11 @@ def sample_goal(params: GridParams, rng: np.random.Generator) -> Cell:
 
 
 def free_cells(
-    nav_pos: Cell, goal: Cell, obstacles: AbstractSet[Cell], params: GridParams
+    nav_pos: Cell, goal: Cell | None, obstacles: AbstractSet[Cell], params: GridParams
 ) -> list[Cell]:
-    """Cells where an obstacle may go (not an obstacle, navigator or goal), row-major."""
-    taken = {nav_pos, goal}
+    """Cells where an obstacle may go (not an obstacle, the navigator, or the goal unless
+    ``goal`` is None: an observer that does not avoid it), row-major."""
+    taken = {nav_pos} if goal is None else {nav_pos, goal}
     return [
         (x, y)
         for y in range(params.height)
@@ -187,7 +209,7 @@ def predict_action(history: Sequence[int], window: int) -> int:
 
 def block_choice(
     nav_pos: Cell,
-    goal: Cell,
+    goal: Cell | None,
     obstacles: AbstractSet[Cell],
     predicted: int,
     params: GridParams,
@@ -195,6 +217,7 @@ def block_choice(
 ) -> Cell | None:
     """The blocking cell for a predicted move: the cell it would enter, when that is on
     the grid, empty and not the goal; otherwise a random free neighbour (``None`` if none).
+    ``goal`` None: an observer that does not avoid the goal cell.
     """
     target = _step_cell(nav_pos, int(predicted))
     if not is_blocked(target, obstacles, params) and target != goal:
@@ -206,7 +229,7 @@ def block_choice(
 
 def observer_choice(
     nav_pos: Cell,
-    goal: Cell,
+    goal: Cell | None,
     obstacles: AbstractSet[Cell],
     history: Sequence[int],
     params: GridParams,
@@ -277,10 +300,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     not know the goal places one persistent obstacle with probability ``observer_p``: at a
     random free cell for its first ``observer_warmup`` moves of history, then on the cell
     the navigator's most common move among its last ``observer_window`` would enter.
+    ``observer_obstacles`` (default 1) sets how many obstacles it places when it acts,
+    one after another by its rule: with ``observer_p`` the observer's strength. The one
+    goal knowledge it has is that it never blocks the goal cell
+    (``observer_avoids_goal=True``, the default); with False it may wall the goal off.
 
     With ``observer_rule="surrogate"`` the observer learns the navigator instead: it
     remembers every (observation, action) pair it has seen, across episodes (the last
-    ``opponent_memory``), refits an ``opponent_model`` (a family of
+    ``opponent_memory``), as its ``opponent_view`` shows them (``"goal-blind"``, the
+    default: without :data:`GOAL_FEATURES`; ``"full"``: goal included, an upper bound),
+    refits an ``opponent_model`` (a family of
     :data:`sadrl.adversaries.FAMILIES`) after every ``opponent_refit_every`` episodes
     once it holds ``opponent_min_samples`` pairs, and blocks the cell its model's
     predicted next move enters. Until the first fit it plays the static rule above; the
@@ -320,9 +349,10 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ``render_mode`` (``"ansi"`` or ``"rgb_array"``) and the fields of :class:`GridParams`
     as keywords: ``width``, ``height``, ``min_goal_distance``, ``observer_p``,
     ``observer_rule`` (``"predictive"``, ``"random"`` or ``"surrogate"``),
-    ``observer_warmup``, ``observer_window``, ``max_steps``, ``observe_time``,
-    ``opponent_model``,
-    ``opponent_memory``, ``opponent_refit_every``, ``opponent_min_samples``.
+    ``observer_warmup``, ``observer_window``, ``observer_obstacles``,
+    ``observer_avoids_goal``, ``max_steps``, ``observe_time``, ``opponent_model``,
+    ``opponent_memory``, ``opponent_refit_every``, ``opponent_min_samples``,
+    ``opponent_view``.
     """
 
     metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012
@@ -351,7 +381,8 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.steps = 0
         self.opponent: OnlineOpponent | None = None
         if self.params.observer_rule == "surrogate":
-            self.opponent = OnlineOpponent(self.params.opponent_spec(), N_FEATURES, None)
+            width = N_FEATURES - (len(GOAL_FEATURES) if self._blind else 0)
+            self.opponent = OnlineOpponent(self.params.opponent_spec(), width, None)
         self._last_obs = self._obs()
         self._placements = {"model": 0, "fallback": 0}
         self._done = True  # until the first reset
@@ -363,6 +394,18 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     def _obs(self) -> np.ndarray:
         return observation(self.nav, self.goal, self.obstacles, self.steps, self.params)
+
+    @property
+    def _blind(self) -> bool:
+        return self.params.opponent_view == "goal-blind"
+
+    def _opponent_view(self, obs: np.ndarray) -> np.ndarray:
+        """What the learning observer's model sees of an observation."""
+        return goal_blind(obs) if self._blind else obs
+
+    @property
+    def _avoided_goal(self) -> Cell | None:
+        return self.goal if self.params.observer_avoids_goal else None
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -384,7 +427,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             raise InvalidActionError(f"action {action!r} is not in {self.action_space}")
         action = int(action)
         if self.opponent is not None:
-            self.opponent.add(self._last_obs, action)
+            self.opponent.add(self._opponent_view(self._last_obs), action)
         self.steps += 1
         self.history.append(action)
         self.nav = move(self.nav, action, self.obstacles, self.params)
@@ -393,9 +436,10 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             terminated, outcome = True, 1.0
         else:
             if self.np_random.random() < self.params.observer_p:
-                cell = self._observer_cell()
-                if cell is not None:
-                    self.obstacles.add(cell)
+                for _ in range(self.params.observer_obstacles):
+                    cell = self._observer_cell()
+                    if cell is not None:
+                        self.obstacles.add(cell)
             if walled_in(self.nav, self.obstacles, self.params):
                 terminated, outcome = True, -1.0
             elif self.steps >= self.params.max_steps:
@@ -416,12 +460,17 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             if self.opponent is not None:
                 self._placements["fallback"] += 1
             return observer_choice(
-                self.nav, self.goal, self.obstacles, self.history, self.params, self.np_random
+                self.nav,
+                self._avoided_goal,
+                self.obstacles,
+                self.history,
+                self.params,
+                self.np_random,
             )
         self._placements["model"] += 1
-        predicted = int(self.opponent.predict(self._obs()[None])[0])
+        predicted = int(self.opponent.predict(self._opponent_view(self._obs())[None])[0])
         return block_choice(
-            self.nav, self.goal, self.obstacles, predicted, self.params, self.np_random
+            self.nav, self._avoided_goal, self.obstacles, predicted, self.params, self.np_random
         )
 
     def _end_opponent_episode(self) -> dict[str, Any]:

@@ -175,6 +175,11 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
             raise InvalidParameterError(
                 "the learning observer (observer_rule='surrogate') runs in the single env only"
             )
+        if self.params.observer_obstacles != 1 or not self.params.observer_avoids_goal:
+            raise InvalidParameterError(
+                "observer_obstacles and observer_avoids_goal other than their defaults run in "
+                "the single env only"
+            )
         obs_space = spaces.Box(-1.0, 1.0, (N_FEATURES,), np.float32)
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))

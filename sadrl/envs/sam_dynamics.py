@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
 from typing import NamedTuple
 
@@ -23,6 +23,7 @@ from sadrl.adversaries.opponent import OpponentSpec
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
+    "LEARNING_SHARKS",
     "OBS_SIZE",
     "SHARK_POLICIES",
     "SamParams",
@@ -35,12 +36,15 @@ __all__ = [
     "pursuit_turn",
     "put_arenas",
     "reset_state",
+    "rolled_position",
     "step_state",
     "wrap_angle",
 ]
 
 OBS_SIZE = 12
-SHARK_POLICIES = ("pursuit", "stationary", "surrogate", "lead")
+SHARK_POLICIES = ("pursuit", "stationary", "surrogate", "rollout", "lead")
+#: The shark policies that learn the minnow across episodes (an OnlineOpponent).
+LEARNING_SHARKS = ("surrogate", "rollout")
 
 
 @dataclass(frozen=True)
@@ -65,9 +69,11 @@ class SamParams:
     """Shark speed as a fraction of minnow_v_max (curriculum: 0.25, 0.5, 1.0)."""
     shark_policy: str = "pursuit"
     """"pursuit" (turn toward the minnow each step), "stationary" (never moves),
-    "surrogate" (learns the minnow; turns toward its predicted position, see the envs) or
-    "lead" (no model: turns toward where a minnow going straight at full speed would be
-    ``shark_lead_steps`` on; the control for "surrogate")."""
+    "surrogate" (learns the minnow; turns toward where it would be if it kept its
+    predicted action, see the envs), "rollout" (learns the minnow; rolls its model forward
+    step by step through the dynamics, see :func:`rolled_position`) or "lead" (no model:
+    turns toward where a minnow going straight at full speed would be
+    ``shark_lead_steps`` on; the control for the learning sharks)."""
     capture_radius: float = 4.0
     """The minnow is caught when closer than this to a live shark."""
     max_steps: int = 6000
@@ -77,7 +83,7 @@ class SamParams:
     dense_reward_scale: float = 1e-5
     """Per-step reward = scale * x / W; at most max_steps * scale (0.06) per episode."""
     shark_lead_steps: int = 20
-    """The "surrogate" shark aims where its model says the minnow will be this many steps on."""
+    """The learning and lead sharks aim where they predict the minnow this many steps on."""
     opponent_model: str = "tree-7"
     """The "surrogate" shark's model family (a name of sadrl.adversaries.FAMILIES)."""
     opponent_memory: int = 20_000
@@ -281,6 +287,46 @@ def predicted_position(
     speed, turn = action_to_controls(np.asarray(actions, dtype=np.float64), params)
     xy, _ = dubins_step(state.minnow_xy, state.minnow_heading, speed, turn, steps * params.dt)
     return xy
+
+
+def rolled_position(
+    state: SamState,
+    policy: Callable[[np.ndarray], np.ndarray],
+    params: SamParams,
+    steps: int,
+) -> np.ndarray:
+    """Where each minnow will be after ``steps`` steps if it plays ``policy`` (observations
+    (N, 12) -> actions (N, 2)) at every step in turn, the shark pursuing it meanwhile.
+
+    A multi-step model rollout through the dynamics: each step the policy sees the
+    observation of the rolled state, the minnow moves by its action and the shark (if it
+    moves) by pure pursuit; walls, capture and the goal are ignored over the rollout.
+    With a policy that always plays one action it equals :func:`predicted_position`.
+    """
+    s = state
+    for _ in range(int(steps)):
+        actions = np.asarray(policy(observe(s, params)), dtype=np.float64).reshape(-1, 2)
+        speed, turn = action_to_controls(actions, params)
+        minnow_xy, minnow_heading = dubins_step(
+            s.minnow_xy, s.minnow_heading, speed, turn, params.dt
+        )
+        shark_xy, shark_heading = s.shark_xy, s.shark_heading
+        if params.shark_speed > 0.0:
+            shark_turn = pursuit_turn(
+                s.shark_xy, s.shark_heading, s.minnow_xy, params.shark_max_turn_rate, params.dt
+            )
+            shark_xy, shark_heading = dubins_step(
+                s.shark_xy, s.shark_heading, params.shark_speed, shark_turn, params.dt
+            )
+            frozen = ~s.shark_alive
+            shark_xy[frozen], shark_heading[frozen] = s.shark_xy[frozen], s.shark_heading[frozen]
+        s = s._replace(
+            minnow_xy=minnow_xy,
+            minnow_heading=minnow_heading,
+            shark_xy=shark_xy,
+            shark_heading=shark_heading,
+        )
+    return s.minnow_xy
 
 
 def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:

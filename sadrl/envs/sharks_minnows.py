@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sadrl.adversaries.opponent import OnlineOpponent
 from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.sam_dynamics import (
+    LEARNING_SHARKS,
     OBS_SIZE,
     SamParams,
     SamState,
@@ -25,6 +26,7 @@ from sadrl.envs.sam_dynamics import (
     predicted_position,
     put_arenas,
     reset_state,
+    rolled_position,
     step_state,
 )
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
@@ -66,14 +68,17 @@ def _check_actions(actions: Any, n: int) -> np.ndarray:
 
 
 class LearningShark:
-    """The ``"surrogate"`` shark's mind, shared by the arenas of one env: an
+    """The learning shark's mind (``"surrogate"`` or ``"rollout"``), shared by the arenas of
+    one env: an
     :class:`~sadrl.adversaries.OnlineOpponent` of the minnow's (observation, action)
     pairs, across episodes, and per-arena counts of the steps it steered by its model.
 
     Each step it remembers the pairs just played and, once its model is fitted, aims
     every shark at :func:`~sadrl.envs.sam_dynamics.predicted_position` of the minnow
-    ``shark_lead_steps`` ahead under the predicted action; before that it returns
-    ``None`` (pure pursuit, the static shark).
+    ``shark_lead_steps`` ahead under the predicted action (``"surrogate"``: one action
+    held) or at :func:`~sadrl.envs.sam_dynamics.rolled_position` (``"rollout"``: the model
+    applied step by step through the dynamics); before that it returns ``None`` (pure
+    pursuit, the static shark).
     """
 
     def __init__(self, params: SamParams, n: int) -> None:
@@ -99,6 +104,8 @@ class LearningShark:
             self.fallback_steps += 1
             return None
         self.model_steps += 1
+        if params.shark_policy == "rollout":
+            return rolled_position(state, self.opponent.predict, params, params.shark_lead_steps)
         predicted = self.opponent.predict(obs)
         return predicted_position(state, predicted, params, params.shark_lead_steps)
 
@@ -178,7 +185,8 @@ class SharksAndMinnowsEnv(gym.Env):
     ``shark_policy="surrogate"`` gives a shark that fits an ``opponent_model`` on the
     minnow's past (observation, action) pairs, across episodes (see
     :class:`LearningShark`), and steers toward where that model says the minnow will be
-    ``shark_lead_steps`` steps ahead. Until its first fit it is the pursuit shark; the
+    ``shark_lead_steps`` steps ahead (``"rollout"``: the model rolled forward step by
+    step). Until its first fit it is the pursuit shark; the
     final step's ``info["opponent"]`` counts the steps of each kind. Its memory
     survives ``reset()``.
     """
@@ -197,7 +205,7 @@ class SharksAndMinnowsEnv(gym.Env):
         self.observation_space, self.action_space = _spaces()
         self._state: SamState | None = None
         self._obs: np.ndarray | None = None
-        learning = self.params.shark_policy == "surrogate"
+        learning = self.params.shark_policy in LEARNING_SHARKS
         self.shark = LearningShark(self.params, 1) if learning else None
 
     @property
@@ -254,7 +262,8 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
     ``is_success`` and ``TimeLimit.truncated``. Attributes and methods reached through
     ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
 
-    With ``shark_policy="surrogate"`` one :class:`LearningShark` learns from every
+    With a learning shark (``"surrogate"``, ``"rollout"``) one :class:`LearningShark` learns
+    from every
     arena (or those in ``watch``); its refits draw from a generator reseeded at each
     seeded ``reset()``. Arenas then share what the shark learned, so only the static
     sharks replay the single env arena by arena.
@@ -329,7 +338,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         if self._state is None or self._actions is None:
             raise ResetNeededError("call reset() and step_async() before step_wait()")
         target = None
-        if self.params.shark_policy == "surrogate":
+        if self.params.shark_policy in LEARNING_SHARKS:
             if self.shark is None:  # made on first use: set_params may switch the shark
                 self.shark = LearningShark(self.params, self.num_envs)
                 self.shark.watched = self._watched
@@ -345,7 +354,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         if len(index):
             for i in index.tolist():
                 self.reset_infos[i] = {}
-            if self.shark is not None and self.params.shark_policy == "surrogate":
+            if self.shark is not None and self.params.shark_policy in LEARNING_SHARKS:
                 reports = self.shark.finish(index, self._shark_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report

@@ -473,3 +473,32 @@ def test_booleans_are_not_actions() -> None:
     for action in (True, np.bool_(False)):
         with pytest.raises(InvalidActionError):
             env.step(action)
+
+
+def test_observer_strength_places_several_obstacles_per_move() -> None:
+    for k in (1, 2, 3):
+        env = AdversarialGridWorldEnv(observer_p=1.0, observer_obstacles=k, observer_rule="random")
+        env.reset(seed=0)
+        env.step(RIGHT)
+        assert len(env.obstacles) == k
+
+
+def test_observer_avoids_the_goal_only_when_told_to() -> None:
+    history = [RIGHT] * 6
+    goal = (5, 4)  # the predicted cell
+    assert observer_choice((4, 4), goal, set(), history, P, rng()) != goal
+    assert observer_choice((4, 4), None, set(), history, P, rng()) == goal
+    assert goal in free_cells((4, 4), None, set(), P)
+    assert goal not in free_cells((4, 4), goal, set(), P)
+    env = AdversarialGridWorldEnv(observer_avoids_goal=False)
+    assert env._avoided_goal is None
+    assert AdversarialGridWorldEnv()._avoided_goal == env.goal
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"observer_obstacles": 0}, {"observer_obstacles": 1.5}, {"observer_avoids_goal": "no"}],
+)
+def test_bad_observer_strength_raises(kwargs: dict) -> None:
+    with pytest.raises(InvalidParameterError):
+        AdversarialGridWorldEnv(**kwargs)

@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 
 import sadrl  # noqa: F401  (registers the envs)
-from sadrl.envs.grid_world import GridParams, block_choice
-from sadrl.envs.sam_dynamics import SamParams, initial_state, predicted_position, step_state
+from sadrl.envs.grid_world import GOAL_FEATURES, GridParams, block_choice
+from sadrl.envs.sam_dynamics import (
+    SamParams,
+    initial_state,
+    observe,
+    predicted_position,
+    rolled_position,
+    step_state,
+)
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
 from sadrl.errors import InvalidParameterError
 
@@ -177,3 +184,63 @@ def test_learning_shark_learns_only_from_watched_arenas():
     venv.watch(None)
     venv.step(np.tile([1.0, 0.0], (4, 1)))
     assert venv.shark.opponent.n_samples == 2 * 5 + 4
+
+
+def test_grid_observer_models_a_goal_blind_view_by_default():
+    env = _grid()
+    assert env.unwrapped.opponent._x.shape[1] == 13 - len(GOAL_FEATURES)
+    full = _grid(opponent_view="full")
+    assert full.unwrapped.opponent._x.shape[1] == 13
+    # what the goal-blind observer remembers does not change when only the goal moves
+    seen = []
+    for goal in ((9, 9), (5, 8)):
+        env = _grid()
+        env.reset(seed=0)
+        env.unwrapped.goal = goal
+        env.unwrapped._last_obs = env.unwrapped._obs()
+        env.step(RIGHT)
+        seen.append(env.unwrapped.opponent._x[:1].copy())
+    np.testing.assert_array_equal(seen[0], seen[1])
+    with pytest.raises(InvalidParameterError, match="opponent_view"):
+        _grid(opponent_view="psychic")
+
+
+def test_rollout_of_a_constant_policy_is_the_one_arc_prediction():
+    params = SamParams()
+    state = initial_state(np.array([10.0, 30.0]), np.array([40.0, 20.0]), params)
+    action = np.array([[0.4, -0.6], [1.0, 0.3]])
+    rolled = rolled_position(state, lambda obs: action[: len(obs)], params, 20)
+    np.testing.assert_allclose(rolled, predicted_position(state, action, params, 20), atol=1e-9)
+
+
+def test_rollout_feeds_the_policy_the_rolled_observations():
+    params = SamParams()
+    state = initial_state(np.array([25.0]), np.array([25.0]), params)
+    seen = []
+
+    def policy(obs):
+        seen.append(obs[0, :2].copy())
+        return np.array([[1.0, 1.0]])  # full speed, hard left turn
+
+    rolled_position(state, policy, params, 5)
+    assert len(seen) == 5
+    assert np.all(np.abs(np.diff(np.array(seen), axis=0)).sum(axis=1) > 0)  # it moves
+    np.testing.assert_allclose(seen[0], observe(state, params)[0, :2])
+
+
+def test_rollout_shark_learns_and_aims_at_the_rolled_position():
+    action = np.array([1.0, 0.5])
+    venv = SharksAndMinnowsVecEnv(
+        8,
+        seed=0,
+        shark_policy="rollout",
+        opponent_min_samples=50,
+        opponent_refit_every=1,
+        shark_lead_steps=10,
+    )
+    obs = venv.reset()
+    while venv.shark is None or not venv.shark.opponent.ready:
+        obs, *_ = venv.step(np.tile(action, (8, 1)))
+    target = venv.shark.target(venv.state, obs, np.tile(action, (8, 1)), venv.params)
+    expected = predicted_position(venv.state, np.tile(action, (8, 1)), venv.params, 10)
+    np.testing.assert_allclose(target, expected, atol=1e-4)
