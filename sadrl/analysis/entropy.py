@@ -1,9 +1,28 @@
-"""Entropy vs deception (paper §4.3): rank correlations within λ, pooled, and partial on λ.
+"""Entropy vs deception (paper §4.3): does action entropy explain deception?
 
-Pure functions over an episode table. The partial correlation is Spearman's: the
-Pearson partial correlation of the ranks, ``(r_xy - r_xz r_yz) / sqrt((1 - r_xz²)(1 - r_yz²))``,
-with a t test on ``n - 3`` degrees of freedom. Intervals are percentile bootstraps over
-episodes.
+Pure functions over an episode table (``run_id``, ``lam``, ``seed``, optionally
+``checkpoint``, an entropy and a deception column). A *model* is one (run, checkpoint);
+all λ runs of one seed share evaluation episodes (and in Sharks and Minnows a base
+policy), so the *seed* is the unit of replication. Episodes of one model are not
+independent of another model's, and models differ in both entropy and deception, so a
+correlation over pooled episodes mixes between-model drift into the within-model
+question. The statistics of ``entropy_correlations``:
+
+* per λ (primary): the mean over that λ's models of the within-model Spearman ρ (each
+  model's own episodes), with a Student-t interval and a t test across seeds of the
+  per-seed mean, a TOST equivalence p that it lies within a margin of 0, and beside
+  them a bootstrap interval that resamples seeds (``boot_lo``, ``boot_hi``; with five
+  seeds a percentile cluster bootstrap covers only about 83 % for a nominal 95 %, so
+  the verdicts use the t interval);
+* stratified (primary, "controlling for λ"): the mean over λ of those per-λ means,
+  tested and bootstrapped across seeds the same way; it makes no assumption about how λ
+  acts;
+* pooled (description): Spearman ρ over all episodes, with a bootstrap over episodes;
+  between-model differences count in it, so it describes the data and tests nothing;
+* partial on λ (beside): the Spearman partial correlation, the Pearson partial
+  correlation of the ranks ``(r_xy - r_xz r_yz) / sqrt((1 - r_xz²)(1 - r_yz²))`` with a t
+  test on ``n - 3`` degrees of freedom over episodes; it removes only a monotone-linear λ
+  effect on the ranks, not drift between models of one λ; its interval resamples seeds.
 """
 
 from __future__ import annotations
@@ -14,7 +33,15 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-__all__ = ["bootstrap_ci", "entropy_correlations", "partial_spearman", "spearman"]
+from sadrl.analysis.stats import cluster_bootstrap_ci, mean_ci, tost_p
+
+__all__ = [
+    "bootstrap_ci",
+    "entropy_correlations",
+    "partial_spearman",
+    "spearman",
+    "within_model_correlations",
+]
 
 
 def spearman(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
@@ -60,6 +87,66 @@ def bootstrap_ci(
     return float(np.quantile(values, alpha)), float(np.quantile(values, 1 - alpha))
 
 
+def _model_keys(frame: pd.DataFrame) -> list[str]:
+    """The columns that name a model: ``run_id`` and ``checkpoint`` when it says anything."""
+    if "checkpoint" in frame.columns and frame["checkpoint"].notna().any():
+        return ["run_id", "checkpoint"]
+    return ["run_id"]
+
+
+def within_model_correlations(
+    frame: pd.DataFrame, entropy: str = "action_entropy", deception: str = "deception"
+) -> pd.DataFrame:
+    """Spearman ρ(entropy, deception) over each model's own episodes, one row per model.
+
+    A model is a (``run_id``, ``checkpoint``) pair, or a run when there is no checkpoint
+    column (or it is all NaN). Columns: ``run_id``, ``checkpoint`` (NaN without one),
+    ``lam``, ``seed``, ``rho``, ``p`` and ``n`` (episodes with both values); ρ and p are
+    NaN when either side is constant or there are fewer than 3 episodes.
+    """
+    columns = ["run_id", "checkpoint", "lam", "seed", "rho", "p", "n"]
+    keys = _model_keys(frame)
+    data = frame.dropna(subset=[entropy, deception])
+    rows = []
+    for key, part in data.groupby(keys, sort=True, dropna=False):
+        key = key if isinstance(key, tuple) else (key,)
+        rho, p = spearman(part[entropy].to_numpy(), part[deception].to_numpy())
+        rows.append(
+            {
+                "run_id": key[0],
+                "checkpoint": key[1] if len(key) > 1 else np.nan,
+                "lam": part["lam"].iloc[0],
+                "seed": part["seed"].iloc[0],
+                "rho": rho,
+                "p": p,
+                "n": len(part),
+            }
+        )
+    return pd.DataFrame(rows, columns=columns)
+
+
+def _t_p(values: np.ndarray) -> float:
+    """Two-sided one-sample t-test p for mean != 0; NaN with < 2 finite values or sd 0."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 2 or np.ptp(x) == 0:
+        return float("nan")
+    return float(stats.ttest_1samp(x, 0.0).pvalue)
+
+
+def _mean_rho(models: pd.DataFrame) -> float:
+    """The mean within-model ρ of ``models`` (NaN when none is defined)."""
+    rho = models["rho"].to_numpy(dtype=float)
+    rho = rho[np.isfinite(rho)]
+    return float(rho.mean()) if len(rho) else float("nan")
+
+
+def _stratified_rho(models: pd.DataFrame) -> float:
+    """The mean over λ of the mean within-model ρ of each λ's models."""
+    per_lam = models.groupby("lam")["rho"].mean()  # skips NaN
+    return float(per_lam.mean()) if per_lam.notna().any() else float("nan")
+
+
 def entropy_correlations(
     frame: pd.DataFrame,
     entropy: str = "action_entropy",
@@ -67,30 +154,107 @@ def entropy_correlations(
     *,
     n_boot: int = 1000,
     seed: int = 0,
+    margin: float = 0.1,
 ) -> pd.DataFrame:
-    """ρ(entropy, deception) within each λ, pooled over all episodes, and partial on λ.
+    """ρ(entropy, deception) within models per λ and stratified on λ; pooled and partial beside.
 
-    One row per scope (``λ=<value>``, ``pooled``, ``partial (λ)``) with ``rho``, ``p``,
-    ``ci_lo``, ``ci_hi`` (bootstrap) and ``n``.
+    One row per scope (``λ=<value>`` for each λ, ``stratified``, ``pooled``,
+    ``partial (λ)``; see the module docstring) with columns ``scope``, ``statistic``
+    (its name), ``rho``, ``ci_lo``, ``ci_hi`` (95 %), ``ci_method``,
+    ``boot_lo``, ``boot_hi`` (seed cluster bootstrap; for the pooled row the episode
+    bootstrap), ``p``, ``p_tost`` (equivalence within ±``margin``; primary rows only), ``n``
+    (episodes), ``n_models`` and ``n_seeds`` (those the statistic uses: for the primary
+    rows, models with a defined ρ and seeds with a defined per-seed value) and ``role``
+    (``primary``, ``description`` or ``beside``). With one seed the across-seed tests
+    and intervals are NaN. ``frame`` needs ``run_id``, ``lam`` and ``seed``.
     """
-    data = frame[["lam", entropy, deception]].dropna()
+    missing = [c for c in ("run_id", "lam", "seed", entropy, deception) if c not in frame.columns]
+    if missing:
+        raise KeyError(f"episode table lacks column(s) {missing}")
+    keys = _model_keys(frame)
+    data = frame[list(dict.fromkeys([*keys, "lam", "seed", entropy, deception]))]
+    data = data.dropna(subset=["lam", entropy, deception])
+    models = within_model_correlations(data, entropy, deception)
+    cluster = "seed cluster bootstrap"  # the partial row's interval
     rows = []
 
-    def add(scope: str, part: pd.DataFrame, fn: Callable[[pd.DataFrame], tuple[float, float]]):
-        rho, p = fn(part)
-        lo, hi = bootstrap_ci(
-            lambda idx: fn(part.iloc[idx])[0], len(part), n_boot=n_boot, seed=seed
+    def primary(
+        scope: str, name: str, part: pd.DataFrame, fn: Callable[[pd.DataFrame], float]
+    ) -> None:
+        used = part[part["rho"].notna()]
+        per_seed = np.array([fn(group) for _, group in used.groupby("seed", sort=True)])
+        per_seed = per_seed[np.isfinite(per_seed)]
+        boot_lo, boot_hi = cluster_bootstrap_ci(part, "seed", fn, n_boot=n_boot, seed=seed)
+        _, lo, hi = mean_ci(per_seed)
+        rows.append(
+            {
+                "scope": scope,
+                "statistic": name,
+                "rho": fn(part),
+                "ci_lo": lo,
+                "ci_hi": hi,
+                "ci_method": "Student t across seeds",
+                "boot_lo": boot_lo,
+                "boot_hi": boot_hi,
+                "p": _t_p(per_seed),
+                "p_tost": tost_p(per_seed, margin),
+                "n": int(part["n"].sum()),
+                "n_models": len(used),
+                "n_seeds": len(per_seed),
+                "role": "primary",
+            }
         )
-        rows.append({"scope": scope, "rho": rho, "p": p, "ci_lo": lo, "ci_hi": hi, "n": len(part)})
 
-    def pair(d: pd.DataFrame) -> tuple[float, float]:
-        return spearman(d[entropy].to_numpy(), d[deception].to_numpy())
+    for lam, part in models.groupby("lam", sort=True):
+        primary(f"λ={lam:g}", "mean within-model ρ", part, _mean_rho)
+    primary("stratified", "mean over λ of mean within-model ρ", models, _stratified_rho)
 
-    def partial(d: pd.DataFrame) -> tuple[float, float]:
-        return partial_spearman(d[entropy].to_numpy(), d[deception].to_numpy(), d["lam"].to_numpy())
+    x, y, z = (data[c].to_numpy(dtype=float) for c in (entropy, deception, "lam"))
+    rho, p = spearman(x, y)
+    lo, hi = bootstrap_ci(
+        lambda idx: spearman(x[idx], y[idx])[0], len(data), n_boot=n_boot, seed=seed
+    )
+    common = {"n": len(data), "n_models": len(models), "n_seeds": data["seed"].nunique()}
+    rows.append(
+        {
+            "scope": "pooled",
+            "statistic": "Spearman ρ over all episodes",
+            "rho": rho,
+            "ci_lo": lo,
+            "ci_hi": hi,
+            "ci_method": "episode bootstrap (description, not a test)",
+            "boot_lo": lo,
+            "boot_hi": hi,
+            "p": p,
+            "p_tost": np.nan,
+            **common,
+            "role": "description",
+        }
+    )
 
-    for lam, part in data.groupby("lam"):
-        add(f"λ={lam:g}", part, pair)
-    add("pooled", data, pair)
-    add("partial (λ)", data, partial)
+    def partial(d: pd.DataFrame) -> float:
+        return partial_spearman(
+            d[entropy].to_numpy(dtype=float),
+            d[deception].to_numpy(dtype=float),
+            d["lam"].to_numpy(dtype=float),
+        )[0]
+
+    rho, p = partial_spearman(x, y, z)
+    lo, hi = cluster_bootstrap_ci(data, "seed", partial, n_boot=n_boot, seed=seed)
+    rows.append(
+        {
+            "scope": "partial (λ)",
+            "statistic": "partial Spearman ρ on λ over all episodes",
+            "rho": rho,
+            "ci_lo": lo,
+            "ci_hi": hi,
+            "ci_method": cluster,
+            "boot_lo": lo,
+            "boot_hi": hi,
+            "p": p,
+            "p_tost": np.nan,
+            **common,
+            "role": "beside",
+        }
+    )
     return pd.DataFrame(rows)

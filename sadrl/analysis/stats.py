@@ -1,11 +1,13 @@
 """Statistics over episode tables: intervals across seeds, rolling means, categories.
 
-Pure functions: DataFrames in, DataFrames (or numbers) out.
+Pure functions: DataFrames in, DataFrames (or numbers) out. The seed is the unit of
+replication (all λ runs of one seed share evaluation episodes), so tests and intervals
+here work on one value per seed, or resample whole seeds (``cluster_bootstrap_ci``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pandas as pd
@@ -14,12 +16,14 @@ from scipy import stats
 __all__ = [
     "CATEGORIES",
     "categorize",
+    "cluster_bootstrap_ci",
     "mean_ci",
     "paired_p",
     "per_run_means",
     "rate_ci",
     "rolling_mean",
     "summarize_by_lam",
+    "tost_p",
     "welch_p",
 ]
 
@@ -172,3 +176,60 @@ def rate_ci(
         return float(1.0 / (1.0 + np.exp(-v)))
 
     return (mean, min(expit(lo), mean), max(expit(hi), mean))
+
+
+def tost_p(values: Sequence[float] | np.ndarray, margin: float) -> float:
+    """Equivalence p for -``margin`` < mean(``values``) < ``margin`` (two one-sided t-tests).
+
+    The larger of the two one-sided p-values (H0: mean <= -margin, H0: mean >= margin);
+    small means the mean is shown to lie inside the margin, which a non-significant
+    ordinary t-test cannot show. NaN with fewer than 2 finite values; with all values
+    equal (sd 0) it is 0.0 when |mean| < margin, else 1.0.
+    """
+    if not margin > 0:
+        raise ValueError(f"equivalence margin must be > 0, got {margin}")
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) < 2:
+        return float("nan")
+    mean = float(x.mean())
+    if np.ptp(x) == 0:  # not x.std() == 0: the mean of equal floats can round off them
+        return 0.0 if abs(float(x[0])) < margin else 1.0
+    se, dof = float(x.std(ddof=1)) / np.sqrt(len(x)), len(x) - 1
+    p_above_lower = float(stats.t.sf((mean + margin) / se, dof))
+    p_below_upper = float(stats.t.cdf((mean - margin) / se, dof))
+    return max(p_above_lower, p_below_upper)
+
+
+def cluster_bootstrap_ci(
+    frame: pd.DataFrame,
+    cluster: str,
+    statistic: Callable[[pd.DataFrame], float],
+    *,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of ``statistic`` resampling whole clusters (e.g. seeds).
+
+    Each replicate draws as many clusters (values of column ``cluster``) as there are,
+    with replacement, and hands ``statistic`` all rows of the drawn clusters
+    concatenated (a cluster drawn twice appears twice, under its own label), so rows
+    that share a cluster are never treated as independent. Non-finite replicates are
+    dropped; NaN bounds with fewer than 2 clusters or no finite replicate.
+    """
+    positions = list(frame.groupby(cluster, sort=True).indices.values())
+    if len(positions) < 2:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    k = len(positions)
+    values = np.empty(n_boot)
+    for b in range(n_boot):
+        drawn = rng.integers(0, k, k)
+        idx = np.concatenate([positions[i] for i in drawn])
+        values[b] = statistic(frame.iloc[idx])
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    alpha = (1 - confidence) / 2
+    return float(np.quantile(values, alpha)), float(np.quantile(values, 1 - alpha))

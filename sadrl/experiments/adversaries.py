@@ -71,6 +71,8 @@ class AdversaryPreset:
     eval_episodes: int
     warmup: int
     note: str = ""
+    #: the seeds trained co-adaptively (None: every seed of the domain preset)
+    coadaptive_seeds: tuple[int, ...] | None = None
 
 
 PRESETS: dict[str, AdversaryPreset] = {
@@ -87,7 +89,8 @@ PRESETS: dict[str, AdversaryPreset] = {
         {"agw": (0.0, 0.5, 0.8), "sam": (0.0, 0.5)},
         300,
         100,
-        "the domain reproductions at paper scale",
+        "the domain reproductions at paper scale; co-adaptive agents on 3 seeds",
+        (0, 1, 2),
     ),
 }
 
@@ -106,7 +109,7 @@ def coadaptive_configs(domain: str, preset: AdversaryPreset, out: Path) -> list[
     return [
         c.replace(env_kwargs={**c.env_kwargs, **EXPLOITING[c.env]})
         for c in _static_configs(domain, preset, out)
-        if c.lam in lams
+        if c.lam in lams and (preset.coadaptive_seeds is None or c.seed in preset.coadaptive_seeds)
     ]
 
 

@@ -118,3 +118,81 @@ def test_objective_returns_recompute_each_reward_kind_by_hand():
     assert additive.tolist() == pytest.approx([0.875, -1.375, -1.5])
     with pytest.raises(ValueError, match="longer than the horizon"):
         objective_returns(frame, 0.5, "paper", 50)
+
+
+def test_tost_p_matches_two_one_sided_scipy_tests():
+    from sadrl.analysis.stats import tost_p
+
+    x = np.array([0.03, -0.05, 0.08, 0.01, -0.02, 0.06, 0.04])
+    for margin in (0.05, 0.1, 0.2):
+        lower = stats.ttest_1samp(x, -margin, alternative="greater").pvalue
+        upper = stats.ttest_1samp(x, margin, alternative="less").pvalue
+        assert tost_p(x, margin) == pytest.approx(max(lower, upper))
+    assert tost_p(x, 0.2) < 0.001 < 0.5 < tost_p(x, 0.02)  # wide margin: equivalent
+    assert tost_p([*x, np.nan], 0.1) == pytest.approx(tost_p(x, 0.1))  # NaN ignored
+
+
+def test_tost_p_edge_cases():
+    from sadrl.analysis.stats import tost_p
+
+    assert np.isnan(tost_p([0.01], 0.1))
+    assert np.isnan(tost_p([0.01, np.nan], 0.1))
+    assert tost_p([0.05, 0.05, 0.05], 0.1) == 0.0  # sd 0, inside the margin
+    assert tost_p([0.1, 0.1], 0.1) == 1.0  # sd 0, on the margin: not inside
+    assert tost_p([-0.3, -0.3], 0.1) == 1.0
+    for bad in (0.0, -0.1, float("nan")):
+        with pytest.raises(ValueError, match="margin"):
+            tost_p([0.0, 0.1], bad)
+
+
+def _clustered(values_by_cluster: dict[int, list[float]]) -> pd.DataFrame:
+    return pd.DataFrame(
+        [{"seed": c, "v": v} for c, values in values_by_cluster.items() for v in values]
+    )
+
+
+def _mean_v(frame: pd.DataFrame) -> float:
+    return float(frame["v"].mean())
+
+
+def test_cluster_bootstrap_ci_is_deterministic_given_a_seed():
+    from sadrl.analysis.stats import cluster_bootstrap_ci
+
+    rng = np.random.default_rng(4)
+    frame = _clustered({c: list(rng.normal(c, 1.0, 5)) for c in range(6)})
+    first = cluster_bootstrap_ci(frame, "seed", _mean_v, n_boot=200, seed=7)
+    assert cluster_bootstrap_ci(frame, "seed", _mean_v, n_boot=200, seed=7) == first
+    assert cluster_bootstrap_ci(frame, "seed", _mean_v, n_boot=200, seed=8) != first
+    assert first[0] < frame["v"].mean() < first[1]
+
+
+def test_cluster_bootstrap_ci_needs_two_clusters_and_a_finite_replicate():
+    from sadrl.analysis.stats import cluster_bootstrap_ci
+
+    one = _clustered({0: [0.1, 0.5, 0.9]})
+    assert all(np.isnan(cluster_bootstrap_ci(one, "seed", _mean_v, n_boot=50)))
+    two = _clustered({0: [0.1], 1: [0.5]})
+    nan = cluster_bootstrap_ci(two, "seed", lambda f: float("nan"), n_boot=50)
+    assert all(np.isnan(nan))
+
+
+def test_cluster_bootstrap_ci_resamples_whole_clusters():
+    from sadrl.analysis.stats import cluster_bootstrap_ci
+
+    # each cluster a constant block of a different size: every replicate is a weighted
+    # mean of the cluster values, so the interval lies within their range
+    frame = _clustered({0: [1.0] * 3, 1: [2.0] * 10, 2: [4.0] * 1, 3: [8.0] * 6})
+    lo, hi = cluster_bootstrap_ci(frame, "seed", _mean_v, n_boot=300, seed=1)
+    assert 1.0 <= lo < hi <= 8.0
+    # the statistic sees whole clusters, each as often as it is drawn
+    sizes: list[int] = []
+
+    def size_check(f: pd.DataFrame) -> float:
+        counts = f["seed"].value_counts()
+        block = {0: 3, 1: 10, 2: 1, 3: 6}
+        assert all(counts[c] % block[c] == 0 for c in counts.index)
+        sizes.append(sum(counts[c] // block[c] for c in counts.index))
+        return 0.0
+
+    cluster_bootstrap_ci(frame, "seed", size_check, n_boot=50)
+    assert sizes == [4] * 50
