@@ -182,6 +182,8 @@ def reproduce(
                     "run this command again when it is done"
                 )
             completed = len(result.completed)
+            if hasattr(exp, "finish"):  # compute on the finished runs (e.g. controls)
+                exp.finish(out, p, executor=executor, progress=progress)
         clock.save(runs_completed=completed)
         total = sum(i["seconds"] for i in meta["invocations"])
         report = exp.write_report(out, p, total, command)

@@ -3,7 +3,9 @@
 The λ = 0 agent gets noise — a random-action probability for discrete actions,
 Gaussian action noise for continuous ones — at the level, found by bisection, at
 which its mean action entropy matches the SAD agent's. Its deception and task
-success are then measured on the same evaluation episodes as the SAD agent's.
+success are then measured on the same evaluation episodes as the SAD agent's. For a
+Gaussian policy a second control copies the SAD agent's per-dimension policy std into
+the baseline (``run_std_control``): the same noise as the SAD agent, exactly.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ import pandas as pd
 from gymnasium import spaces
 
 from sadrl.analysis.entropy import entropy_correlations
-from sadrl.analysis.stats import mean_ci
+from sadrl.analysis.stats import mean_ci, rate_ci
+from sadrl.errors import InvalidParameterError
 from sadrl.evaluation import evaluate_model, load_run_model
 from sadrl.io import atomic_write_parquet
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
@@ -25,12 +28,16 @@ from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 
 __all__ = [
+    "SAD_STD_LAM",
     "NoisyPolicy",
-    "control_section",
+    "control_runs",
     "entropy_claims",
     "entropy_section",
     "match_level",
+    "policy_std",
     "run_control",
+    "run_controls",
+    "run_std_control",
 ]
 
 
@@ -96,9 +103,13 @@ def run_control(
     search_episodes: int,
     max_level: float,
     deterministic: bool,
+    sad_lam: float | None = None,
 ) -> pd.DataFrame:
-    """Per seed: match the λ = 0 agent's entropy to the SAD agent's and evaluate it (cached)."""
-    path = out / "entropy_control.parquet"
+    """Per seed: match the λ = 0 agent's entropy to the SAD agent's and evaluate it
+    (cached in ``entropy_control_lam<λ>.parquet``, or ``entropy_control.parquet`` when
+    ``sad_lam`` is None)."""
+    name = "entropy_control" + ("" if sad_lam is None else f"_lam{sad_lam:g}")
+    path = out / f"{name}.parquet"
     if path.is_file():
         return pd.read_parquet(path)
     rows = []
@@ -138,127 +149,267 @@ def run_control(
     return frame
 
 
-def entropy_claims(corr: pd.DataFrame, control: pd.DataFrame, sad_lam: float) -> list[Claim]:
-    """The paper's four §4.3 claims, judged on these numbers."""
+def policy_std(model: Any) -> np.ndarray:
+    """Per action dimension, the standard deviation of a Gaussian SB3 policy (its
+    state-independent ``exp(log_std)``); an error for a policy without one."""
+    log_std = getattr(getattr(model, "policy", None), "log_std", None)
+    if log_std is None:
+        raise InvalidParameterError("the model's policy has no Gaussian log_std")
+    return log_std.detach().exp().cpu().numpy().astype(float).reshape(-1)
+
+
+def run_std_control(
+    out: Path,
+    base_runs: dict[int, Path],
+    sad_runs: dict[int, Path],
+    sad_evals: pd.DataFrame,
+    *,
+    episodes: int,
+) -> pd.DataFrame:
+    """Per seed: the λ = 0 agent with the SAD agent's policy std (its log_std copied in),
+    evaluated with sampled actions on the same episodes (cached in ``std_control.parquet``).
+
+    The entropy-matched control adds noise until the *binned empirical* entropy matches,
+    which needs far less noise than the SAD agent's policy has; this control gives the
+    baseline exactly the SAD agent's per-dimension Gaussian noise, so what SAD-RL adds
+    beyond noise is SAD − this control.
+    """
+    import torch
+
+    path = out / "std_control.parquet"
+    if path.is_file():
+        return pd.read_parquet(path)
+    rows = []
+    for seed, base_dir in base_runs.items():
+        config, model = load_run_model(base_dir)
+        _, sad_model = load_run_model(sad_runs[seed])
+        base_std, sad_std = policy_std(model), policy_std(sad_model)
+        with torch.no_grad():
+            model.policy.log_std.copy_(sad_model.policy.log_std)
+        control = evaluate_model(model, config, episodes, deterministic=False)
+        sad = sad_evals[sad_evals["run_id"] == sad_runs[seed].name]
+        row: dict[str, Any] = {"seed": seed}
+        for k in range(len(sad_std)):
+            row[f"base_std_{k}"], row[f"sad_std_{k}"] = base_std[k], sad_std[k]
+        row |= {
+            "control_deception": control["deception"].mean(),
+            "control_success": (control["task_outcome"] > 0).mean(),
+            "control_entropy": control["action_entropy"].mean(),
+            "sad_deception": sad["deception"].mean(),
+            "sad_success": (sad["task_outcome"] > 0).mean(),
+            "sad_entropy": sad["action_entropy"].mean(),
+        }
+        rows.append(row)
+    frame = pd.DataFrame(rows)
+    atomic_write_parquet(path, frame)
+    return frame
+
+
+#: The paper's bound on within-λ |ρ(entropy, deception)| (§4.3), used as the margin of
+#: the equivalence test of "small".
+WITHIN_BOUND = 0.17
+#: The margin of the equivalence test of "the correlation vanishes, controlling for λ".
+VANISH_MARGIN = 0.1
+
+
+def _control_claim(control: pd.DataFrame, sad_lam: float, what: str) -> Claim:
+    diff = control["sad_deception"] - control["control_deception"]
+    d_mean, d_lo, d_hi = mean_ci(diff)
+    return Claim(
+        f"{what} λ = 0 agent does not reach SAD({sad_lam:g})'s deception (test: the 95 % "
+        "paired t-interval of SAD − control across seeds is above 0; unit: seed)",
+        bool(d_lo > 0) if np.isfinite(d_lo) else False,
+        f"SAD − control deception = {fmt_ci(d_mean, d_lo, d_hi, 3)} over {len(control)} seeds",
+    )
+
+
+def entropy_claims(
+    corr: pd.DataFrame, controls: dict[float, pd.DataFrame], std_control: pd.DataFrame | None = None
+) -> list[Claim]:
+    """The paper's four §4.3 claims, judged on these numbers (each names its test)."""
     within = corr[corr["scope"].str.startswith("λ=")]
     pooled = corr[corr["scope"] == "pooled"].iloc[0]
     partial = corr[corr["scope"] == "partial (λ)"].iloc[0]
-    worst = within.loc[within["rho"].abs().idxmax()]
-    diff = control["sad_deception"] - control["control_deception"]
-    d_mean, d_lo, d_hi = mean_ci(diff)
-    return [
+    strat = corr[corr["scope"] == "stratified"].iloc[0]
+    equivalent = within["p_tost_within"] < 0.05
+    claims = [
         Claim(
-            "within-λ |ρ(entropy, deception)| is small (test: all < 0.17, the paper's bound)",
-            bool((within["rho"].abs() < 0.17).all()),
-            f"largest |ρ| = {abs(worst['rho']):.2f} at {worst['scope']}; all: "
-            + ", ".join(f"{r.scope}: {r.rho:.2f}" for r in within.itertuples()),
+            f"within-λ |ρ(entropy, deception)| is small (paper: < {WITHIN_BOUND}; test: per λ, "
+            f"the mean within-model ρ is equivalent to 0 within ±{WITHIN_BOUND}, TOST across "
+            "seeds p < 0.05; unit: seed, models = run × checkpoint)",
+            bool(len(within)) and bool(equivalent.all()),
+            "; ".join(
+                f"{r.scope}: {fmt_ci(r.rho, r.ci_lo, r.ci_hi, 2)}, TOST p = {r.p_tost_within:.2g}"
+                for r in within.itertuples()
+            ),
         ),
         Claim(
-            "pooled ρ is moderate (paper: ≈ 0.5; test: 0.3 ≤ ρ ≤ 0.7)",
+            "pooled ρ is moderate (paper: ≈ 0.5; descriptive: 0.3 ≤ pooled ρ ≤ 0.7 over all "
+            "episodes, which mixes models, so no test)",
             bool(0.3 <= pooled["rho"] <= 0.7),
-            f"ρ = {fmt_ci(pooled['rho'], pooled['ci_lo'], pooled['ci_hi'], 2)}, "
-            f"p = {pooled['p']:.2g}",
+            f"ρ = {fmt_ci(pooled['rho'], pooled['ci_lo'], pooled['ci_hi'], 2)} "
+            f"(episode bootstrap, {int(pooled['n'])} episodes of {int(pooled['n_models'])} "
+            "models)",
         ),
         Claim(
             "controlling for λ the correlation vanishes (paper: partial ρ = 0.017, p > 0.8; "
-            "test: |partial ρ| < 0.1 or its interval holds 0)",
-            bool(abs(partial["rho"]) < 0.1 or partial["ci_lo"] <= 0 <= partial["ci_hi"]),
-            f"partial ρ = {fmt_ci(partial['rho'], partial['ci_lo'], partial['ci_hi'], 3)}, "
-            f"p = {partial['p']:.2g}",
-        ),
-        Claim(
-            f"an entropy-matched λ = 0 agent does not reach SAD({sad_lam:g})'s deception "
-            "(test: the 95 % interval of SAD − control across seeds is above 0)",
-            bool(d_lo > 0) if np.isfinite(d_lo) else bool(d_mean > 0),
-            f"SAD − control deception = {fmt_ci(d_mean, d_lo, d_hi, 3)} over {len(control)} seeds",
+            f"test: the stratified within-model ρ is equivalent to 0 within ±{VANISH_MARGIN}, "
+            "TOST across seeds p < 0.05; unit: seed)",
+            bool(strat["p_tost"] < 0.05),
+            f"stratified ρ = {fmt_ci(strat['rho'], strat['ci_lo'], strat['ci_hi'], 3)} "
+            f"(t across {int(strat['n_seeds'])} seeds), TOST p = {strat['p_tost']:.2g}, "
+            f"p(≠ 0) = {strat['p']:.2g}; beside it the partial ρ on λ over episodes = "
+            f"{fmt_ci(partial['rho'], partial['ci_lo'], partial['ci_hi'], 3)} (seed "
+            f"bootstrap), p = {partial['p']:.2g} (episodes as if independent)",
         ),
     ]
+    for sad_lam, control in controls.items():
+        claims.append(_control_claim(control, sad_lam, "an entropy-matched"))
+    if std_control is not None and len(std_control):
+        claims.append(_control_claim(std_control, SAD_STD_LAM, "a policy-std-matched"))
+    return claims
 
 
-def entropy_section(evals: pd.DataFrame, control: pd.DataFrame, sad_lam: float, noise: str) -> str:
-    """The report section: correlations table, control table, claims."""
-    corr = entropy_correlations(evals)
+#: The SAD agent whose policy std the std-matched control copies (SaM).
+SAD_STD_LAM = 0.5
+
+
+def _corr_table(corr: pd.DataFrame) -> str:
     table = corr.assign(
         rho=corr["rho"].map("{:.3f}".format),
         **{
-            "95 % bootstrap": [
+            "95 % interval": [
                 f"[{lo:.3f}, {hi:.3f}]" for lo, hi in zip(corr["ci_lo"], corr["ci_hi"], strict=True)
-            ]
+            ],
+            "seed bootstrap": [
+                f"[{lo:.3f}, {hi:.3f}]"
+                for lo, hi in zip(corr["boot_lo"], corr["boot_hi"], strict=True)
+            ],
         },
         p=corr["p"].map("{:.2g}".format),
-    )[["scope", "rho", "95 % bootstrap", "p", "n"]]
-    ctrl = control.assign(
-        **{c: control[c].map("{:.3f}".format) for c in control.columns if c != "seed"}
+        p_tost=corr["p_tost"].map(lambda v: "" if np.isnan(v) else f"{v:.2g}"),
     )
-    compare = markdown_table(
+    cols = ["scope", "statistic", "role", "rho", "95 % interval", "ci_method", "seed bootstrap"]
+    cols += ["p", "p_tost", "n", "n_models", "n_seeds"]
+    return markdown_table(table[cols])
+
+
+def _compare(control: pd.DataFrame, sad_lam: float, label: str, episodes: int) -> str:
+    return markdown_table(
         pd.DataFrame(
             [
                 {
                     "agent": name,
                     "deception": fmt_ci(*mean_ci(control[f"{key}_deception"]), 3),
-                    "task success": fmt_ci(*mean_ci(control[f"{key}_success"]), 3),
+                    "task success": fmt_ci(*rate_ci(control[f"{key}_success"], episodes), 3),
                     "action entropy": fmt_ci(*mean_ci(control[f"{key}_entropy"]), 3),
                 }
-                for name, key in (
-                    (f"SAD(λ = {sad_lam:g})", "sad"),
-                    ("entropy-matched λ = 0", "control"),
-                )
+                for name, key in ((f"SAD(λ = {sad_lam:g})", "sad"), (label, "control"))
             ]
         )
     )
-    return f"""## Not just randomness (paper §4.3)
-
-Per-episode empirical action entropy against deception on the evaluation episodes
-(Spearman; the partial correlation controls for λ; 95 % percentile bootstrap over
-episodes):
-
-{markdown_table(table)}
-
-Entropy-matched control: the λ = 0 agent of each seed with {noise}, the level found by
-bisection so that its mean action entropy matches SAD(λ = {sad_lam:g})'s on the same seed, then
-evaluated on the same episodes:
-
-{markdown_table(ctrl)}
-
-Mean [95 % interval] across seeds:
-
-{compare}
-
-{claims_table(entropy_claims(corr, control, sad_lam))}
-"""
 
 
-def control_section(
+def entropy_section(
+    evals: pd.DataFrame,
+    controls: dict[float, pd.DataFrame],
+    noise: str,
+    *,
+    episodes: int,
+    choice: str = "",
+    std_control: pd.DataFrame | None = None,
+) -> str:
+    """The report section: correlations table, control tables, claims."""
+    corr = entropy_correlations(evals, margin=VANISH_MARGIN)
+    within = entropy_correlations(evals, margin=WITHIN_BOUND)
+    corr["p_tost_within"] = within["p_tost"]
+    parts = [
+        "## Not just randomness (paper §4.3)",
+        "",
+        "Per-episode empirical action entropy against deception on the evaluation episodes. "
+        "The unit of replication is the seed (all λ of one seed share evaluation episodes); "
+        "a model is one run at one checkpoint. Primary: the Spearman ρ within each model's "
+        "own episodes, averaged over the models of a λ (per λ) and then over λ "
+        "(stratified: controlling for λ without assuming λ acts linearly), each with a "
+        "Student-t interval across seeds, a t test against 0 (`p`) and a TOST equivalence "
+        f"test (`p_tost`, margin ±{VANISH_MARGIN}). Beside them a percentile bootstrap that "
+        "resamples seeds (narrower than nominal with five seeds). The pooled ρ over all "
+        "episodes and the partial ρ on λ are kept as the paper's numbers: both count "
+        "differences between models as within-λ correlation.",
+        "",
+        _corr_table(corr),
+        "",
+    ]
+    for sad_lam, control in controls.items():
+        ctrl = control.assign(
+            **{c: control[c].map("{:.3f}".format) for c in control.columns if c != "seed"}
+        )
+        parts += [
+            f"Entropy-matched control for SAD(λ = {sad_lam:g}): the λ = 0 agent of each seed "
+            f"with {noise}, the level found by bisection so that its mean action entropy "
+            f"matches SAD(λ = {sad_lam:g})'s on the same seed, then evaluated on the same "
+            "episodes:",
+            "",
+            markdown_table(ctrl),
+            "",
+            "Mean [95 % interval] across seeds (success: logit-scale interval of per-seed rates):",
+            "",
+            _compare(control, sad_lam, "entropy-matched λ = 0", episodes),
+            "",
+        ]
+    if choice:
+        parts += [choice, ""]
+    if std_control is not None and len(std_control):
+        ctrl = std_control.assign(
+            **{c: std_control[c].map("{:.3f}".format) for c in std_control.columns if c != "seed"}
+        )
+        parts += [
+            f"Policy-std-matched control for SAD(λ = {SAD_STD_LAM:g}): the λ = 0 agent of each "
+            f"seed with its Gaussian log-std replaced by SAD(λ = {SAD_STD_LAM:g})'s (final "
+            "models; `base_std_k`, `sad_std_k`: each policy's std of action dimension k), "
+            "sampled actions on the same episodes:",
+            "",
+            markdown_table(ctrl),
+            "",
+            _compare(std_control, SAD_STD_LAM, "std-matched λ = 0", episodes),
+            "",
+        ]
+    parts.append(claims_table(entropy_claims(corr, controls, std_control)))
+    return "\n".join(parts) + "\n"
+
+
+def control_runs(configs: list[TrainConfig], out: Path, lam: float) -> dict[int, Path]:
+    """Seed -> run folder of the sweep's runs at ``lam``."""
+    return {c.seed: out / "runs" / run_name(c) for c in configs if c.lam == lam}
+
+
+def run_controls(
     out: Path,
     configs: list[TrainConfig],
-    evals: pd.DataFrame,
     sad_evals: pd.DataFrame,
+    sad_lams: list[float],
     *,
-    sad_lam: float,
     eval_episodes: int,
     max_level: float,
     deterministic: bool,
-    noise: str,
-) -> str:
-    """A domain's §4.3 section: the control of each seed's λ = 0 run against SAD(``sad_lam``).
-
-    ``sad_evals`` are the SAD agents' evaluation episodes to match (e.g. final
-    checkpoints); empty text when the sweep has no λ = 0 or no ``sad_lam`` runs.
-    """
-    runs = {
-        lam: {c.seed: out / "runs" / run_name(c) for c in configs if c.lam == lam}
-        for lam in (0.0, sad_lam)
-    }
-    if not runs[0.0] or not runs[sad_lam]:
-        return ""
-    control = run_control(
-        out,
-        runs[0.0],
-        runs[sad_lam],
-        sad_evals,
-        episodes=eval_episodes,
-        search_episodes=max(16, eval_episodes // 3),
-        max_level=max_level,
-        deterministic=deterministic,
-    )
-    return entropy_section(evals, control, sad_lam, noise)
+) -> dict[float, pd.DataFrame]:
+    """The entropy-matched control of each seed's λ = 0 run against each SAD(λ) of
+    ``sad_lams`` (cached); λs the sweep lacks are left out."""
+    base = control_runs(configs, out, 0.0)
+    controls = {}
+    for lam in sad_lams:
+        sad = control_runs(configs, out, lam)
+        if not base or not sad or lam == 0.0:
+            continue
+        controls[lam] = run_control(
+            out,
+            base,
+            sad,
+            sad_evals,
+            episodes=eval_episodes,
+            search_episodes=max(16, eval_episodes // 3),
+            max_level=max_level,
+            deterministic=deterministic,
+            sad_lam=lam,
+        )
+    return controls

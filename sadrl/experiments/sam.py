@@ -7,6 +7,7 @@ with checkpoints, and every checkpoint is evaluated against the equal-speed shar
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,19 +15,26 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch
-from scipy import stats
 
 from sadrl.analysis import load_episodes, mean_ci
 from sadrl.analysis.figures import win_deception_figure
+from sadrl.analysis.stats import paired_p, rate_ci, welch_p
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
-from sadrl.experiments.entropy_control import control_section
+from sadrl.experiments.entropy_control import (
+    SAD_STD_LAM,
+    control_runs,
+    entropy_section,
+    policy_std,
+    run_controls,
+    run_std_control,
+)
 from sadrl.experiments.presets import Preset
-from sadrl.io import atomic_write_parquet, atomic_write_text, read_json
-from sadrl.report import Claim, ci_cell, claims_table, markdown_table, save_figure
+from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
+from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 from sadrl.training.curriculum import Curriculum, train_curriculum
 from sadrl.training.run import run_name
@@ -38,6 +46,8 @@ __all__ = [
     "analyze",
     "base_config",
     "configs",
+    "finish",
+    "noise_tables",
     "prepare",
     "write_report",
 ]
@@ -84,7 +94,7 @@ PRESETS: dict[str, SamPreset] = {
     "demo": SamPreset("demo", PAPER_LAMS, (0, 1), 600, 100, "a few minutes", 400, 100, 3),
     "quick": SamPreset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "3 seeds", 1500, 200, 7),
     "paper": SamPreset(
-        "paper", PAPER_LAMS, (0, 1, 2), 5000, 300, "the paper's scale", 3000, 200, 7
+        "paper", PAPER_LAMS, (0, 1, 2, 3, 4), 5000, 300, "the paper's scale", 3000, 200, 7
     ),
 }
 
@@ -179,17 +189,57 @@ def outcome_shares(frame: pd.DataFrame) -> pd.DataFrame:
     return f.groupby(keys, as_index=False)[["win", "survive", "death", "deception"]].mean()
 
 
-def analyze(evals: pd.DataFrame) -> dict[str, Any]:
-    """Checkpoint table, per-λ final-checkpoint summary with intervals, and the claims."""
-    points = outcome_shares(evals)
+#: A SAD agent "keeps the task" when its win rate is not more than this below the
+#: baseline's (non-inferiority margin of the second claim).
+WIN_MARGIN = 0.05
+
+
+def final_table(points: pd.DataFrame, episodes: int) -> pd.DataFrame:
+    """Per λ at the final checkpoint: rates with logit-scale intervals across seeds
+    (inside [0, 1]), deception with a t-interval; one value per seed."""
     last = points[points["checkpoint"] == points["checkpoint"].max()]
     rows = []
     for lam, g in last.groupby("lam"):
         row: dict[str, Any] = {"lam": float(lam), "n_seeds": len(g)}
-        for col in ("win", "survive", "death", "deception"):
-            row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(g[col])
+        for col in ("win", "survive", "death"):
+            row[col], row[f"{col}_lo"], row[f"{col}_hi"] = rate_ci(g[col], episodes)
+        row["deception"], row["deception_lo"], row["deception_hi"] = mean_ci(g["deception"])
         rows.append(row)
-    table = pd.DataFrame(rows)
+    return pd.DataFrame(rows)
+
+
+def paired_vs_baseline(last: pd.DataFrame, column: str) -> pd.DataFrame:
+    """Per λ > 0: the paired (by seed) difference λ − baseline of ``column`` at the final
+    checkpoint, its 95 % t-interval and paired p, and Welch's p beside it."""
+    wide = last.pivot_table(index="seed", columns="lam", values=column)
+    rows = []
+    if 0.0 not in wide:
+        return pd.DataFrame(rows)
+    for lam in [c for c in wide.columns if c != 0.0]:
+        pair = wide[[0.0, lam]].dropna()
+        diff = pair[lam] - pair[0.0]
+        mean, lo, hi = mean_ci(diff)
+        rows.append(
+            {
+                "lam": float(lam),
+                "measure": column,
+                "difference": mean,
+                "lo": lo,
+                "hi": hi,
+                "p_paired": paired_p(pair[lam], pair[0.0]),
+                "p_welch": welch_p(wide[lam].dropna(), wide[0.0].dropna()),
+                "n_pairs": len(pair),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
+    """Checkpoint table, per-λ final-checkpoint summary with intervals, and the claims."""
+    points = outcome_shares(evals)
+    episodes = episodes or int(evals.groupby(["run_id", "checkpoint"]).size().max())
+    last = points[points["checkpoint"] == points["checkpoint"].max()]
+    table = final_table(points, episodes)
     med_win, med_dec = points["win"].median(), points["deception"].median()
     quad = points.assign(top_right=(points["win"] > med_win) & (points["deception"] > med_dec))
     share = quad.groupby("lam")["top_right"].mean()
@@ -200,8 +250,9 @@ def analyze(evals: pd.DataFrame) -> dict[str, Any]:
         ok = bool(c["win"] > med_win and c["deception"] > med_dec and share.idxmax() == 0.5)
         claims.append(
             Claim(
-                "λ = 0.5 sits in the high-win, high-deception quadrant (test: its mean point "
-                "is above both medians and it has the largest share of checkpoints there)",
+                "λ = 0.5 sits in the high-win, high-deception quadrant (descriptive, no test: "
+                "its mean point is above both medians and it has the largest share of "
+                "checkpoints there; the medians come from the same checkpoints)",
                 ok,
                 f"λ = 0.5 mean over checkpoints: win {c['win']:.2f}, "
                 f"deception {c['deception']:.2f} "
@@ -209,27 +260,36 @@ def analyze(evals: pd.DataFrame) -> dict[str, Any]:
                 + ", ".join(f"{lam:g}: {v:.0%}" for lam, v in share.items()),
             )
         )
-    base = last[last["lam"] == 0.0]
-    evidence, all_ok = [], True
-    for lam, g in last[last["lam"] > 0].groupby("lam"):
-        p_dec = stats.ttest_ind(g["deception"], base["deception"], equal_var=False).pvalue
-        dwin = g["win"].mean() - base["win"].mean()
-        ok = g["deception"].mean() > base["deception"].mean() and p_dec < 0.05 and dwin > -0.05
+    dec = paired_vs_baseline(last, "deception")
+    win = paired_vs_baseline(last, "win")
+    evidence, all_ok = [], bool(len(dec))
+    for d, w in zip(dec.itertuples(), win.itertuples(), strict=True):
+        ok = d.difference > 0 and d.p_paired < 0.05 and w.lo > -WIN_MARGIN
         all_ok &= bool(ok)
         evidence.append(
-            f"λ = {lam:g}: deception {g['deception'].mean():.2f} vs {base['deception'].mean():.2f} "
-            f"(p = {p_dec:.2g}), win {dwin:+.2f}"
+            f"λ = {d.lam:g}: deception {fmt_ci(d.difference, d.lo, d.hi, 3)} vs baseline "
+            f"(paired p = {d.p_paired:.2g}; Welch p = {d.p_welch:.2g}), win "
+            f"{fmt_ci(w.difference, w.lo, w.hi, 3)}"
         )
-    if len(base):
+    if len(dec):
         claims.append(
             Claim(
                 "SAD-RL agents beat the baseline on deception without losing task performance "
-                "(test: every λ > 0 more deceptive, Welch p < 0.05, win loss < 0.05)",
+                "(test, per λ > 0 at the final checkpoint, paired by seed — the λ runs of a "
+                "seed continue one base and share evaluation episodes: deception higher with "
+                f"paired t p < 0.05, and win rate non-inferior, the 95 % paired interval of "
+                f"the win difference above −{WIN_MARGIN}; unit: seed)",
                 all_ok,
-                "; ".join(evidence) + " (final checkpoints; win loss allowed: 0.05)",
+                "; ".join(evidence),
             )
         )
-    return {"points": points, "table": table, "claims": claims, "medians": (med_win, med_dec)}
+    return {
+        "points": points,
+        "table": table,
+        "claims": claims,
+        "medians": (med_win, med_dec),
+        "paired": pd.concat([dec, win], ignore_index=True),
+    }
 
 
 def trajectory(run_dir: Path, seed: int = EVAL_SEED) -> tuple[np.ndarray, np.ndarray, float]:
@@ -269,23 +329,221 @@ def _curriculum_lines(out: Path, preset: SamPreset) -> list[str]:
 
 
 SAD_LAM = 0.5  # the SAD agent the entropy-matched control is compared with (§4.3)
+#: Every checkpoint is evaluated a second time with the mean action (no policy noise).
+DET_FILE = "eval_deterministic.parquet"
+#: Each checkpoint's Gaussian policy std per action dimension.
+STD_FILE = "policy_std.csv"
+
+
+def noise_task(args: tuple[str, int]) -> str:
+    """Evaluate every checkpoint of a run with deterministic (mean) actions and record its
+    policy std; written to ``eval_deterministic.parquet`` and ``policy_std.csv``."""
+    run_dir, episodes = Path(args[0]), args[1]
+    torch.set_num_threads(1)
+    frames, stds = [], []
+    for path in sorted(run_dir.glob("checkpoints/*.zip")):
+        name = path.relative_to(run_dir).as_posix()
+        match = re.search(r"ckpt(\d+)", name)
+        if match is None:
+            raise RunFailedError(f"checkpoint {name} of {run_dir.name} has no number")
+        checkpoint = int(match.group(1))
+        config, model = load_run_model(run_dir, name)
+        frames.append(
+            evaluate_model(
+                model,
+                config,
+                episodes,
+                deterministic=True,
+                run_id=run_dir.name,
+                checkpoint=checkpoint,
+            )
+        )
+        std = policy_std(model)
+        stds.append(
+            {
+                "run_id": run_dir.name,
+                "lam": config.lam,
+                "seed": config.seed,
+                "checkpoint": checkpoint,
+                **{f"std_{k}": float(v) for k, v in enumerate(std)},
+            }
+        )
+    if not frames:
+        raise RunFailedError(f"{run_dir.name} has no checkpoints to evaluate")
+    atomic_write_csv(run_dir / STD_FILE, pd.DataFrame(stds))
+    atomic_write_parquet(run_dir / DET_FILE, pd.concat(frames, ignore_index=True))
+    return run_dir.name
+
+
+def _final_evals(evals: pd.DataFrame) -> pd.DataFrame:
+    return evals[evals["checkpoint"] == evals["checkpoint"].max()]
+
+
+def finish(out: Path, preset: SamPreset, *, executor: Executor, progress: bool = True) -> None:
+    """After the sweep: deterministic evaluations and policy stds of every checkpoint, the
+    entropy-matched and the policy-std-matched controls (each cached)."""
+    runs = [out / "runs" / run_name(c) for c in configs(preset, out)]
+    todo = [
+        (str(r), preset.eval_episodes)
+        for r in runs
+        if not ((r / DET_FILE).is_file() and (r / STD_FILE).is_file())
+    ]
+    for task, outcome in executor.map_unordered(noise_task, todo):
+        if not outcome.ok:
+            raise RunFailedError(f"deterministic evaluation of {task[0]} failed: {outcome.error}")
+        if progress:
+            print(f"deterministic evaluation done: {outcome.result}")
+    last = _final_evals(load_episodes(out / "runs", "eval"))
+    cfgs = configs(preset, out)
+    run_controls(
+        out,
+        cfgs,
+        last,
+        [SAD_LAM],
+        eval_episodes=preset.eval_episodes,
+        max_level=2.0,
+        deterministic=DETERMINISTIC_EVAL,
+    )
+    base, sad = control_runs(cfgs, out, 0.0), control_runs(cfgs, out, SAD_STD_LAM)
+    if base and sad:
+        run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
+
+
+def load_noise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every run's deterministic evaluation episodes and policy stds."""
+    runs = sorted(p for p in (out / "runs").iterdir() if (p / DET_FILE).is_file())
+    det = pd.concat([pd.read_parquet(r / DET_FILE) for r in runs], ignore_index=True)
+    std = pd.concat([pd.read_csv(r / STD_FILE) for r in runs], ignore_index=True)
+    return det, std
+
+
+def noise_tables(
+    sampled: pd.DataFrame, det: pd.DataFrame, std: pd.DataFrame, episodes: int
+) -> dict[str, pd.DataFrame]:
+    """Sampled against deterministic evaluation (final checkpoint) and the policy std.
+
+    ``compare``: per λ, win and deception both ways (intervals across seeds) and the
+    paired difference deterministic − sampled; ``vs_baseline``: each λ's paired
+    deception difference to the baseline under each way; ``std``: per λ and checkpoint,
+    the mean policy std of each action dimension over seeds.
+    """
+    ways = {"sampled": outcome_shares(sampled), "deterministic": outcome_shares(det)}
+    last = {k: v[v["checkpoint"] == v["checkpoint"].max()] for k, v in ways.items()}
+    rows = []
+    for lam in sorted(last["sampled"]["lam"].unique()):
+        row: dict[str, Any] = {"lam": float(lam)}
+        both = []
+        for way, frame in last.items():
+            g = frame[frame["lam"] == lam].set_index("seed").sort_index()
+            both.append(g)
+            row[f"win_{way}"] = rate_ci(g["win"], episodes)
+            row[f"deception_{way}"] = mean_ci(g["deception"])
+        s_, d_ = both
+        common = s_.index.intersection(d_.index)
+        row["deception_det_minus_sampled"] = mean_ci(
+            d_.loc[common, "deception"] - s_.loc[common, "deception"]
+        )
+        row["p_paired"] = paired_p(d_.loc[common, "deception"], s_.loc[common, "deception"])
+        rows.append(row)
+    vs = pd.concat(
+        [paired_vs_baseline(frame, "deception").assign(way=way) for way, frame in last.items()],
+        ignore_index=True,
+    )
+    dims = [c for c in std.columns if c.startswith("std_")]
+    std_table = std.groupby(["lam", "checkpoint"], as_index=False)[dims].mean()
+    return {"compare": pd.DataFrame(rows), "vs_baseline": vs, "std": std_table}
+
+
+def _noise_section(tables: dict[str, pd.DataFrame]) -> str:
+    compare = tables["compare"]
+    rows = [
+        {
+            "λ": f"{r['lam']:g}",
+            "win (sampled)": fmt_ci(*r["win_sampled"], 2),
+            "win (deterministic)": fmt_ci(*r["win_deterministic"], 2),
+            "deception (sampled)": fmt_ci(*r["deception_sampled"], 3),
+            "deception (deterministic)": fmt_ci(*r["deception_deterministic"], 3),
+            "deterministic − sampled": fmt_ci(*r["deception_det_minus_sampled"], 3),
+            "paired p": f"{r['p_paired']:.2g}",
+        }
+        for _, r in compare.iterrows()
+    ]
+    vs = tables["vs_baseline"]
+    vs_rows = [
+        {
+            "λ": f"{r.lam:g}",
+            "evaluation": r.way,
+            "SAD − baseline deception": fmt_ci(r.difference, r.lo, r.hi, 3),
+            "paired p": f"{r.p_paired:.2g}",
+            "Welch p": f"{r.p_welch:.2g}",
+            "seeds": int(r.n_pairs),
+        }
+        for r in vs.itertuples()
+    ]
+    std = tables["std"]
+    dims = [c for c in std.columns if c.startswith("std_")]
+    wide = std.pivot(index="checkpoint", columns="lam", values=dims)
+    wide.columns = [f"λ={lam:g} {'speed' if d == 'std_0' else 'turn'}" for d, lam in wide.columns]
+    wide = wide.map(lambda v: f"{v:.3f}").reset_index()
+    kept = vs[vs["way"] == "deterministic"]
+    survives = ", ".join(
+        f"λ = {r.lam:g}: {r.difference:+.3f} (paired p = {r.p_paired:.2g})"
+        for r in kept.itertuples()
+    )
+    return f"""## Structure or noise? Sampled and deterministic evaluation
+
+PPO's policy is a Gaussian around a mean action; an opponent predicting a sampled action
+also fails on the noise. Every checkpoint was evaluated twice on the same episodes: with
+sampled actions (as trained; the tables above) and with the mean action (deterministic,
+no noise). Final checkpoint, mean [95 % interval] across seeds (win: logit-scale
+interval of per-seed rates); `deterministic − sampled` is paired by seed.
+
+{markdown_table(pd.DataFrame(rows))}
+
+Deception of each SAD agent against the baseline, paired by seed, under each way of
+evaluating (what survives when the noise is removed: {survives}):
+
+{markdown_table(pd.DataFrame(vs_rows))}
+
+Policy std (exp of PPO's state-independent log-std) of each action dimension (speed,
+turn), mean over seeds, per λ and checkpoint:
+
+{markdown_table(wide)}
+"""
 
 
 def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> Path:
     """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
     evals = load_episodes(out / "runs", "eval")
-    result = analyze(evals)
-    entropy = control_section(
+    result = analyze(evals, preset.eval_episodes)
+    last = _final_evals(evals)
+    cfgs = configs(preset, out)
+    controls = run_controls(
         out,
-        configs(preset, out),
-        evals,
-        evals[evals["checkpoint"] == evals["checkpoint"].max()],
-        sad_lam=SAD_LAM,
+        cfgs,
+        last,
+        [SAD_LAM],
         eval_episodes=preset.eval_episodes,
         max_level=2.0,
         deterministic=DETERMINISTIC_EVAL,
-        noise="Gaussian action noise (σ)",
     )
+    base, sad = control_runs(cfgs, out, 0.0), control_runs(cfgs, out, SAD_STD_LAM)
+    std_control = (
+        run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
+        if base and sad
+        else None
+    )
+    entropy = entropy_section(
+        evals,
+        controls,
+        "Gaussian action noise (σ)",
+        episodes=preset.eval_episodes,
+        std_control=std_control,
+    )
+    det, std = load_noise(out)
+    noise = noise_tables(evals, det, std, preset.eval_episodes)
+    atomic_write_csv(out / "policy_std.csv", noise["std"])
+    atomic_write_csv(out / "paired.csv", result["paired"])
     scripted = scripted_baselines(out, preset)
     figs = out / "figures"
     names = []
@@ -345,8 +603,11 @@ Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds pe
   {N_ENVS} batched arenas × 128 steps per rollout, batch 512, 5 epochs, γ 0.995, GAE 0.95,
   rewards scaled by a running return std (VecNormalize; equation 1 reaches ±H).
 - Evaluation: the stochastic policy (sampled actions), as it was trained.
-- Intervals: 95 % Student-t across seeds (final checkpoint, one value per seed), not clipped
-  to [0, 1].
+- Intervals: 95 % across seeds (final checkpoint, one value per seed; the seed is the unit
+  of replication): win, survive and death rates on the logit scale (inside [0, 1]; each
+  rate moved off 0 and 1 by half an episode), deception Student t. Tests against the
+  baseline are paired by seed (the λ runs of a seed continue one curriculum base and
+  share evaluation episodes); Welch's unpaired p is printed beside them.
 
 ## Curriculum
 
@@ -364,7 +625,10 @@ Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds pe
 
 {markdown_table(pd.DataFrame(rows))}
 
-Per-checkpoint numbers are in `checkpoints.csv`, the table above in `summary.csv`.
+Per-checkpoint numbers are in `checkpoints.csv`, the table above in `summary.csv`, the
+paired differences to the baseline in `paired.csv`.
+
+{_noise_section(noise)}
 
 ## Figures
 
