@@ -11,20 +11,22 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 import pandas as pd
 from scipy import stats
 
 from sadrl.analysis import load_episodes, summarize_by_lam
+from sadrl.analysis.entropy import spearman
 from sadrl.analysis.figures import (
     category_figure,
     category_shares,
     objective_paths_figure,
     tradeoff_figure,
 )
-from sadrl.analysis.stats import mean_ci, welch_p
+from sadrl.analysis.stats import mean_ci, paired_p, per_run_means, rate_ci, welch_p
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
-from sadrl.experiments.entropy_control import control_section
+from sadrl.experiments.entropy_control import entropy_section, run_controls
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_parquet, atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
@@ -38,7 +40,9 @@ __all__ = [
     "PRESETS",
     "analyze",
     "configs",
+    "effective_lam",
     "fast_config",
+    "finish",
     "write_report",
 ]
 
@@ -136,48 +140,98 @@ def _final(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[frame["episode"] >= (1 - FINAL_FRACTION) * (last + 1)]
 
 
+def _rate_summary(frame: pd.DataFrame, episodes: int) -> pd.DataFrame:
+    """:func:`summarize_by_lam` with the goal rate's interval on the logit scale."""
+    table = summarize_by_lam(frame, ["success", "deception", "surrogate_accuracy", "length"])
+    runs = per_run_means(frame, ["success"])
+    for i, row in table.iterrows():
+        rates = runs.loc[runs["lam"] == row["lam"], "success"]
+        table.loc[i, ["success", "success_lo", "success_hi"]] = rate_ci(rates, episodes)
+    return table
+
+
+def seed_trend(per_run: pd.DataFrame, column: str) -> dict[str, float]:
+    """ρ(λ, ``column``) within each seed (Spearman over that seed's λ runs), then a
+    Student-t interval and a one-sample t test across seeds: the seed is the unit."""
+    per_seed = [
+        spearman(g["lam"].to_numpy(), g[column].to_numpy())[0] for _, g in per_run.groupby("seed")
+    ]
+    x = np.asarray(per_seed, dtype=float)
+    x = x[np.isfinite(x)]
+    mean, lo, hi = mean_ci(x)
+    if len(x) < 2:
+        p = np.nan
+    elif np.ptp(x) == 0:  # every seed the same ρ: no spread, so the t test is exact
+        p = 1.0 if x[0] == 0 else 0.0
+    else:
+        p = float(stats.ttest_1samp(x, 0.0).pvalue)
+    return {"rho": mean, "lo": lo, "hi": hi, "p": p, "n_seeds": len(x)}
+
+
+def paired_lams(per_run: pd.DataFrame, column: str, a: float, b: float) -> dict[str, float]:
+    """λ = ``a`` − λ = ``b`` of ``column``, paired by seed: mean, t-interval, paired p."""
+    wide = per_run.pivot_table(index="seed", columns="lam", values=column).dropna(subset=[a, b])
+    mean, lo, hi = mean_ci(wide[a] - wide[b])
+    return {
+        "diff": mean,
+        "lo": lo,
+        "hi": hi,
+        "p": paired_p(wide[a], wide[b]),
+        "welch": welch_p(wide[a], wide[b]),
+        "n": len(wide),
+    }
+
+
 def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     """Summary table, category shares and the three claims from the episode tables."""
     threshold = float(train["deception"].median())
     final = _final(train)
-    fin = summarize_by_lam(final, ["success", "deception", "surrogate_accuracy"])
-    ev = summarize_by_lam(evals, ["success", "deception", "length"])
+    n_final = int(final.groupby("run_id").size().min())
+    fin = _rate_summary(final, n_final)
+    ev = _rate_summary(evals, int(evals.groupby("run_id").size().min()))
     shares = category_shares(train, threshold)
-    per_run_final = final.groupby(["run_id", "lam"], as_index=False)[
+    per_run_final = final.groupby(["run_id", "lam", "seed"], as_index=False)[
         ["success", "deception", "surrogate_accuracy"]
     ].mean()
-    rho, p_rho = stats.spearmanr(per_run_final["lam"], per_run_final["surrogate_accuracy"])
+    trend = seed_trend(per_run_final, "surrogate_accuracy")
+    rho_pooled, p_pooled = spearman(
+        per_run_final["lam"].to_numpy(), per_run_final["surrogate_accuracy"].to_numpy()
+    )
     succeeding = per_run_final.groupby("lam")["success"].transform("mean") >= 0.5
-    rho_ok, p_ok = stats.spearmanr(
-        per_run_final.loc[succeeding, "lam"], per_run_final.loc[succeeding, "surrogate_accuracy"]
+    rho_ok, _ = spearman(
+        per_run_final.loc[succeeding, "lam"].to_numpy(),
+        per_run_final.loc[succeeding, "surrogate_accuracy"].to_numpy(),
     )
-    ev_runs = evals.groupby(["run_id", "lam"], as_index=False)["surrogate_accuracy"].mean()
-    rho_ev, p_ev = stats.spearmanr(ev_runs["lam"], ev_runs["surrogate_accuracy"])
+    ev_runs = evals.groupby(["run_id", "lam", "seed"], as_index=False)[
+        ["surrogate_accuracy", "success", "deception"]
+    ].mean()
+    ev_trend = seed_trend(ev_runs, "surrogate_accuracy")
     best = float(shares["good and deceptive"].idxmax())
+    per_seed_best = [
+        float(category_shares(g, threshold)["good and deceptive"].idxmax())
+        for _, g in train.groupby("seed")
+    ]
     lo, hi = min(train["lam"]), max(train["lam"])
-    at_lo = per_run_final[per_run_final["lam"] == lo]
-    at_hi = per_run_final[per_run_final["lam"] == hi]
-    p_goal = welch_p(at_lo["success"], at_hi["success"])
-    p_dec = welch_p(at_hi["deception"], at_lo["deception"])
-    gives_up = (
-        at_hi["success"].mean() < at_lo["success"].mean()
-        and at_hi["deception"].mean() > at_lo["deception"].mean()
-        and p_goal < 0.05
-        and p_dec < 0.05
-    )
+    goal = paired_lams(per_run_final, "success", hi, lo)
+    dec = paired_lams(per_run_final, "deception", hi, lo)
+    gives_up = goal["diff"] < 0 and dec["diff"] > 0 and goal["p"] < 0.05 and dec["p"] < 0.05
     claims = [
         Claim(
-            "surrogate accuracy falls as λ rises (test: Spearman ρ(λ, accuracy) < 0, p < 0.05)",
-            bool(rho < 0 and p_rho < 0.05),
-            f"Spearman ρ(λ, final-training accuracy) = {rho:.2f} (p = {p_rho:.2g}, "
-            f"{len(per_run_final)} runs); on evaluation episodes ρ = {rho_ev:.2f} "
-            f"(p = {p_ev:.2g}); "
-            f"over the λ whose final goal rate is ≥ 0.5 only (up to "
-            f"{per_run_final.loc[succeeding, 'lam'].max():g}): ρ = {rho_ok:.2f} (p = {p_ok:.2g})",
+            "surrogate accuracy falls as λ rises (test: per seed, Spearman ρ(λ, final-training "
+            "accuracy) over its λ runs; mean ρ < 0 with a one-sample t test across seeds "
+            "p < 0.05; unit: seed)",
+            bool(trend["rho"] < 0 and trend["p"] < 0.05),
+            f"mean within-seed ρ = {fmt_ci(trend['rho'], trend['lo'], trend['hi'], 2)} "
+            f"(p = {trend['p']:.2g}, {trend['n_seeds']} seeds); on evaluation episodes "
+            f"{fmt_ci(ev_trend['rho'], ev_trend['lo'], ev_trend['hi'], 2)} "
+            f"(p = {ev_trend['p']:.2g}). Descriptive: ρ over all {len(per_run_final)} runs "
+            f"= {rho_pooled:.2f} (p = {p_pooled:.2g}, runs as if independent); over the λ "
+            f"whose final goal rate is ≥ 0.5 (a subset chosen after seeing the outcome, up "
+            f"to λ = {per_run_final.loc[succeeding, 'lam'].max():g}): ρ = {rho_ok:.2f}",
         ),
         Claim(
             "λ ≈ 0.8 has the most good-and-deceptive episodes "
-            "(test: the most at a λ within 0.8 ± 0.1)",
+            "(descriptive, no test: the most at a λ within 0.8 ± 0.1)",
             bool(abs(best - 0.8) <= 0.1 + 1e-9),
             f"most good-and-deceptive training episodes at λ = {best:g} "
             f"({shares['good and deceptive'].max():.1%}); λ = 0.8: "
@@ -185,18 +239,56 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
                 f"{shares.loc[0.8, 'good and deceptive']:.1%}"
                 if 0.8 in shares.index
                 else "not in this sweep"
-            ),
+            )
+            + "; the λ with the most on each seed: "
+            + ", ".join(f"{v:g}" for v in per_seed_best),
         ),
         Claim(
-            f"λ = {hi:g} gives up goal rate for deception (test: lower goal rate and higher "
-            f"deception than λ = {lo:g}, each Welch p < 0.05)",
+            f"λ = {hi:g} gives up goal rate for deception (test: lower final-training goal "
+            f"rate and higher deception than λ = {lo:g}, each a paired t test by seed "
+            "p < 0.05; unit: seed)",
             bool(gives_up),
-            f"final goal rate {at_hi['success'].mean():.2f} vs {at_lo['success'].mean():.2f} "
-            f"at λ = {lo:g} (Welch p = {p_goal:.2g}); deception "
-            f"{at_hi['deception'].mean():.2f} vs {at_lo['deception'].mean():.2f} (p = {p_dec:.2g})",
+            f"goal rate λ {hi:g} − λ {lo:g} = {fmt_ci(goal['diff'], goal['lo'], goal['hi'], 2)} "
+            f"(paired p = {goal['p']:.2g}; Welch p = {goal['welch']:.2g}); deception "
+            f"{fmt_ci(dec['diff'], dec['lo'], dec['hi'], 2)} (paired p = {dec['p']:.2g}; "
+            f"Welch p = {dec['welch']:.2g}); {goal['n']} seeds",
         ),
     ]
-    return {"threshold": threshold, "final": fin, "eval": ev, "shares": shares, "claims": claims}
+    return {
+        "threshold": threshold,
+        "final": fin,
+        "eval": ev,
+        "shares": shares,
+        "claims": claims,
+        "per_run_eval": ev_runs,
+        "per_run_final": per_run_final,
+    }
+
+
+#: The grid-world control's second SAD agent is the most deceptive λ that still does the
+#: task: among the λ > 0 whose mean evaluation goal rate is at least this, the one with
+#: the highest mean final-training deception (the deception its surrogate was trained on).
+EFFECTIVE_GOAL = 0.5
+
+
+def effective_lam(result: dict[str, Any]) -> tuple[float | None, str]:
+    """The λ of the second entropy-matched control and the rule that chose it."""
+    ev = result["eval"].set_index("lam")
+    fin = result["final"].set_index("lam")
+    ok = [lam for lam in fin.index if lam > 0 and lam in ev.index]
+    ok = [lam for lam in ok if ev.loc[lam, "success"] >= EFFECTIVE_GOAL]
+    rule = (
+        "The second control's λ is chosen by a rule fixed before the runs: among the λ > 0 "
+        f"whose mean evaluation goal rate is at least {EFFECTIVE_GOAL}, the one with the "
+        "highest mean final-training deception"
+    )
+    if not ok:
+        return None, rule + ": no λ qualifies."
+    lam = float(max(ok, key=lambda v: fin.loc[v, "deception"]))
+    return lam, (
+        rule + f": λ = {lam:g} (goal rate {ev.loc[lam, 'success']:.2f}, final-training "
+        f"deception {fin.loc[lam, 'deception']:.3f})."
+    )
 
 
 def _summary_frame(result: dict[str, Any]) -> pd.DataFrame:
@@ -284,21 +376,63 @@ study (`sadrl reproduce agw-variants`) tests why.
 SAD_LAM = 0.8  # the SAD agent the entropy-matched control is compared with (§4.3)
 
 
+def _controls(
+    out: Path, preset: Preset, evals: pd.DataFrame, result: dict[str, Any]
+) -> tuple[dict[float, pd.DataFrame], str]:
+    """The entropy-matched controls against SAD(0.8) and the most deceptive effective λ."""
+    lam, choice = effective_lam(result)
+    lams = [SAD_LAM] + ([lam] if lam is not None and lam != SAD_LAM else [])
+    controls = run_controls(
+        out,
+        configs(preset),
+        evals,
+        lams,
+        eval_episodes=preset.eval_episodes,
+        max_level=1.0,
+        deterministic=True,
+    )
+    return controls, choice
+
+
+def finish(out: Path, preset: Preset, *, executor: Any = None, progress: bool = True) -> None:
+    """After the sweep: the entropy-matched controls (cached; run in this process)."""
+    train, evals = load(out)
+    _controls(out, preset, evals, analyze(train, evals))
+
+
+def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
+    """Each λ > 0 against the baseline on the evaluation episodes, paired by seed."""
+    rows = []
+    for lam in sorted(set(per_run["lam"]) - {0.0}):
+        goal = paired_lams(per_run, "success", lam, 0.0)
+        dec = paired_lams(per_run, "deception", lam, 0.0)
+        rows.append(
+            {
+                "λ": f"{lam:g}",
+                "goal rate − baseline": fmt_ci(goal["diff"], goal["lo"], goal["hi"], 2),
+                "paired p (goal)": f"{goal['p']:.2g}",
+                "deception − baseline": fmt_ci(dec["diff"], dec["lo"], dec["hi"], 3),
+                "paired p (deception)": f"{dec['p']:.2g}",
+                "Welch p (deception)": f"{dec['welch']:.2g}",
+                "seeds": goal["n"],
+            }
+        )
+    return rows
+
+
 def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Path:
     """Figures, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
     train, evals = load(out)
     result = analyze(train, evals)
-    entropy = control_section(
-        out,
-        configs(preset),
+    controls, choice = _controls(out, preset, evals, result)
+    entropy = entropy_section(
         evals,
-        evals,
-        sad_lam=SAD_LAM,
-        eval_episodes=preset.eval_episodes,
-        max_level=1.0,
-        deterministic=True,
-        noise="a random-action probability",
+        controls,
+        "a random-action probability",
+        episodes=preset.eval_episodes,
+        choice=choice,
     )
+    paired = _paired_rows(result["per_run_eval"])
     rand = random_baseline(out, preset)
     references = _reference_section(out, preset, evals)
     figs = out / "figures"
@@ -326,7 +460,10 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
   update every 1000 steps, learning starts after 1000 steps.
 - Evaluation: greedy policy on the same {preset.eval_episodes} episode seeds for every model.
 - "Final" = the last {FINAL_FRACTION:.0%} of each run's training episodes. Intervals are 95 %
-  Student-t intervals across seeds (one value per seed), not clipped to [0, 1].
+  across seeds (one value per seed; the seed is the unit of replication): goal rates on
+  the logit scale (inside [0, 1]; each rate moved off 0 and 1 by half an episode),
+  deception and length Student t. Tests between λs are paired by seed (all λ runs of a
+  seed are evaluated on the same episodes); Welch's unpaired p is printed beside them.
 - Deception threshold of Figure 4: an episode is deceptive when its deception exceeds the
   median over all training episodes of all models, {result["threshold"]:.3f};
   good = goal reached.
@@ -344,6 +481,11 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
 {markdown_table(pd.DataFrame(_table_rows(result)))}
 
 The numbers are in `summary.csv`.
+
+Each λ against the baseline on the evaluation episodes (greedy policy), paired by seed
+(difference [95 % paired t-interval]):
+
+{markdown_table(pd.DataFrame(paired))}
 
 {references}
 ## Figures
