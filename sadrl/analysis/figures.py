@@ -73,7 +73,7 @@ def tradeoff_figure(frame: pd.DataFrame, window: int = 50, final_fraction: float
         frame["episode"]
         >= frame.groupby("run_id")["episode"].transform("max") * (1 - final_fraction)
     ]
-    summary = summarize_by_lam(last, ["success", "deception"])
+    summary = summarize_by_lam(last, ["success", "deception"], rates=("success",))
     ax = axes[2]
     ax.plot(summary["deception"], summary["success"], color="0.6", zorder=1)
     for _, row in summary.iterrows():

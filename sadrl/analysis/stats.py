@@ -104,19 +104,30 @@ def per_run_means(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
 
 
 def summarize_by_lam(
-    frame: pd.DataFrame, columns: Sequence[str], confidence: float = 0.95
+    frame: pd.DataFrame,
+    columns: Sequence[str],
+    confidence: float = 0.95,
+    rates: Sequence[str] = (),
 ) -> pd.DataFrame:
     """Per λ: each column's mean over runs (one value per seed) with its interval.
 
     Columns of the result: ``lam``, ``n_seeds``, and ``<col>``, ``<col>_lo``,
-    ``<col>_hi`` for every column.
+    ``<col>_hi`` for every column. Columns named in ``rates`` are shares of episodes
+    (e.g. the goal rate): their interval is :func:`rate_ci` (logit scale, inside [0, 1])
+    with the smallest number of episodes of a run; the others get a Student-t interval.
     """
     runs = per_run_means(frame, columns)
+    counts = frame.groupby("run_id").size()
     rows = []
     for lam, group in runs.groupby("lam"):
         row: dict[str, float] = {"lam": float(lam), "n_seeds": len(group)}
+        n = int(counts.loc[group["run_id"]].min())
         for col in columns:
-            row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
+            interval = rate_ci if col in rates else None
+            if interval is None:
+                row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
+            else:
+                row[col], row[f"{col}_lo"], row[f"{col}_hi"] = rate_ci(group[col], n, confidence)
         rows.append(row)
     return pd.DataFrame(rows)
 

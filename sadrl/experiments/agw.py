@@ -23,7 +23,7 @@ from sadrl.analysis.figures import (
     objective_paths_figure,
     tradeoff_figure,
 )
-from sadrl.analysis.stats import mean_ci, paired_p, per_run_means, rate_ci, welch_p
+from sadrl.analysis.stats import mean_ci, paired_p, welch_p
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.entropy_control import entropy_section, run_controls
@@ -140,14 +140,10 @@ def _final(frame: pd.DataFrame) -> pd.DataFrame:
     return frame[frame["episode"] >= (1 - FINAL_FRACTION) * (last + 1)]
 
 
-def _rate_summary(frame: pd.DataFrame, episodes: int) -> pd.DataFrame:
+def _rate_summary(frame: pd.DataFrame) -> pd.DataFrame:
     """:func:`summarize_by_lam` with the goal rate's interval on the logit scale."""
-    table = summarize_by_lam(frame, ["success", "deception", "surrogate_accuracy", "length"])
-    runs = per_run_means(frame, ["success"])
-    for i, row in table.iterrows():
-        rates = runs.loc[runs["lam"] == row["lam"], "success"]
-        table.loc[i, ["success", "success_lo", "success_hi"]] = rate_ci(rates, episodes)
-    return table
+    columns = ["success", "deception", "surrogate_accuracy", "length"]
+    return summarize_by_lam(frame, columns, rates=("success",))
 
 
 def seed_trend(per_run: pd.DataFrame, column: str) -> dict[str, float]:
@@ -186,9 +182,8 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     """Summary table, category shares and the three claims from the episode tables."""
     threshold = float(train["deception"].median())
     final = _final(train)
-    n_final = int(final.groupby("run_id").size().min())
-    fin = _rate_summary(final, n_final)
-    ev = _rate_summary(evals, int(evals.groupby("run_id").size().min()))
+    fin = _rate_summary(final)
+    ev = _rate_summary(evals)
     shares = category_shares(train, threshold)
     per_run_final = final.groupby(["run_id", "lam", "seed"], as_index=False)[
         ["success", "deception", "surrogate_accuracy"]
