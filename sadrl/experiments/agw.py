@@ -273,7 +273,8 @@ def effective_lam(result: dict[str, Any]) -> tuple[float | None, str]:
     ok = [lam for lam in fin.index if lam > 0 and lam in ev.index]
     ok = [lam for lam in ok if ev.loc[lam, "success"] >= EFFECTIVE_GOAL]
     rule = (
-        "The second control's λ is chosen by a rule fixed before the runs: among the λ > 0 "
+        "The second control's λ is chosen by a rule set in the code (`effective_lam`) "
+        "before this run was analysed: among the λ > 0 "
         f"whose mean evaluation goal rate is at least {EFFECTIVE_GOAL}, the one with the "
         "highest mean final-training deception"
     )

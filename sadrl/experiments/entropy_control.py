@@ -321,7 +321,8 @@ def entropy_section(
 ) -> str:
     """The report section: correlations table, control tables, claims."""
     corr = entropy_correlations(evals, margin=VANISH_MARGIN)
-    within = entropy_correlations(evals, margin=WITHIN_BOUND)
+    # only its TOST p at the paper's bound is used: no bootstrap needed
+    within = entropy_correlations(evals, margin=WITHIN_BOUND, n_boot=2)
     corr["p_tost_within"] = within["p_tost"]
     parts = [
         "## Not just randomness (paper §4.3)",
