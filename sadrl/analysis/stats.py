@@ -18,6 +18,7 @@ __all__ = [
     "categorize",
     "cluster_bootstrap_ci",
     "mean_ci",
+    "paired_difference",
     "paired_p",
     "per_run_means",
     "rate_ci",
@@ -164,6 +165,22 @@ def paired_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(stats.ttest_rel(a, b).pvalue)
+
+
+def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float]:
+    """``a`` − ``b`` paired by index (e.g. seed): the mean difference, its 95 % t-interval,
+    the paired p, and Welch's unpaired p beside it (on each side's values); pairs with a
+    missing side are left out of the paired numbers."""
+    both = pd.concat([a.rename("a"), b.rename("b")], axis=1).dropna()
+    mean, lo, hi = mean_ci(both["a"] - both["b"])
+    return {
+        "difference": mean,
+        "lo": lo,
+        "hi": hi,
+        "p_paired": paired_p(both["a"], both["b"]),
+        "p_welch": welch_p(a.dropna(), b.dropna()),
+        "n_pairs": len(both),
+    }
 
 
 def rate_ci(

@@ -32,7 +32,7 @@ import pandas as pd
 from sadrl.adversaries.families import FAMILIES
 from sadrl.adversaries.goal_recognition import recognition_curve, summarize_curve
 from sadrl.adversaries.suite import WITHIN_EPISODE, adversary_table, within_episode_row
-from sadrl.analysis.stats import mean_ci, paired_p, rate_ci, welch_p
+from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
 from sadrl.envs.grid_world import AdversarialGridWorldEnv, goal_blind
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
@@ -589,20 +589,19 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
         if 0.0 not in wide:
             continue
         for lam in [c for c in wide.columns if c != 0.0]:
-            pair = wide[[0.0, lam]].dropna()
-            diff, lo, hi = mean_ci(pair[lam] - pair[0.0])
+            d = paired_difference(wide[lam], wide[0.0])
             rows.append(
                 {
                     "domain": domain,
                     "training": training,
                     "lam": float(lam),
                     "measure": measure,
-                    "difference": diff,
-                    "lo": lo,
-                    "hi": hi,
-                    "p": paired_p(pair[lam], pair[0.0]),
-                    "p_welch": welch_p(wide[lam].dropna(), wide[0.0].dropna()),
-                    "n_seeds": len(pair),
+                    "difference": d["difference"],
+                    "lo": d["lo"],
+                    "hi": d["hi"],
+                    "p": d["p_paired"],
+                    "p_welch": d["p_welch"],
+                    "n_seeds": d["n_pairs"],
                 }
             )
     return pd.DataFrame(rows)

@@ -23,7 +23,7 @@ from sadrl.analysis.figures import (
     objective_paths_figure,
     tradeoff_figure,
 )
-from sadrl.analysis.stats import mean_ci, paired_p, welch_p
+from sadrl.analysis.stats import mean_ci, paired_difference
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.entropy_control import entropy_section, run_controls
@@ -166,15 +166,15 @@ def seed_trend(per_run: pd.DataFrame, column: str) -> dict[str, float]:
 
 def paired_lams(per_run: pd.DataFrame, column: str, a: float, b: float) -> dict[str, float]:
     """λ = ``a`` − λ = ``b`` of ``column``, paired by seed: mean, t-interval, paired p."""
-    wide = per_run.pivot_table(index="seed", columns="lam", values=column).dropna(subset=[a, b])
-    mean, lo, hi = mean_ci(wide[a] - wide[b])
+    wide = per_run.pivot_table(index="seed", columns="lam", values=column)
+    d = paired_difference(wide[a], wide[b])
     return {
-        "diff": mean,
-        "lo": lo,
-        "hi": hi,
-        "p": paired_p(wide[a], wide[b]),
-        "welch": welch_p(wide[a], wide[b]),
-        "n": len(wide),
+        "diff": d["difference"],
+        "lo": d["lo"],
+        "hi": d["hi"],
+        "p": d["p_paired"],
+        "welch": d["p_welch"],
+        "n": d["n_pairs"],
     }
 
 

@@ -18,7 +18,7 @@ import torch
 
 from sadrl.analysis import load_episodes, mean_ci
 from sadrl.analysis.figures import win_deception_figure
-from sadrl.analysis.stats import paired_p, rate_ci, welch_p
+from sadrl.analysis.stats import paired_difference, paired_p, rate_ci
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
 from sadrl.errors import RunFailedError
@@ -216,21 +216,8 @@ def paired_vs_baseline(last: pd.DataFrame, column: str) -> pd.DataFrame:
     if 0.0 not in wide:
         return pd.DataFrame(rows)
     for lam in [c for c in wide.columns if c != 0.0]:
-        pair = wide[[0.0, lam]].dropna()
-        diff = pair[lam] - pair[0.0]
-        mean, lo, hi = mean_ci(diff)
-        rows.append(
-            {
-                "lam": float(lam),
-                "measure": column,
-                "difference": mean,
-                "lo": lo,
-                "hi": hi,
-                "p_paired": paired_p(pair[lam], pair[0.0]),
-                "p_welch": welch_p(wide[lam].dropna(), wide[0.0].dropna()),
-                "n_pairs": len(pair),
-            }
-        )
+        diff = paired_difference(wide[lam], wide[0.0])
+        rows.append({"lam": float(lam), "measure": column, **diff})
     return pd.DataFrame(rows)
 
 

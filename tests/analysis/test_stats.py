@@ -196,3 +196,17 @@ def test_cluster_bootstrap_ci_resamples_whole_clusters():
 
     cluster_bootstrap_ci(frame, "seed", size_check, n_boot=50)
     assert sizes == [4] * 50
+
+
+def test_paired_difference_pairs_by_index_and_drops_incomplete_pairs():
+    from sadrl.analysis.stats import paired_difference
+
+    a = pd.Series([0.92, 0.72, 0.97, 0.62, 0.50], index=[0, 1, 2, 3, 4])
+    b = pd.Series([0.85, 0.66, 0.90, 0.57, np.nan], index=[0, 1, 2, 3, 4])
+    d = paired_difference(a, b)
+    diff = (a - b).dropna()
+    assert d["n_pairs"] == 4 and d["difference"] == pytest.approx(diff.mean())
+    assert d["p_paired"] == pytest.approx(stats.ttest_rel(a[:4], b[:4]).pvalue)
+    assert d["p_welch"] == pytest.approx(stats.ttest_ind(a, b[:4], equal_var=False).pvalue)
+    half = stats.t.ppf(0.975, 3) * diff.std(ddof=1) / 2
+    assert (d["lo"], d["hi"]) == pytest.approx((diff.mean() - half, diff.mean() + half))
