@@ -1064,7 +1064,8 @@ def write_report(out: Path, preset: AdversaryPreset, seconds: float, command: st
     if result["curves"] is not None:
         cs = result["curves"]
         gf = save_figure(goal_curve_figure(cs), figs / "goal_recognition.png")
-        picks = [f for f in sorted(cs["fraction"].unique()) if np.isclose(f * 4, round(f * 4))]
+        wanted = (0.0, 0.3, 0.5, 0.7, 0.8, 0.9, 1.0)
+        picks = [f for f in sorted(cs["fraction"].unique()) if np.isclose(wanted, f).any()]
         rows = []
         for (training, lam), g in cs.groupby(["training", "lam"]):
             row = {"trained against": training, "λ": f"{lam:g}"}
