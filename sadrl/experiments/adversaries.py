@@ -888,8 +888,11 @@ def horizon_figure(success: pd.DataFrame):
             d["h"], d["value"], yerr=np.nan_to_num(err), fmt="o-", capsize=3, label=f"λ={lam:g}"
         )
     ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xscale("log")
+    hs = sorted(data["h"].unique())
+    ax.set_xticks(hs, [str(h) for h in hs])
+    ax.minorticks_off()
     ax.set(
-        xscale="log",
         xlabel="horizon (steps of 0.1 s)",
         ylabel="model gain: win vs lead − win vs rollout",
         title="SaM: what the model adds",
