@@ -25,6 +25,7 @@ __all__ = [
     "building_folder",
     "check_destination",
     "claim_owner",
+    "claimed",
     "read_json",
     "read_parquet",
 ]
@@ -180,6 +181,18 @@ def _claim(out: Path) -> dict[str, Any]:
 def _release(out: Path, me: dict[str, Any]) -> None:
     if claim_owner(out) == me:
         _claim_path(out).unlink(missing_ok=True)
+
+
+@contextmanager
+def claimed(out: Path | str) -> Iterator[None]:
+    """Hold ``out``'s exclusive claim for the block (a :class:`RunClaimedError` when a live
+    process holds it), e.g. while one process evaluates a finished run."""
+    out = Path(out)
+    me = _claim(out)
+    try:
+        yield
+    finally:
+        _release(out, me)
 
 
 @contextmanager

@@ -18,6 +18,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError
 from sadrl.evaluation import EVAL_FILE, evaluate_run
 from sadrl.executors import Executor, make_executor
+from sadrl.io import claimed
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import check_same_config, is_finished_run, run_name, train
 
@@ -82,12 +83,19 @@ def run_task(task: RunTask) -> str:
             check_same_config(task.run_dir, task.config)
             return ELSEWHERE  # finished by another process meanwhile, which evaluates it
     if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
-        evaluate_run(
-            task.run_dir,
-            task.eval_episodes,
-            deterministic=task.deterministic,
-            checkpoints=task.eval_checkpoints,
-        )
+        # claimed, so that a run finished by one sweep is evaluated by one sweep only
+        try:
+            with claimed(task.run_dir / EVAL_FILE):
+                if (task.run_dir / EVAL_FILE).is_file():
+                    return ELSEWHERE  # evaluated by another process meanwhile
+                evaluate_run(
+                    task.run_dir,
+                    task.eval_episodes,
+                    deterministic=task.deterministic,
+                    checkpoints=task.eval_checkpoints,
+                )
+        except RunClaimedError:
+            return ELSEWHERE
     return "done"
 
 

@@ -97,3 +97,15 @@ def test_damaged_json_and_parquet_are_named_errors(tmp_path, content):
         read_json(tmp_path / "c.json")
     with pytest.raises(CorruptFileError):
         read_parquet(tmp_path / "e.parquet")
+
+
+def test_claimed_holds_the_claim_for_its_block_only(tmp_path):
+    from sadrl.io import claimed
+
+    out = tmp_path / "eval.parquet"
+    with claimed(out):
+        assert claim_owner(out)["pid"] == os.getpid()
+        # a second holder is refused while the first lives (here: this very process)
+        with pytest.raises(RunClaimedError), claimed(out):
+            pass
+    assert claim_owner(out) is None
