@@ -61,18 +61,23 @@ def grid(base: TrainConfig, lams: Sequence[float], seeds: Sequence[int]) -> list
 
 #: run_task's result for a run another live process is building ("done elsewhere")
 ELSEWHERE = "elsewhere"
+#: run_task's result for a run another process finished (and evaluated) meanwhile
+FOUND = "found"
 
 
 def run_task(task: RunTask) -> str:
     """Train the run if its folder is missing, then evaluate it if asked.
 
-    Returns ``"done"``, or :data:`ELSEWHERE` when another live process holds the run's
-    claim (it trains and evaluates it). A finished run made with other settings is a
-    :class:`~sadrl.errors.ConfigMismatchError`.
+    Returns ``"done"``, :data:`ELSEWHERE` when another live process holds the run's
+    claim (it trains and evaluates it), or :data:`FOUND` when another process finished
+    everything meanwhile (nothing left to do here; counted as skipped). A finished run
+    made with other settings is a :class:`~sadrl.errors.ConfigMismatchError`.
     """
+    did = False
     if is_finished_run(task.run_dir):
         check_same_config(task.run_dir, task.config)
     else:
+        did = True
         try:
             train(task.config, task.run_dir)
         except RunClaimedError:
@@ -87,7 +92,7 @@ def run_task(task: RunTask) -> str:
         try:
             with claimed(task.run_dir / EVAL_FILE):
                 if (task.run_dir / EVAL_FILE).is_file():
-                    return ELSEWHERE  # evaluated by another process meanwhile
+                    return FOUND if not did else "done"  # evaluated elsewhere meanwhile
                 evaluate_run(
                     task.run_dir,
                     task.eval_episodes,
@@ -96,7 +101,8 @@ def run_task(task: RunTask) -> str:
                 )
         except RunClaimedError:
             return ELSEWHERE
-    return "done"
+        return "done"
+    return "done" if did else FOUND
 
 
 def run_sweep(
@@ -142,6 +148,8 @@ def run_sweep(
             name = task.run_dir.name
             if outcome.ok and outcome.result == ELSEWHERE:
                 result.elsewhere.append(name)
+            elif outcome.ok and outcome.result == FOUND:
+                result.skipped.append(name)
             elif outcome.ok:
                 result.completed.append(name)
             else:
