@@ -24,7 +24,9 @@ __all__ = [
     "DeceptionConfig",
     "EpisodeScore",
     "action_entropy",
+    "adapt_lam",
     "additive_reward",
+    "check_cross_episode",
     "check_lam",
     "paper_reward",
     "resolve_horizon",
@@ -160,6 +162,42 @@ def action_entropy(
     return float(-(p * np.log(p)).sum())
 
 
+def adapt_lam(lam: float, accuracy: float, target: float, lr: float, lam_max: float) -> float:
+    """One step of λ as a Lagrange multiplier: ``clip(λ + lr·(A − target), 0, lam_max)``.
+
+    λ rises while the surrogate predicts the agent better than the target accuracy and
+    falls (to 0) while it predicts it worse, so the agent is pushed exactly as hard as
+    needed to hold its accuracy at the target.
+    """
+    return float(min(max(lam + lr * (accuracy - target), 0.0), lam_max))
+
+
+def check_cross_episode(
+    memory: Any,
+    memory_pairs: Any,
+    target_accuracy: Any,
+    lam_lr: Any,
+    lam_max: Any,
+    *,
+    lam: float,
+    reward: str,
+) -> None:
+    """Check the memory-surrogate and adaptive-λ settings (named errors)."""
+    for name, value, minimum in (("memory", memory, 0), ("memory_pairs", memory_pairs, 1)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+            raise InvalidParameterError(f"{name} must be an int >= {minimum}, got {value!r}")
+    if target_accuracy is None:
+        return
+    a = target_accuracy
+    if isinstance(a, bool) or not isinstance(a, (int, float)) or not 0.0 <= a <= 1.0:
+        raise InvalidParameterError(f"target_accuracy must lie in [0, 1], got {a!r}")
+    if isinstance(lam_lr, bool) or not isinstance(lam_lr, (int, float)) or not lam_lr > 0:
+        raise InvalidParameterError(f"lam_lr must be a number > 0, got {lam_lr!r}")
+    check_lam(lam_max, reward)
+    if lam > lam_max:
+        raise InvalidParameterError(f"lam ({lam}) must not exceed lam_max ({lam_max})")
+
+
 def resolve_horizon(
     explicit: int | None, limits: Sequence[int | None], *, reward: str
 ) -> int | None:
@@ -204,6 +242,14 @@ class DeceptionConfig:
     val_fraction: float = 0.3
     horizon: int | None = None
     discrete: bool = True
+    #: fit on the pairs of the previous ``memory`` episodes too (0: the paper's split)
+    memory: int = 0
+    #: at most this many remembered pairs in a fit (a seeded uniform subset beyond it)
+    memory_pairs: int = 10_000
+    #: adaptive λ: the running accuracy λ holds the agent at (None: λ stays fixed)
+    target_accuracy: float | None = None
+    lam_lr: float = 0.05
+    lam_max: float = 1.0
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_KINDS:
@@ -219,6 +265,15 @@ class DeceptionConfig:
             isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 1
         ):
             raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
+        check_cross_episode(
+            self.memory,
+            self.memory_pairs,
+            self.target_accuracy,
+            self.lam_lr,
+            self.lam_max,
+            lam=self.lam,
+            reward=self.reward,
+        )
         if self.reward in TASK_REWARDS and self.horizon is None:
             raise InvalidParameterError(
                 f"reward={self.reward!r} needs the horizon H: pass horizon= or use an env "
@@ -242,6 +297,7 @@ class EpisodeScore:
     n_train: int
     n_val: int
     degenerate: bool
+    memory_pairs: int = 0
 
     def as_info(self) -> dict[str, Any]:
         """A plain dict for ``info["sadrl"]``."""
@@ -258,13 +314,20 @@ def score_episode(
     task_outcome: float,
     final_reward: float,
     entropy: float,
+    lam: float | None = None,
+    memory: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> EpisodeScore:
     """Algorithm 1, lines 13-20: split, fit a fresh surrogate, score it, new terminal reward.
 
     ``observations[t]`` is the observation action ``actions[t]`` was chosen from.
     ``final_reward`` is the env's reward on the last step (kept in ``env_reward``).
     The surrogate's ``random_state`` is drawn from ``rng`` so results are seeded.
+    ``lam`` is the λ in use (default ``config.lam``; adaptive λ moves it); ``memory``,
+    (observations, actions) of earlier episodes, is added to the training split, so A
+    says how predictable this episode is to a model that has watched those too
+    (``memory_pairs`` in the score counts every pair the fit saw).
     """
+    lam = config.lam if lam is None else float(lam)
     length = len(actions)
     if config.reward in TASK_REWARDS and config.horizon is not None and length > config.horizon:
         raise HorizonError(
@@ -276,19 +339,22 @@ def score_episode(
     else:
         train, val = split_indices(length, config.val_fraction, rng)
         seed = int(rng.integers(2**31 - 1))
-        predicted = fit_predict(
-            surrogate, observations[train], actions[train], observations[val], seed=seed
-        )
+        x, y = observations[train], actions[train]
+        if memory is not None and len(memory[1]):
+            x = np.concatenate([memory[0], x])
+            y = np.concatenate([memory[1], y])
+        predicted = fit_predict(surrogate, x, y, observations[val], seed=seed)
         accuracy = surrogate_accuracy(
             predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
         )
         n_train, n_val, degenerate = len(train), len(val), False
+    seen = n_train + (0 if memory is None or degenerate else len(memory[1]))
     terminal = terminal_reward(
         config.reward,
         task_outcome=task_outcome,
         final_reward=final_reward,
         accuracy=accuracy,
-        lam=config.lam,
+        lam=lam,
         horizon=config.horizon,
         length=length,
     )
@@ -300,9 +366,10 @@ def score_episode(
         env_reward=float(final_reward),
         episode_length=length,
         horizon=config.horizon,
-        lam=float(config.lam),
+        lam=lam,
         action_entropy=entropy,
         n_train=n_train,
         n_val=n_val,
         degenerate=degenerate,
+        memory_pairs=seen,
     )

@@ -41,6 +41,8 @@ COLUMNS: tuple[str, ...] = (
     "n_val",
     "degenerate",
     "opponent_fallback",
+    "lam_used",
+    "memory_pairs",
 )
 
 
@@ -96,6 +98,9 @@ class EpisodeRecorder:
             "degenerate": fig["degenerate"],
             # a learning opponent's report (sadrl.adversaries): did it fall back to the static rule?
             "opponent_fallback": info["opponent"]["fallback"] if "opponent" in info else None,
+            # the λ the episode was scored with (adaptive λ moves it away from ``lam``)
+            "lam_used": fig.get("lam"),
+            "memory_pairs": fig.get("memory_pairs"),
         }
         self.rows.append(row)
         return row

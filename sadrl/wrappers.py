@@ -23,6 +23,7 @@ from sadrl.deception import (
     DeceptionConfig,
     RewardKind,
     action_entropy,
+    adapt_lam,
     resolve_horizon,
     score_episode,
 )
@@ -32,6 +33,7 @@ from sadrl.errors import (
     MissingTaskOutcomeError,
     ResetNeededError,
 )
+from sadrl.memory import EpisodeMemory
 from sadrl.surrogates import Surrogate, is_discrete_space, make_surrogate
 
 __all__ = ["EpisodeScorer", "SurrogateDeception", "SurrogateDeceptionVecEnv"]
@@ -52,6 +54,11 @@ class EpisodeScorer:
         val_fraction: float,
         horizon: int | None,
         seed: int | None,
+        memory: int = 0,
+        memory_pairs: int = 10_000,
+        target_accuracy: float | None = None,
+        lam_lr: float = 0.05,
+        lam_max: float = 1.0,
     ) -> None:
         discrete = is_discrete_space(action_space)
         self.config = DeceptionConfig(
@@ -61,7 +68,15 @@ class EpisodeScorer:
             val_fraction=val_fraction,
             horizon=None if horizon is None else int(horizon),
             discrete=discrete,
+            memory=memory,
+            memory_pairs=memory_pairs,
+            target_accuracy=target_accuracy,
+            lam_lr=lam_lr,
+            lam_max=lam_max,
         )
+        #: the λ in use: ``config.lam`` unless adaptive λ has moved it
+        self.lam = float(self.config.lam)
+        self.memory = EpisodeMemory(memory, memory_pairs, _memory_seed(seed))
         self.surrogate = make_surrogate(surrogate, action_space)
         self.observation_space = observation_space
         self.action_space = action_space
@@ -69,8 +84,21 @@ class EpisodeScorer:
         self.rng = np.random.default_rng(seed)
 
     def reseed(self, seed: int) -> None:
-        """Restart the split/surrogate random stream from ``seed`` (combined with our own)."""
+        """Restart the split/surrogate random stream from ``seed`` (combined with our own),
+        and the memory's subset stream with it."""
         self.rng = np.random.default_rng([seed] if self._seed is None else [self._seed, seed])
+        self.memory.reseed(_memory_seed(seed if self._seed is None else [self._seed, seed]))
+
+    def state(self) -> dict[str, Any]:
+        """What a resumed run needs to continue scoring as before: λ in use, the memory
+        and both random streams."""
+        return {"lam": self.lam, "rng": self.rng.bit_generator.state, **self.memory.state()}
+
+    def restore(self, state: dict[str, Any]) -> None:
+        """Put back a :meth:`state` (e.g. a resumed run continues with the same λ)."""
+        self.lam = float(state["lam"])
+        self.rng.bit_generator.state = state["rng"]
+        self.memory.restore(state)
 
     def features(self, observations: np.ndarray | list[Any]) -> np.ndarray:
         """The surrogate's inputs: each observation flattened to a float vector.
@@ -144,8 +172,9 @@ class EpisodeScorer:
                 "this env gives none (use reward='additive' for an arbitrary env)"
             )
         acts = self.targets(actions)
+        x = self.features(observations)
         score = score_episode(
-            self.features(observations),
+            x,
             acts,
             config=self.config,
             surrogate=self.surrogate,
@@ -153,11 +182,26 @@ class EpisodeScorer:
             task_outcome=outcome,
             final_reward=final_reward,
             entropy=self.entropy(acts),
+            lam=self.lam,
+            memory=self.memory.pairs(),
         )
+        self.memory.add(x, acts)
+        target = self.config.target_accuracy
+        if target is not None and not score.degenerate:
+            self.lam = adapt_lam(
+                self.lam, score.surrogate_accuracy, target, self.config.lam_lr, self.config.lam_max
+            )
         if "is_success" not in info and known:
             info["is_success"] = outcome > 0
         info["sadrl"] = score.as_info()
         return info["sadrl"]
+
+
+def _memory_seed(seed: Any) -> list[int] | None:
+    """The memory's subset stream: apart from the split/surrogate stream of the same seed."""
+    if seed is None:
+        return None
+    return [*(seed if isinstance(seed, list) else [seed]), 0x5AD]
 
 
 def _validate_unused(info: dict[str, Any]) -> None:
@@ -216,6 +260,16 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
             An explicit H below it, or an episode longer than H, is a
             :class:`HorizonError` for the task rewards.
         seed: seed of the split and surrogate random stream; ``reset(seed=s)`` reseeds it.
+        memory: K > 0 fits the surrogate on the pairs of the previous K episodes as well
+            as this episode's training split (scored on its held-out pairs, as always),
+            so A says how predictable the episode is to a model that has watched the
+            agent for K episodes; 0 (default) is the paper's per-episode split.
+        memory_pairs: at most this many remembered pairs per fit (a seeded uniform
+            subset beyond it); ``info["sadrl"]["memory_pairs"]`` counts the pairs a fit saw.
+        target_accuracy: adaptive λ: after each episode ``λ ← clip(λ + lam_lr·(A −
+            target_accuracy), 0, lam_max)``, starting from ``lam``; the λ in use is
+            ``info["sadrl"]["lam"]`` and :attr:`lam`. None (default): λ stays fixed.
+        lam_lr, lam_max: adaptive λ's step size η and upper bound.
 
     Box actions are scored as the env executes them (clipped to the space), and
     observations are copied when buffered. Stepping after the episode ended, without
@@ -232,6 +286,11 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
         val_fraction: float = 0.3,
         horizon: int | None = None,
         seed: int | None = None,
+        memory: int = 0,
+        memory_pairs: int = 10_000,
+        target_accuracy: float | None = None,
+        lam_lr: float = 0.05,
+        lam_max: float = 1.0,
     ) -> None:
         options = {
             "lam": lam,
@@ -241,6 +300,11 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
             "val_fraction": val_fraction,
             "horizon": horizon,
             "seed": seed,
+            "memory": memory,
+            "memory_pairs": memory_pairs,
+            "target_accuracy": target_accuracy,
+            "lam_lr": lam_lr,
+            "lam_max": lam_max,
         }
         gym.utils.RecordConstructorArgs.__init__(self, **options)
         super().__init__(env)
@@ -258,8 +322,8 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     @property
     def lam(self) -> float:
-        """The deception weight λ."""
-        return self.scorer.config.lam
+        """The deception weight λ in use (``lam``, or where adaptive λ has moved it)."""
+        return self.scorer.lam
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -335,6 +399,11 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         val_fraction: float = 0.3,
         horizon: int | None = None,
         seed: int | None = None,
+        memory: int = 0,
+        memory_pairs: int = 10_000,
+        target_accuracy: float | None = None,
+        lam_lr: float = 0.05,
+        lam_max: float = 1.0,
     ) -> None:
         if not isinstance(venv, VecEnv):
             raise InvalidParameterError(
@@ -361,6 +430,11 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
             val_fraction=val_fraction,
             horizon=resolve_horizon(horizon, _vec_limits(venv), reward=reward),
             seed=seed,
+            memory=memory,
+            memory_pairs=memory_pairs,
+            target_accuracy=target_accuracy,
+            lam_lr=lam_lr,
+            lam_max=lam_max,
         )
         try:
             self._timeout_outcome = venv.get_attr("timeout_outcome", indices=[0])[0]

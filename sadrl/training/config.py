@@ -7,7 +7,7 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-from sadrl.deception import REWARD_KINDS, check_lam
+from sadrl.deception import REWARD_KINDS, check_cross_episode, check_lam
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
@@ -42,6 +42,17 @@ class TrainConfig:
     epsilon: float = field(default=0.5, metadata=_help("equation-2 tolerance, continuous"))
     val_fraction: float = field(default=0.3, metadata=_help("held-out share of each episode"))
     horizon: int | None = field(default=None, metadata=_help("H (default: the env's limit)"))
+    memory: int = field(
+        default=0, metadata=_help("fit the surrogate on the previous K episodes' pairs too")
+    )
+    memory_pairs: int = field(
+        default=10_000, metadata=_help("at most this many remembered pairs per fit")
+    )
+    target_accuracy: float | None = field(
+        default=None, metadata=_help("adaptive lambda: the accuracy it holds the agent at")
+    )
+    lam_lr: float = field(default=0.05, metadata=_help("adaptive lambda's step size"))
+    lam_max: float = field(default=1.0, metadata=_help("adaptive lambda's upper bound"))
     vec_env: str = field(
         default="dummy", metadata=_help("dummy (DummyVecEnv) or native (the env's batched VecEnv)")
     )
@@ -93,6 +104,15 @@ class TrainConfig:
                 f"episodes must be a positive integer, got {self.episodes!r}"
             )
         check_lam(self.lam, self.reward)
+        check_cross_episode(
+            self.memory,
+            self.memory_pairs,
+            self.target_accuracy,
+            self.lam_lr,
+            self.lam_max,
+            lam=self.lam,
+            reward=self.reward,
+        )
         for name in ("epsilon",):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:

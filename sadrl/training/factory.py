@@ -46,6 +46,11 @@ def _deception_kwargs(config: TrainConfig) -> dict:
         "epsilon": config.epsilon,
         "val_fraction": config.val_fraction,
         "horizon": config.horizon,
+        "memory": config.memory,
+        "memory_pairs": config.memory_pairs,
+        "target_accuracy": config.target_accuracy,
+        "lam_lr": config.lam_lr,
+        "lam_max": config.lam_max,
     }
 
 

@@ -44,10 +44,25 @@ RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 TRAIN_FILE = "train.json"
 
 
+#: Fields added after runs were first named: at these defaults they are left out of the
+#: comparison (and the run name's hash), so runs made before them keep their names.
+LATER_DEFAULTS: dict[str, Any] = {
+    "memory": 0,
+    "memory_pairs": 10_000,
+    "target_accuracy": None,
+    "lam_lr": 0.05,
+    "lam_max": 1.0,
+}
+
+
 def _comparable(config: TrainConfig) -> dict[str, Any]:
     """The config as JSON would store it; ``init_model`` by its last two path parts
-    (e.g. ``seed0/model.zip``), so a moved output folder still matches its runs."""
+    (e.g. ``seed0/model.zip``), so a moved output folder still matches its runs; later
+    fields at their defaults (:data:`LATER_DEFAULTS`) left out."""
     data = json.loads(json.dumps(config.to_dict(), sort_keys=True, default=str))
+    for name, default in LATER_DEFAULTS.items():
+        if name in data and data[name] == default:
+            del data[name]
     if data.get("init_model"):
         data["init_model"] = "/".join(Path(data["init_model"]).parts[-2:])
     return data
