@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from conftest import ScriptedEnv, run_episode
@@ -84,7 +86,7 @@ def test_adaptive_lam_rises_while_accuracy_is_above_target_and_stays_in_bounds()
         _, info = run_episode(env, lambda obs: 2, seed=k)
         lams.append(info["sadrl"]["lam"])
     assert lams[0] == 0.5  # the first episode is scored with the starting λ
-    assert all(b >= a for a, b in zip(lams, lams[1:], strict=False))
+    assert all(b >= a for a, b in itertools.pairwise(lams))
     assert lams[-1] == 0.9 and env.lam == 0.9  # capped at lam_max
 
 
@@ -153,8 +155,17 @@ def test_train_config_and_cli_carry_the_options(tmp_path):
     assert TrainConfig.from_dict(watched.to_dict()) == watched
     with pytest.raises(InvalidParameterError):
         plain.replace(memory=-2)
-    code = main(["train", "--env", "sadrl/AdversarialGridWorld-v0", "--memory", "-1",
-                 "--out", str(tmp_path / "run")])
+    code = main(
+        [
+            "train",
+            "--env",
+            "sadrl/AdversarialGridWorld-v0",
+            "--memory",
+            "-1",
+            "--out",
+            str(tmp_path / "run"),
+        ]
+    )
     assert code == 2
 
 
@@ -182,7 +193,7 @@ def test_the_vecenv_form_remembers_and_adapts_like_the_single_form():
         action = _table_policy(obs[0])
         assert action == _table_policy(single_obs)
         obs, _, dones, infos = vec.step(np.array([action]))
-        single_obs, _, term, _, info = single.step(action)
+        single_obs, _, _, _, info = single.step(action)
         if dones[0]:
             vec_figs.append(infos[0]["sadrl"])
             single_figs.append(info["sadrl"])
