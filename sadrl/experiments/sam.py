@@ -380,9 +380,16 @@ def finish(out: Path, preset: SamPreset, *, executor: Executor, progress: bool =
             raise RunFailedError(f"deterministic evaluation of {task[0]} failed: {outcome.error}")
         if progress:
             print(f"deterministic evaluation done: {outcome.result}")
-    last = _final_evals(load_episodes(out / "runs", "eval"))
+    _controls(out, preset, _final_evals(load_episodes(out / "runs", "eval")))
+
+
+def _controls(
+    out: Path, preset: SamPreset, last: pd.DataFrame
+) -> tuple[dict[float, pd.DataFrame], pd.DataFrame | None]:
+    """The entropy-matched control against SAD(0.5) and the policy-std-matched one
+    (each cached; ``last``: the final checkpoints' evaluation episodes)."""
     cfgs = configs(preset, out)
-    run_controls(
+    controls = run_controls(
         out,
         cfgs,
         last,
@@ -392,8 +399,9 @@ def finish(out: Path, preset: SamPreset, *, executor: Executor, progress: bool =
         deterministic=DETERMINISTIC_EVAL,
     )
     base, sad = control_runs(cfgs, out, 0.0), control_runs(cfgs, out, SAD_STD_LAM)
-    if base and sad:
-        run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
+    if not (base and sad):
+        return controls, None
+    return controls, run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
 
 
 def load_noise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -503,23 +511,7 @@ def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> 
     """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
     evals = load_episodes(out / "runs", "eval")
     result = analyze(evals, preset.eval_episodes)
-    last = _final_evals(evals)
-    cfgs = configs(preset, out)
-    controls = run_controls(
-        out,
-        cfgs,
-        last,
-        [SAD_LAM],
-        eval_episodes=preset.eval_episodes,
-        max_level=2.0,
-        deterministic=DETERMINISTIC_EVAL,
-    )
-    base, sad = control_runs(cfgs, out, 0.0), control_runs(cfgs, out, SAD_STD_LAM)
-    std_control = (
-        run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
-        if base and sad
-        else None
-    )
+    controls, std_control = _controls(out, preset, _final_evals(evals))
     entropy = entropy_section(
         evals,
         controls,
