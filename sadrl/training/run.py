@@ -20,6 +20,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
 from sadrl.io import atomic_write_json, building_folder, check_destination, read_json
+from sadrl.provenance import provenance, utc_now
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import check_algo_space, load_model, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
@@ -28,6 +29,7 @@ from sadrl.training.factory import check_task_outcome, make_vec_env
 
 __all__ = [
     "NORMALIZE_FILE",
+    "PROVENANCE_FILE",
     "RUN_FILES",
     "TRAIN_FILE",
     "check_same_config",
@@ -42,6 +44,8 @@ NORMALIZE_FILE = "vecnormalize.pkl"
 RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 #: Training wall time and steps of a run (not required of a run folder: older ones lack it).
 TRAIN_FILE = "train.json"
+#: how the run was made: code version and commit, libraries, host, times, command
+PROVENANCE_FILE = "provenance.json"
 
 
 #: Fields added after runs were first named: at these defaults they are left out of the
@@ -143,7 +147,7 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
     try:
         check_algo_space(config.algo, venv.action_space)
         # the model is built before any folder is written: bad arguments fail here
-        start = time.perf_counter()
+        start, started = time.perf_counter(), utc_now()
         model = _build_model(config, venv)
         with building_folder(out) as tmp:
             atomic_write_json(tmp / "config.json", config.to_dict())
@@ -168,6 +172,7 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
                 tmp / TRAIN_FILE,
                 {"seconds": time.perf_counter() - start, "timesteps": model.num_timesteps},
             )
+            atomic_write_json(tmp / PROVENANCE_FILE, provenance(started, utc_now()))
     finally:
         venv.close()
     return out
