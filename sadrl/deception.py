@@ -172,30 +172,27 @@ def adapt_lam(lam: float, accuracy: float, target: float, lr: float, lam_max: fl
     return float(min(max(lam + lr * (accuracy - target), 0.0), lam_max))
 
 
-def check_cross_episode(
-    memory: Any,
-    memory_pairs: Any,
-    target_accuracy: Any,
-    lam_lr: Any,
-    lam_max: Any,
-    *,
-    lam: float,
-    reward: str,
-) -> None:
-    """Check the memory-surrogate and adaptive-λ settings (named errors)."""
-    for name, value, minimum in (("memory", memory, 0), ("memory_pairs", memory_pairs, 1)):
+def check_cross_episode(config: Any) -> None:
+    """Check the memory-surrogate and adaptive-λ settings of ``config`` (a
+    :class:`DeceptionConfig` or a ``TrainConfig``: ``memory``, ``memory_pairs``,
+    ``target_accuracy``, ``lam_lr``, ``lam_max``, ``lam``, ``reward``); named errors."""
+    for name, minimum in (("memory", 0), ("memory_pairs", 1)):
+        value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
             raise InvalidParameterError(f"{name} must be an int >= {minimum}, got {value!r}")
-    if target_accuracy is None:
+    a = config.target_accuracy
+    if a is None:
         return
-    a = target_accuracy
     if isinstance(a, bool) or not isinstance(a, (int, float)) or not 0.0 <= a <= 1.0:
         raise InvalidParameterError(f"target_accuracy must lie in [0, 1], got {a!r}")
-    if isinstance(lam_lr, bool) or not isinstance(lam_lr, (int, float)) or not lam_lr > 0:
-        raise InvalidParameterError(f"lam_lr must be a number > 0, got {lam_lr!r}")
-    check_lam(lam_max, reward)
-    if lam > lam_max:
-        raise InvalidParameterError(f"lam ({lam}) must not exceed lam_max ({lam_max})")
+    lr = config.lam_lr
+    if isinstance(lr, bool) or not isinstance(lr, (int, float)) or not lr > 0:
+        raise InvalidParameterError(f"lam_lr must be a number > 0, got {lr!r}")
+    check_lam(config.lam_max, config.reward)
+    if config.lam > config.lam_max:
+        raise InvalidParameterError(
+            f"lam ({config.lam}) must not exceed lam_max ({config.lam_max})"
+        )
 
 
 def resolve_horizon(
@@ -265,15 +262,7 @@ class DeceptionConfig:
             isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 1
         ):
             raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
-        check_cross_episode(
-            self.memory,
-            self.memory_pairs,
-            self.target_accuracy,
-            self.lam_lr,
-            self.lam_max,
-            lam=self.lam,
-            reward=self.reward,
-        )
+        check_cross_episode(self)
         if self.reward in TASK_REWARDS and self.horizon is None:
             raise InvalidParameterError(
                 f"reward={self.reward!r} needs the horizon H: pass horizon= or use an env "

@@ -74,7 +74,6 @@ EXPLOITING: dict[str, dict[str, Any]] = {
 #: already predicts, from the move history).
 CONTROLS: dict[str, dict[str, Any]] = {sam.ENV_ID: {"shark_policy": "lead"}}
 DOMAINS = {"agw": agw, "sam": sam}
-CONTROLLED = {d for d, exp in DOMAINS.items() if exp.ENV_ID in CONTROLS}
 LABELS = {"agw": "AGW", "sam": "SaM"}
 #: An agent "still does its task" when it succeeds in at least this share of episodes
 #: against the static opponent: an agent that gave up (AGW at λ >= 0.8) is trivially

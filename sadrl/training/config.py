@@ -104,15 +104,7 @@ class TrainConfig:
                 f"episodes must be a positive integer, got {self.episodes!r}"
             )
         check_lam(self.lam, self.reward)
-        check_cross_episode(
-            self.memory,
-            self.memory_pairs,
-            self.target_accuracy,
-            self.lam_lr,
-            self.lam_max,
-            lam=self.lam,
-            reward=self.reward,
-        )
+        check_cross_episode(self)
         for name in ("epsilon",):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:

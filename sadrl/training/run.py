@@ -7,6 +7,7 @@ the end, so a run folder that exists is complete: ``config.json``,
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -48,24 +49,19 @@ TRAIN_FILE = "train.json"
 PROVENANCE_FILE = "provenance.json"
 
 
-#: Fields added after runs were first named: at these defaults they are left out of the
+#: Fields added after runs were first named: at their defaults they are left out of the
 #: comparison (and the run name's hash), so runs made before them keep their names.
-LATER_DEFAULTS: dict[str, Any] = {
-    "memory": 0,
-    "memory_pairs": 10_000,
-    "target_accuracy": None,
-    "lam_lr": 0.05,
-    "lam_max": 1.0,
-}
+LATER_FIELDS: tuple[str, ...] = ("memory", "memory_pairs", "target_accuracy", "lam_lr", "lam_max")
+_DEFAULTS = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
 
 
 def _comparable(config: TrainConfig) -> dict[str, Any]:
     """The config as JSON would store it; ``init_model`` by its last two path parts
     (e.g. ``seed0/model.zip``), so a moved output folder still matches its runs; later
-    fields at their defaults (:data:`LATER_DEFAULTS`) left out."""
+    fields at their defaults (:data:`LATER_FIELDS`) left out."""
     data = json.loads(json.dumps(config.to_dict(), sort_keys=True, default=str))
-    for name, default in LATER_DEFAULTS.items():
-        if name in data and data[name] == default:
+    for name in LATER_FIELDS:
+        if name in data and data[name] == _DEFAULTS[name]:
             del data[name]
     if data.get("init_model"):
         data["init_model"] = "/".join(Path(data["init_model"]).parts[-2:])
