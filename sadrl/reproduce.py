@@ -36,6 +36,7 @@ EXPERIMENTS: dict[str, str] = {
     "sam": "sadrl.experiments.sam",
     "adversaries": "sadrl.experiments.adversaries",
     "agw-variants": "sadrl.experiments.agw_variants",
+    "beyond": "sadrl.experiments.beyond",
 }
 
 
