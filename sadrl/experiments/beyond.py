@@ -136,8 +136,8 @@ PRESETS: dict[str, BeyondPreset] = {
     "smoke": BeyondPreset(
         "smoke",
         (0, 1),
-        48,
-        (1.0,),
+        40,  # the agw-variants and sam smoke presets' runs are reused as they are
+        (0.8,),
         5,
         (0.5,),
         "smoke",
