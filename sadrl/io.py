@@ -77,6 +77,14 @@ def atomic_write_csv(path: Path | str, frame: pd.DataFrame) -> Path:
     return _atomic(Path(path), lambda p: frame.to_csv(p, index=False), suffix=".csv")
 
 
+def atomic_write_pickle(path: Path | str, data: Any) -> Path:
+    """Pickle ``data`` to ``path`` atomically (for state that JSON cannot hold, e.g.
+    arrays and generator states)."""
+    import pickle
+
+    return _atomic(Path(path), lambda p: p.write_bytes(pickle.dumps(data)))
+
+
 def read_json(path: Path | str) -> Any:
     """Read a JSON file; an empty, truncated or unreadable one is a :class:`CorruptFileError`."""
     path = Path(path)

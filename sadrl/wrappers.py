@@ -92,13 +92,13 @@ class EpisodeScorer:
     def state(self) -> dict[str, Any]:
         """What a resumed run needs to continue scoring as before: λ in use, the memory
         and both random streams."""
-        return {"lam": self.lam, "rng": self.rng.bit_generator.state, **self.memory.state()}
+        return {"lam": self.lam, "rng": self.rng.bit_generator.state, "memory": self.memory.state()}
 
     def restore(self, state: dict[str, Any]) -> None:
         """Put back a :meth:`state` (e.g. a resumed run continues with the same λ)."""
         self.lam = float(state["lam"])
         self.rng.bit_generator.state = state["rng"]
-        self.memory.restore(state)
+        self.memory.restore(state["memory"])
 
     def features(self, observations: np.ndarray | list[Any]) -> np.ndarray:
         """The surrogate's inputs: each observation flattened to a float vector.

@@ -114,6 +114,19 @@ def test_state_and_restore_continue_with_the_same_lam_and_memory():
     assert [a["surrogate_accuracy"] for a in again] == [a["surrogate_accuracy"] for a in after]
 
 
+def test_restore_puts_back_both_random_streams_unmixed():
+    env = _env(memory=5, target_accuracy=0.5)
+    for k in range(3):
+        run_episode(env, _table_policy, seed=k)
+    saved = env.scorer.state()
+    assert saved["rng"] != saved["memory"]["rng"]  # two streams, both kept
+    fresh = _env(memory=5, target_accuracy=0.5)
+    fresh.scorer.restore(saved)
+    assert fresh.scorer.rng.bit_generator.state == env.scorer.rng.bit_generator.state
+    assert fresh.scorer.memory.rng.bit_generator.state == env.scorer.memory.rng.bit_generator.state
+    assert fresh.scorer.rng.random() == env.scorer.rng.random()  # the same draws follow
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
@@ -203,3 +216,38 @@ def test_the_vecenv_form_remembers_and_adapts_like_the_single_form():
     for v, s in zip(vec_figs, single_figs, strict=True):
         for key in ("surrogate_accuracy", "lam", "memory_pairs", "terminal_reward"):
             assert v[key] == pytest.approx(s[key])
+
+
+@pytest.mark.parametrize("vec_env", ["dummy", "native"])
+def test_a_run_folder_saves_the_scorer_state_it_ended_with(tmp_path, vec_env):
+    from sadrl.analysis import load_episodes
+    from sadrl.training.config import TrainConfig
+    from sadrl.training.run import load_scorer_states, train
+
+    config = TrainConfig(
+        env="sadrl/AdversarialGridWorld-v0",
+        algo="dqn",
+        lam=0.2,
+        seed=1,
+        timesteps=4000,
+        episodes=12,
+        vec_env=vec_env,
+        n_envs=1 if vec_env == "dummy" else 4,
+        memory=3,
+        memory_pairs=50,
+        target_accuracy=0.3,
+        lam_lr=0.2,
+        algo_kwargs={"learning_starts": 10},
+    )
+    run = train(config, tmp_path / "run")
+    states = load_scorer_states(run)
+    assert len(states) == 1
+    frame = load_episodes(tmp_path).sort_values("episode")
+    last = frame.iloc[-1]
+    expected = adapt_lam(last["lam_used"], last["surrogate_accuracy"], 0.3, 0.2, 1.0)
+    if vec_env == "dummy":  # one scorer: λ after the last recorded episode
+        assert states[0]["lam"] == pytest.approx(expected)
+    assert 0.0 <= states[0]["lam"] <= 1.0 and len(states[0]["memory"]["held"]) <= 3
+    restored = _env(memory=3, target_accuracy=0.3, lam_lr=0.2)
+    restored.scorer.restore(states[0])
+    assert restored.lam == pytest.approx(states[0]["lam"])

@@ -20,7 +20,13 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
-from sadrl.io import atomic_write_json, building_folder, check_destination, read_json
+from sadrl.io import (
+    atomic_write_json,
+    atomic_write_pickle,
+    building_folder,
+    check_destination,
+    read_json,
+)
 from sadrl.provenance import provenance, utc_now
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import check_algo_space, load_model, make_model
@@ -32,12 +38,15 @@ __all__ = [
     "NORMALIZE_FILE",
     "PROVENANCE_FILE",
     "RUN_FILES",
+    "SCORER_FILE",
     "TRAIN_FILE",
     "check_same_config",
     "config_hash",
     "is_finished_run",
+    "load_scorer_states",
     "run_name",
     "save_model",
+    "scorer_states",
     "train",
 ]
 
@@ -45,6 +54,8 @@ NORMALIZE_FILE = "vecnormalize.pkl"
 RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 #: Training wall time and steps of a run (not required of a run folder: older ones lack it).
 TRAIN_FILE = "train.json"
+#: The deception scorers' states at the end of training (λ in use, memory, streams).
+SCORER_FILE = "deception_state.pkl"
 #: how the run was made: code version and commit, libraries, host, times, command
 PROVENANCE_FILE = "provenance.json"
 
@@ -127,6 +138,30 @@ def save_model(model: BaseAlgorithm, folder: Path, name: str = "model.zip") -> N
         venv.save(str(folder / NORMALIZE_FILE))
 
 
+def scorer_states(venv: VecEnv) -> list[dict[str, Any]]:
+    """The state of every deception scorer of a training VecEnv (one per sub-env, or one
+    for a batched wrapper): what :meth:`EpisodeScorer.restore` takes to continue."""
+    from sadrl.wrappers import SurrogateDeceptionVecEnv
+
+    inner: Any = venv
+    while not isinstance(inner, SurrogateDeceptionVecEnv) and hasattr(inner, "venv"):
+        inner = inner.venv
+    if isinstance(inner, SurrogateDeceptionVecEnv):
+        return [inner.scorer.state()]
+    return [scorer.state() for scorer in inner.get_attr("scorer")]
+
+
+def load_scorer_states(run_dir: Path | str) -> list[dict[str, Any]]:
+    """The scorer states a run folder saved (:func:`scorer_states`), e.g. to continue an
+    adaptive-λ run with the λ it reached: ``env.scorer.restore(states[0])``."""
+    import pickle
+
+    path = Path(run_dir) / SCORER_FILE
+    if not path.is_file():
+        raise CorruptFileError(f"{path} is missing (runs before adaptive λ did not save it)")
+    return pickle.loads(path.read_bytes())
+
+
 def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -> Path:
     """Train ``config`` and leave a complete run folder at ``out``; returns its path.
 
@@ -164,9 +199,15 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
             )
             save_model(model, tmp)
             recorder.write(tmp / "episodes.parquet")
+            states = scorer_states(venv)
+            atomic_write_pickle(tmp / SCORER_FILE, states)
             atomic_write_json(
                 tmp / TRAIN_FILE,
-                {"seconds": time.perf_counter() - start, "timesteps": model.num_timesteps},
+                {
+                    "seconds": time.perf_counter() - start,
+                    "timesteps": model.num_timesteps,
+                    "lam_final": [s["lam"] for s in states],
+                },
             )
             atomic_write_json(tmp / PROVENANCE_FILE, provenance(started, utc_now()))
     finally:
