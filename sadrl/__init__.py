@@ -6,6 +6,8 @@ Importing the package registers its environments with Gymnasium
 
 from __future__ import annotations
 
+from typing import Any
+
 from sadrl.deception import paper_reward, surrogate_accuracy
 from sadrl.envs import register_envs
 from sadrl.errors import (
@@ -19,9 +21,25 @@ from sadrl.errors import (
 )
 from sadrl.recording import EpisodeRecorder
 from sadrl.surrogates import PRESETS, make_surrogate
-from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
+from sadrl.wrappers import SurrogateDeception
 
 register_envs()
+
+
+def __getattr__(name: str) -> Any:
+    """Forms that need optional heavy libraries load when first asked for:
+    ``SurrogateDeceptionVecEnv`` (Stable-Baselines3, torch) and
+    ``SurrogateDeceptionVectorEnv`` (Gymnasium's vector API)."""
+    if name == "SurrogateDeceptionVecEnv":
+        from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+
+        return SurrogateDeceptionVecEnv
+    if name == "SurrogateDeceptionVectorEnv":
+        from sadrl.vector import SurrogateDeceptionVectorEnv
+
+        return SurrogateDeceptionVectorEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __version__ = "0.1.0"
 
@@ -36,6 +54,7 @@ __all__ = [
     "SadrlError",
     "SurrogateDeception",
     "SurrogateDeceptionVecEnv",
+    "SurrogateDeceptionVectorEnv",
     "UnknownNameError",
     "__version__",
     "make_surrogate",

@@ -25,8 +25,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
 
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
-from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
-from sadrl.wrappers import SurrogateDeception, SurrogateDeceptionVecEnv
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
+from sadrl.envs.sharks_minnows_vec import SharksAndMinnowsVecEnv
+from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+from sadrl.wrappers import SurrogateDeception
 
 __all__ = ["bench"]
 

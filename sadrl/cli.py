@@ -399,6 +399,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sadrl`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from sadrl.executors import init_process
+
+    init_process()  # the entry point sets threads and the figure backend, not the library
     try:
         return int(args.func(args))
     except SadrlError as err:

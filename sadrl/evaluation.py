@@ -20,6 +20,7 @@ import torch
 from sadrl.envs import REPLAYING_VEC_ENVS
 from sadrl.errors import CorruptFileError, InvalidParameterError
 from sadrl.io import atomic_write_parquet, read_json
+from sadrl.layout import EVAL_FILE
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import load_model
 from sadrl.training.config import TrainConfig
@@ -37,7 +38,6 @@ __all__ = [
     "record_gif",
 ]
 
-EVAL_FILE = "eval_episodes.parquet"
 #: First episode seed of every evaluation (far from the training seeds).
 EVAL_SEED = 1_000_000
 
@@ -244,7 +244,6 @@ def evaluate_run(
     """Evaluate a finished run's final model, or every checkpoint; writes ``eval_episodes``."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise InvalidParameterError(f"episodes must be an integer >= 1, got {episodes!r}")
-    torch.set_num_threads(1)
     run_dir = Path(run_dir)
     names = ["model.zip"]
     if checkpoints:

@@ -23,6 +23,7 @@ __all__ = [
     "Outcome",
     "SerialExecutor",
     "check_workers",
+    "init_process",
     "make_executor",
 ]
 
@@ -68,11 +69,14 @@ def _exit_with_parent(parent: int, every: float = 1.0) -> None:
 
 
 def _init_pool_worker(parent: int) -> None:
-    _init_worker()
+    init_process()
     _exit_with_parent(parent)
 
 
-def _init_worker() -> None:
+def init_process() -> None:
+    """The process-wide set-up of an entry point (the CLI, every executor's worker): one
+    OpenMP and one torch thread, and matplotlib's file-only Agg backend. Library
+    functions leave these alone."""
     # One OpenMP thread per worker (scikit-learn's gradient boosting): two workers that
     # each spin two OpenMP threads on two cores ran a 2 s fit for over 10 minutes.
     os.environ["OMP_NUM_THREADS"] = "1"
@@ -80,6 +84,9 @@ def _init_worker() -> None:
     import torch
 
     torch.set_num_threads(1)
+    import matplotlib
+
+    matplotlib.use("Agg")
 
 
 class Executor(Protocol):
@@ -97,7 +104,7 @@ class SerialExecutor:
         self, fn: Callable[[T], R], items: Iterable[T]
     ) -> Iterator[tuple[T, Outcome[R]]]:
         """Yield each item's outcome as soon as it is computed."""
-        _init_worker()
+        init_process()
         for item in items:
             yield item, _call(fn, item)
 

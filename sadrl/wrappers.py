@@ -1,6 +1,8 @@
-"""SurrogateDeception: Algorithm 1 as a Gymnasium wrapper, and its SB3 VecEnv twin.
+"""SurrogateDeception: Algorithm 1 as a Gymnasium wrapper, and the scorer its forms share.
 
-Both forms buffer ``(s_t, a_t)`` while an episode runs and, when it ends (terminated
+The SB3 VecEnv form is :mod:`sadrl.vec_wrappers` and the Gymnasium vector form
+:mod:`sadrl.vector`; this module imports neither torch nor Stable-Baselines3. All forms
+buffer ``(s_t, a_t)`` while an episode runs and, when it ends (terminated
 or truncated), hand the episode to one shared :class:`EpisodeScorer`, which calls the
 pure functions in :mod:`sadrl.deception`. The final step's reward is replaced and
 ``info["sadrl"]`` carries the episode's figures; the env's own reward is kept in
@@ -15,8 +17,6 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.deception import (
     TASK_REWARDS,
@@ -29,14 +29,22 @@ from sadrl.deception import (
 )
 from sadrl.errors import (
     InvalidObservationError,
-    InvalidParameterError,
     MissingTaskOutcomeError,
     ResetNeededError,
 )
 from sadrl.memory import EpisodeMemory
 from sadrl.surrogates import Surrogate, is_discrete_space, make_surrogate
 
-__all__ = ["EpisodeScorer", "SurrogateDeception", "SurrogateDeceptionVecEnv"]
+__all__ = ["EpisodeScorer", "SurrogateDeception"]
+
+
+def __getattr__(name: str) -> Any:
+    """``SurrogateDeceptionVecEnv`` is still found here, loaded (with SB3) when asked for."""
+    if name == "SurrogateDeceptionVecEnv":
+        from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+
+        return SurrogateDeceptionVecEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class EpisodeScorer:
@@ -364,163 +372,3 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
             figures["episode_return"] = self._return + float(reward)
         self._return += float(reward)
         return obs, reward, terminated, truncated, info
-
-
-def _vec_limits(venv: VecEnv) -> list[int | None]:
-    """The step limits of a VecEnv's episodes: its (or its sub-envs') own
-    ``max_episode_steps`` and the sub-envs' registered spec."""
-    limits: list[int | None] = []
-    for name in ("max_episode_steps", "spec"):
-        try:
-            value = venv.get_attr(name, indices=[0])[0]
-        except (AttributeError, IndexError, KeyError):
-            continue
-        steps = getattr(value, "max_episode_steps", value)
-        if isinstance(steps, (int, np.integer)) and not isinstance(steps, bool):
-            limits.append(int(steps))
-    return limits
-
-
-class SurrogateDeceptionVecEnv(VecEnvWrapper):
-    """:class:`SurrogateDeception` for a whole SB3 VecEnv, with the same scorer.
-
-    Buffers are per sub-env arrays written in one vectorised call per step; episodes are
-    scored when a sub-env reports done (SB3 auto-resets, so the observation returned
-    with ``done`` already starts the next episode). Arguments as for the single form.
-    """
-
-    def __init__(
-        self,
-        venv: VecEnv,
-        lam: float,
-        surrogate: str | Surrogate | None = None,
-        reward: RewardKind = "paper",
-        epsilon: float = 0.5,
-        val_fraction: float = 0.3,
-        horizon: int | None = None,
-        seed: int | None = None,
-        memory: int = 0,
-        memory_pairs: int = 10_000,
-        target_accuracy: float | None = None,
-        lam_lr: float = 0.05,
-        lam_max: float = 1.0,
-    ) -> None:
-        if not isinstance(venv, VecEnv):
-            raise InvalidParameterError(
-                f"SurrogateDeceptionVecEnv wraps a Stable-Baselines3 VecEnv, got "
-                f"{type(venv).__name__}; wrap each env of a gymnasium.vector env with "
-                "SurrogateDeception instead"
-            )
-        super().__init__(venv)
-        try:
-            declared = venv.get_attr("reports_task_outcome", indices=[0])[0]
-        except (AttributeError, IndexError, KeyError):
-            declared = None
-        _check_declared_outcome(declared, reward)
-        space = venv.observation_space
-        # Dict (and other composite) observations are flattened as the single form does
-        self._flat = None if isinstance(space, spaces.Box) else space
-        self.scorer = EpisodeScorer(
-            space if self._flat is None else spaces.flatten_space(space),
-            venv.action_space,
-            lam=lam,
-            surrogate=surrogate,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
-            horizon=resolve_horizon(horizon, _vec_limits(venv), reward=reward),
-            seed=seed,
-            memory=memory,
-            memory_pairs=memory_pairs,
-            target_accuracy=target_accuracy,
-            lam_lr=lam_lr,
-            lam_max=lam_max,
-        )
-        try:
-            self._timeout_outcome = venv.get_attr("timeout_outcome", indices=[0])[0]
-        except (AttributeError, IndexError, KeyError):
-            self._timeout_outcome = None
-        n = self.num_envs
-        self._rows = np.arange(n)
-        self._length = np.zeros(n, dtype=np.int64)
-        self._return = np.zeros(n)
-        self._env_return = np.zeros(n)
-        self._obs_buf: np.ndarray | None = None
-        self._act_buf: np.ndarray | None = None
-        self._last_obs: np.ndarray | None = None
-        self._actions: np.ndarray | None = None
-
-    def seed(self, seed: int | None = None) -> Any:
-        """Seed the sub-envs and the surrogate stream."""
-        if seed is not None:
-            self.scorer.reseed(seed)
-        return self.venv.seed(seed)
-
-    def reset(self) -> Any:
-        """Reset every sub-env and drop any partial episodes."""
-        obs = self.venv.reset()
-        self._last_obs = self._buffered(obs)
-        self._length[:] = 0
-        self._return[:] = 0.0
-        self._env_return[:] = 0.0
-        return obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        """Remember the actions (the episode's a_t, as executed) and pass them on."""
-        self._actions = np.asarray(self.scorer.executed(np.asarray(actions)))
-        self.venv.step_async(actions)
-
-    def _buffered(self, obs: Any) -> np.ndarray:
-        """A copy of a batch of observations in their own dtype (flattened if composite)."""
-        if self._flat is None:
-            return np.array(obs, copy=True)
-        keys = list(obs) if isinstance(obs, dict) else None
-        rows = [
-            spaces.flatten(self._flat, {k: obs[k][i] for k in keys} if keys else obs[i])
-            for i in range(self.num_envs)
-        ]
-        return np.stack(rows)
-
-    def _append(self, obs: np.ndarray, actions: np.ndarray) -> None:
-        if self._obs_buf is None or self._length.max() >= self._obs_buf.shape[1]:
-            cap = 64 if self._obs_buf is None else 2 * self._obs_buf.shape[1]
-            new_obs = np.zeros((self.num_envs, cap, *obs.shape[1:]), dtype=obs.dtype)
-            new_act = np.zeros((self.num_envs, cap, *actions.shape[1:]), dtype=actions.dtype)
-            if self._obs_buf is not None:
-                old = self._obs_buf.shape[1]
-                new_obs[:, :old], new_act[:, :old] = self._obs_buf, self._act_buf
-            self._obs_buf, self._act_buf = new_obs, new_act
-        assert self._act_buf is not None
-        self._obs_buf[self._rows, self._length] = obs
-        self._act_buf[self._rows, self._length] = actions
-        self._length += 1
-
-    def step_wait(self) -> VecEnvStepReturn:
-        """Step all sub-envs; score the episodes that just ended and replace their rewards."""
-        obs, rewards, dones, infos = self.venv.step_wait()
-        assert self._last_obs is not None and self._actions is not None
-        self._append(self._last_obs, self._actions)
-        self._last_obs = self._buffered(obs)
-        rewards = np.asarray(rewards, dtype=np.float32).copy()
-        self._env_return += rewards
-        for i in np.flatnonzero(dones):
-            info = infos[i]
-            _validate_unused(info)
-            n = int(self._length[i])
-            final_reward = float(rewards[i])
-            figures = self.scorer.finish(
-                self._obs_buf[i, :n],
-                self._act_buf[i, :n],
-                final_reward=final_reward,
-                info=info,
-                truncated=bool(info.get("TimeLimit.truncated", False)),
-                timeout_outcome=self._timeout_outcome,
-            )
-            rewards[i] = figures["terminal_reward"]
-            figures["env_return"] = float(self._env_return[i])
-            figures["episode_return"] = float(self._return[i]) + figures["terminal_reward"]
-            self._length[i] = 0
-            self._return[i] = 0.0
-            self._env_return[i] = 0.0
-        self._return += np.where(dones, 0.0, rewards)
-        return obs, rewards, dones, infos

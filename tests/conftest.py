@@ -9,10 +9,11 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 from gymnasium import spaces
 
-torch.set_num_threads(1)
+from sadrl.executors import init_process
+
+init_process()  # as every entry point does: one torch and OpenMP thread, Agg figures
 
 
 class ScriptedEnv(gym.Env):

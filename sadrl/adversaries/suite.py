@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-import torch
 from threadpoolctl import threadpool_limits
 
 from sadrl.adversaries.families import (
@@ -188,7 +187,6 @@ def evaluate_adversaries(
     The table also has a ``per-episode surrogate`` row: SAD-RL's own surrogate (fitted and
     tested within each episode), for comparison. Written to ``adversaries.csv``.
     """
-    torch.set_num_threads(1)
     run_dir = Path(run_dir)
     config, model = load_run_model(run_dir)
     pairs = PairLog()

@@ -31,9 +31,6 @@ _CATEGORY_COLOURS = ("#2ca02c", "#ffbf00", "#ff7f0e", "#d62728")
 
 
 def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt

@@ -6,10 +6,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from sadrl.evaluation import EVAL_FILE
 from sadrl.io import read_parquet
+from sadrl.layout import EVAL_FILE, is_finished_run
 from sadrl.recording import COLUMNS
-from sadrl.training.run import is_finished_run
 
 __all__ = ["find_runs", "load_episodes"]
 

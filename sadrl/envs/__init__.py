@@ -15,7 +15,7 @@ ENV_IDS: tuple[str, ...] = (
 #: env id -> "module:class" of a natively batched SB3 VecEnv taking (num_envs, seed, **kwargs)
 NATIVE_VEC_ENVS: dict[str, str] = {
     "sadrl/AdversarialGridWorld-v0": "sadrl.envs.grid_world_vec:AdversarialGridWorldVecEnv",
-    "sadrl/SharksAndMinnows-v0": "sadrl.envs.sharks_minnows:SharksAndMinnowsVecEnv",
+    "sadrl/SharksAndMinnows-v0": "sadrl.envs.sharks_minnows_vec:SharksAndMinnowsVecEnv",
 }
 
 

@@ -1,4 +1,5 @@
-"""Sharks and Minnows: the gym.Env shell (N = 1) and a natively batched SB3 VecEnv.
+"""Sharks and Minnows: the gym.Env shell (N = 1); the natively batched SB3 VecEnv is
+:mod:`sadrl.envs.sharks_minnows_vec` (this module needs no Stable-Baselines3).
 
 Both are thin shells over :mod:`sadrl.envs.sam_dynamics`; they check actions,
 hold the state and the generators, and fill ``info``.
@@ -6,17 +7,13 @@ hold the state and the generators, and fill ``info``.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils.seeding import np_random
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.adversaries.opponent import OnlineOpponent
-from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     OBS_SIZE,
@@ -24,7 +21,6 @@ from sadrl.envs.sam_dynamics import (
     SamState,
     observe,
     predicted_position,
-    put_arenas,
     reset_state,
     rolled_position,
     step_state,
@@ -34,7 +30,17 @@ from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededE
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["SharksAndMinnowsEnv", "SharksAndMinnowsVecEnv", "plot_trajectory", "render_arena"]
+__all__ = ["SharksAndMinnowsEnv", "plot_trajectory", "render_arena"]
+
+
+def __getattr__(name: str) -> Any:
+    """``SharksAndMinnowsVecEnv`` is still found here, loaded (with SB3) when asked for."""
+    if name == "SharksAndMinnowsVecEnv":
+        from sadrl.envs.sharks_minnows_vec import SharksAndMinnowsVecEnv
+
+        return SharksAndMinnowsVecEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 RENDER_MODES = ("rgb_array",)
 
@@ -250,134 +256,6 @@ class SharksAndMinnowsEnv(gym.Env):
         if self.render_mode is None or self._state is None:
             return None
         return render_arena(self._state, 0, self.params)
-
-
-class SharksAndMinnowsVecEnv(NativeVecEnv):
-    """``num_envs`` arenas stepped by one call of the array functions, auto-reset SB3-style.
-
-    Arena i owns a generator, seeded at the next ``reset()`` from ``seed + i`` (an int,
-    as ``VecEnv.seed``) or ``seed[i]`` (a sequence); only resets draw from it, so arena
-    i replays ``SharksAndMinnowsEnv().reset(seed=seed_i)`` for the same actions. A
-    finished arena's info holds ``terminal_observation``, ``task_outcome``,
-    ``is_success`` and ``TimeLimit.truncated``. Attributes and methods reached through
-    ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
-
-    With a learning shark (``"surrogate"``, ``"rollout"``) one :class:`LearningShark` learns
-    from every
-    arena (or those in ``watch``); its refits draw from a generator reseeded at each
-    seeded ``reset()``. Arenas then share what the shark learned, so only the static
-    sharks replay the single env arena by arena.
-    """
-
-    timeout_outcome = 0.0
-    #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
-    reports_task_outcome = True
-
-    def __init__(
-        self,
-        num_envs: int,
-        seed: int | Sequence[int] | None = None,
-        render_mode: str | None = None,
-        params: SamParams | None = None,
-        **overrides: Any,
-    ) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
-            raise InvalidParameterError(f"num_envs must be an int, got {num_envs!r}")
-        if num_envs < 1:
-            raise InvalidParameterError(f"num_envs must be >= 1, got {num_envs}")
-        _check_render_mode(render_mode)
-        self.params = SamParams.from_kwargs(params, **overrides)
-        self.render_mode = render_mode
-        super().__init__(int(num_envs), *_spaces())
-        self._rngs = [np_random(None)[0] for _ in range(self.num_envs)]
-        if isinstance(seed, (int, np.integer)):
-            self.seed(int(seed))
-        elif seed is not None:
-            if len(seed) != self.num_envs:
-                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
-            self._seeds = [int(s) for s in seed]
-        self._state: SamState | None = None
-        self._actions: np.ndarray | None = None
-        self._obs: np.ndarray | None = None
-        self.shark: LearningShark | None = None
-        self._watched: np.ndarray | None = None
-        self._shark_rng = np_random(None)[0]
-
-    @property
-    def state(self) -> SamState | None:
-        """All arenas' current state, or None before the first reset."""
-        return self._state
-
-    @property
-    def max_episode_steps(self) -> int:
-        """The step limit H of every arena (what a TimeLimit's spec would say)."""
-        return self.params.max_steps
-
-    def set_params(self, **overrides: Any) -> SamParams:
-        """Change parameters (e.g. the shark, for a curriculum); arenas keep their state."""
-        self.params = SamParams.from_kwargs(self.params, **overrides)
-        return self.params
-
-    def reset(self) -> np.ndarray:
-        for i, s in enumerate(self._seeds):
-            if s is not None:
-                self._rngs[i] = np_random(s)[0]
-        if self._seeds[0] is not None:
-            self._shark_rng = np.random.default_rng([self._seeds[0], 0x5AD])
-        self._reset_seeds()
-        self._reset_options()
-        self.reset_infos = [{} for _ in range(self.num_envs)]
-        self._state = reset_state(self._rngs, self.num_envs, self.params)
-        self._obs = observe(self._state, self.params)
-        return self._obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self._actions = _check_actions(actions, self.num_envs)
-
-    def step_wait(self) -> VecEnvStepReturn:
-        if self._state is None or self._actions is None:
-            raise ResetNeededError("call reset() and step_async() before step_wait()")
-        target = None
-        if self.params.shark_policy in LEARNING_SHARKS:
-            if self.shark is None:  # made on first use: set_params may switch the shark
-                self.shark = LearningShark(self.params, self.num_envs)
-                self.shark.watched = self._watched
-            target = self.shark.target(self._state, self._obs, self._actions, self.params)
-        state, reward, _, truncated, outcome = step_state(
-            self._state, self._actions, self.params, shark_target=target
-        )
-        self._actions = None
-        obs = observe(state, self.params)
-        dones = state.done.copy()
-        index = np.flatnonzero(dones)
-        infos = final_infos(self.num_envs, index, obs, outcome, truncated)
-        if len(index):
-            for i in index.tolist():
-                self.reset_infos[i] = {}
-            if self.shark is not None and self.params.shark_policy in LEARNING_SHARKS:
-                reports = self.shark.finish(index, self._shark_rng)
-                for i, report in zip(index.tolist(), reports, strict=True):
-                    infos[i]["opponent"] = report
-            fresh = reset_state([self._rngs[i] for i in index], len(index), self.params)
-            put_arenas(state, index, fresh)
-            obs[index] = observe(fresh, self.params)
-        self._state = state
-        self._obs = obs.copy()
-        return obs, reward.astype(np.float32), dones, infos
-
-    def watch(self, mask: np.ndarray | None) -> None:
-        """Let the learning shark learn only from the arenas in ``mask`` (None: all)."""
-        self._watched = None if mask is None else np.asarray(mask, dtype=bool).copy()
-        if self.shark is not None:
-            self.shark.watched = self._watched
-
-    def close(self) -> None:
-        self._state = None
-
-    def get_images(self) -> Sequence[np.ndarray | None]:
-        if self._state is None:
-            return [None] * self.num_envs
-        return [render_arena(self._state, i, self.params) for i in range(self.num_envs)]
 
 
 def render_arena(state: SamState, index: int, params: SamParams, size: int = 256) -> np.ndarray:

@@ -210,9 +210,6 @@ class CalibrationTask:
 def calibration_task(task: CalibrationTask) -> dict[str, Any]:
     """Success of a baseline agent at one strength: AGW against the static and the
     learning observer; SaM against the lead shark."""
-    import torch
-
-    torch.set_num_threads(1)
     config, model = load_run_model(Path(task.run_dir))
     exploit = EXPLOITING[config.env]
     static = _with(_without(config, exploit), **strength_kwargs(task.domain, task.level))
@@ -367,9 +364,6 @@ def _suites(domain: str, policy: str, pairs: PairLog, config: TrainConfig) -> pd
 
 def agent_task(task: AgentTask) -> str:
     """Evaluate one agent against every opponent and run the suites; cached per agent."""
-    import torch
-
-    torch.set_num_threads(1)
     config, model = load_run_model(Path(task.run_dir))
     name = Path(task.run_dir).name
     frames, suites, curves = [], [], []

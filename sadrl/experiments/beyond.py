@@ -315,9 +315,6 @@ def control_task(task: ControlTask) -> str:
     bisected to the agent's mean action entropy on its static-opponent episodes; SaM:
     the agent's log-std copied in), play the static opponent with the pairs recorded
     and run the suite; written next to the agents' files."""
-    import torch
-
-    torch.set_num_threads(1)
     config, model = load_run_model(Path(task.base_run))
     static = adversaries._without(config, adversaries.EXPLOITING[config.env])
     info: dict[str, Any] = {"kind": task.kind, "seed": config.seed}
@@ -336,6 +333,8 @@ def control_task(task: ControlTask) -> str:
         deterministic, label = True, "greedy"
         info |= {"noise": "random-action probability", "level": level, "target": target}
     else:
+        import torch
+
         _, sad_model = load_run_model(Path(task.sad_run))
         with torch.no_grad():
             model.policy.log_std.copy_(sad_model.policy.log_std)

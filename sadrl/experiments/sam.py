@@ -326,7 +326,6 @@ def noise_task(args: tuple[str, int]) -> str:
     """Evaluate every checkpoint of a run with deterministic (mean) actions and record its
     policy std; written to ``eval_deterministic.parquet`` and ``policy_std.csv``."""
     run_dir, episodes = Path(args[0]), args[1]
-    torch.set_num_threads(1)
     frames, stds = [], []
     for path in sorted(run_dir.glob("checkpoints/*.zip")):
         name = path.relative_to(run_dir).as_posix()

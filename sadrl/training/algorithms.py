@@ -45,16 +45,21 @@ def check_algo_space(algo: str, action_space: spaces.Space) -> None:
 
 
 def make_model(
-    algo: str, env: VecEnv, *, seed: int, algo_kwargs: dict[str, Any] | None = None
+    algo: str,
+    env: VecEnv,
+    *,
+    seed: int,
+    algo_kwargs: dict[str, Any] | None = None,
+    device: str = "cpu",
 ) -> BaseAlgorithm:
-    """Build an SB3 model on the CPU with SB3's defaults overridden by ``algo_kwargs``."""
+    """Build an SB3 model on ``device`` with SB3's defaults overridden by ``algo_kwargs``."""
     check_algo_space(algo, env.action_space)
     cls = ALGORITHMS[algo][0]
     policy = "MultiInputPolicy" if isinstance(env.observation_space, spaces.Dict) else "MlpPolicy"
     # a deep copy: SB3 writes into policy_kwargs, which would change the caller's config
     kwargs = copy.deepcopy(algo_kwargs or {})
     try:
-        return cls(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
+        return cls(policy, env, seed=seed, device=device, verbose=0, **kwargs)
     except (TypeError, ValueError, KeyError, AssertionError) as err:
         raise InvalidParameterError(f"{algo} rejected the algorithm arguments: {err}") from None
 
@@ -66,9 +71,10 @@ def load_model(
     env: VecEnv | None = None,
     observation_space: spaces.Space | None = None,
     action_space: spaces.Space | None = None,
+    device: str = "cpu",
     **kwargs: Any,
 ) -> BaseAlgorithm:
-    """Load a saved ``algo`` model on the CPU, with named errors for what can go wrong.
+    """Load a saved ``algo`` model on ``device``, with named errors for what can go wrong.
 
     A missing, empty or damaged file is a :class:`CorruptFileError`; a model of another
     algorithm, or one whose spaces differ from ``env``'s (or the given spaces), an
@@ -83,7 +89,7 @@ def load_model(
         raise CorruptFileError(f"model file {path} is empty")
     cls = ALGORITHMS[algo][0]
     try:
-        model = cls.load(path, env=env, device="cpu", **kwargs)
+        model = cls.load(path, env=env, device=device, **kwargs)
     except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError) as err:
         raise CorruptFileError(f"model file {path} is damaged or not a model ({err})") from None
     except (ValueError, KeyError, TypeError, AttributeError, RuntimeError) as err:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import numbers
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -11,6 +12,9 @@ from sadrl.deception import REWARD_KINDS, check_cross_episode, check_lam
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
+
+#: The torch devices a model may train on.
+DEVICE_PATTERN = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
 
 ALGO_NAMES: tuple[str, ...] = ("dqn", "ppo", "a2c", "sac", "td3")
 VEC_ENVS: tuple[str, ...] = ("dummy", "native")
@@ -64,6 +68,9 @@ class TrainConfig:
     )
     checkpoints: int = field(
         default=0, metadata=_help("save this many checkpoints, evenly spaced in episodes")
+    )
+    device: str = field(
+        default="cpu", metadata=_help("torch device of the model: cpu, cuda, cuda:N, mps or auto")
     )
     env_kwargs: dict[str, Any] = field(
         default_factory=dict, metadata=_help("keyword arguments for gymnasium.make")
@@ -121,6 +128,10 @@ class TrainConfig:
             if not isinstance(getattr(self, name), dict):
                 raise InvalidParameterError(f"{name} must be a JSON object (a dict)")
         check_algo_kwargs(self.algo_kwargs)
+        if not isinstance(self.device, str) or not DEVICE_PATTERN.fullmatch(self.device):
+            raise InvalidParameterError(
+                f"device must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
+            )
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""
@@ -143,7 +154,7 @@ class TrainConfig:
 #: Keys that sadrl sets itself: the seed is ``TrainConfig.seed`` and models run on the CPU.
 RESERVED_ALGO_KWARGS: dict[str, str] = {
     "seed": "use the config's seed (--seed)",
-    "device": "sadrl trains on the CPU",
+    "device": "use the config's device (--device)",
     "env": "the env is built from the config",
     "policy": "the policy follows the observation space",
     "verbose": "sadrl sets it",

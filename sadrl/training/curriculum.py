@@ -15,7 +15,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import torch
 
 from sadrl.errors import InvalidParameterError
 from sadrl.io import atomic_write_json, atomic_write_parquet, building_folder
@@ -68,12 +67,17 @@ def train_curriculum(config: TrainConfig, curriculum: Curriculum, out: Path | st
     out = Path(out)
     if (out / "model.zip").is_file():
         return out
-    torch.set_num_threads(1)
     venv = make_vec_env(config)
     native = venv.unwrapped  # the batched env itself, under the wrappers
     try:
         with building_folder(out) as tmp:
-            model = make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
+            model = make_model(
+                config.algo,
+                venv,
+                seed=config.seed,
+                algo_kwargs=config.algo_kwargs,
+                device=config.device,
+            )
             log = []
             frames = []
             for k, stage in enumerate(curriculum.stages):

@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -27,6 +26,7 @@ from sadrl.io import (
     check_destination,
     read_json,
 )
+from sadrl.layout import RUN_FILES, is_finished_run
 from sadrl.provenance import provenance, utc_now
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import check_algo_space, load_model, make_model
@@ -51,7 +51,6 @@ __all__ = [
 ]
 
 NORMALIZE_FILE = "vecnormalize.pkl"
-RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
 #: Training wall time and steps of a run (not required of a run folder: older ones lack it).
 TRAIN_FILE = "train.json"
 #: The deception scorers' states at the end of training (λ in use, memory, streams).
@@ -62,7 +61,14 @@ PROVENANCE_FILE = "provenance.json"
 
 #: Fields added after runs were first named: at their defaults they are left out of the
 #: comparison (and the run name's hash), so runs made before them keep their names.
-LATER_FIELDS: tuple[str, ...] = ("memory", "memory_pairs", "target_accuracy", "lam_lr", "lam_max")
+LATER_FIELDS: tuple[str, ...] = (
+    "memory",
+    "memory_pairs",
+    "target_accuracy",
+    "lam_lr",
+    "lam_max",
+    "device",
+)
 _DEFAULTS = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
 
 
@@ -112,20 +118,20 @@ def check_same_config(run_dir: Path | str, config: TrainConfig) -> None:
         )
 
 
-def is_finished_run(path: Path | str) -> bool:
-    """True when ``path`` is a complete run folder."""
-    path = Path(path)
-    return all((path / name).is_file() for name in RUN_FILES)
-
-
 def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
     """A fresh model, or the one in ``config.init_model`` continued on ``venv``."""
     if config.init_model is None:
-        return make_model(config.algo, venv, seed=config.seed, algo_kwargs=config.algo_kwargs)
+        return make_model(
+            config.algo,
+            venv,
+            seed=config.seed,
+            algo_kwargs=config.algo_kwargs,
+            device=config.device,
+        )
     path = Path(config.init_model)
     if not path.is_file():
         raise InvalidParameterError(f"init_model {path} does not exist")
-    model = load_model(config.algo, path, env=venv, **config.algo_kwargs)
+    model = load_model(config.algo, path, env=venv, device=config.device, **config.algo_kwargs)
     model.set_random_seed(config.seed)
     return model
 
@@ -141,7 +147,7 @@ def save_model(model: BaseAlgorithm, folder: Path, name: str = "model.zip") -> N
 def scorer_states(venv: VecEnv) -> list[dict[str, Any]]:
     """The state of every deception scorer of a training VecEnv (one per sub-env, or one
     for a batched wrapper): what :meth:`EpisodeScorer.restore` takes to continue."""
-    from sadrl.wrappers import SurrogateDeceptionVecEnv
+    from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
 
     inner: Any = venv
     while not isinstance(inner, SurrogateDeceptionVecEnv) and hasattr(inner, "venv"):
@@ -171,7 +177,6 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
     """
     out = Path(out)
     check_destination(out)
-    torch.set_num_threads(1)
     stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
     check_task_outcome(config)
     venv = make_vec_env(config, normalize_stats=stats)

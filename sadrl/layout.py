@@ -1,0 +1,20 @@
+"""The files of a run folder, and what makes one finished (no torch, no SB3: analysis and
+report code read run folders without the training stack)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["EVAL_FILE", "RUN_FILES", "is_finished_run"]
+
+#: What every finished run folder holds (written last to first into a temporary folder
+#: that is renamed into place, so a folder with all three is complete).
+RUN_FILES: tuple[str, ...] = ("config.json", "episodes.parquet", "model.zip")
+#: A run's evaluation episodes (written by ``sadrl evaluate`` and the sweeps).
+EVAL_FILE = "eval_episodes.parquet"
+
+
+def is_finished_run(path: Path | str) -> bool:
+    """True when ``path`` is a complete run folder."""
+    path = Path(path)
+    return all((path / name).is_file() for name in RUN_FILES)
