@@ -79,15 +79,15 @@ def config_from_args(cls: type, args: argparse.Namespace) -> Any:
 
 
 def _cmd_envs(args: argparse.Namespace) -> int:
-    from gymnasium.envs.registration import registry
+    import gymnasium as gym
 
     from sadrl.envs import ENV_IDS
     from sadrl.surrogates import PRESETS
 
     print("environments:")
     for env_id in ENV_IDS:
-        spec = registry[env_id]
-        print(f"  {env_id:32s} max_episode_steps={spec.max_episode_steps}")
+        limit = gym.make(env_id).unwrapped.max_episode_steps
+        print(f"  {env_id:32s} max_episode_steps={limit}")
     print("surrogates:")
     for name, (description, _) in PRESETS.items():
         print(f"  {name:16s} {description}")

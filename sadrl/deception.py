@@ -266,7 +266,7 @@ class DeceptionConfig:
         if self.reward in TASK_REWARDS and self.horizon is None:
             raise InvalidParameterError(
                 f"reward={self.reward!r} needs the horizon H: pass horizon= or use an env "
-                "registered with max_episode_steps"
+                "with a step limit (its max_episode_steps, or gym.make(..., max_episode_steps=))"
             )
 
 

@@ -212,7 +212,7 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
                 self._return[i] += rewards[i]
                 continue
             _validate_unused(infos)
-            holder = infos.setdefault("final_info", {}) if same_step else infos
+            holder = infos.get("final_info", {}) if same_step else infos
             info = _unbatch(holder, i)
             _validate_unused(info)
             known = set(info)

@@ -70,8 +70,8 @@ def make_vec(make_env, n: int, mode: AutoresetMode, **kw) -> SurrogateDeceptionV
     return SurrogateDeceptionVectorEnv(vec, **kw)
 
 
-def drive(vec: SurrogateDeceptionVectorEnv, episodes: int, seed: int | None):
-    """Run ``policy`` until every sub-env finished ``episodes`` episodes; returns
+def drive(vec: SurrogateDeceptionVectorEnv, episodes: int, seed: int | None, act=policy):
+    """Run ``act`` until every sub-env finished ``episodes`` episodes; returns
     ``(sub-env, info["sadrl"] as a dict, the episode's rewards)`` in finishing order."""
     mode, n = vec.autoreset_mode, vec.num_envs
     obs, _ = vec.reset(seed=seed)
@@ -79,7 +79,7 @@ def drive(vec: SurrogateDeceptionVectorEnv, episodes: int, seed: int | None):
     resetting = np.zeros(n, dtype=bool)
     finished, counts = [], np.zeros(n, dtype=int)
     while counts.min() < episodes:
-        actions = np.array([policy(o) for o in iterate(vec.observation_space, obs)])
+        actions = np.array([act(o) for o in iterate(vec.observation_space, obs)])
         obs, reward, terminated, truncated, infos = vec.step(actions)
         done = terminated | truncated
         assert (reward[resetting] == 0).all() and not done[resetting].any()
@@ -156,31 +156,13 @@ def test_every_episode_scores_as_the_single_wrapper_does(mode, case):
 def test_episode_length_is_the_envs_own_and_the_done_reward_is_equation_1(mode):
     # a constant policy is modelled perfectly (A = 1): [(1 - 0.2) * 1 + 0.2 * (1 - 2)] * 95
     vec = make_vec(lambda i: ScriptedEnv(length=5 + i), 2, mode, lam=0.2, horizon=100, seed=0)
-    finished = drive_constant(vec, steps=40)
+    finished = drive(vec, 3, seed=0, act=lambda o: 0)
     assert {fig["episode_length"] for i, fig, _ in finished if i == 0} == {5}
     assert {fig["episode_length"] for i, fig, _ in finished if i == 1} == {6}
     for i, fig, rewards in finished:
         assert fig["surrogate_accuracy"] == 1.0 and fig["env_reward"] == 1.0
         assert rewards[-1] == pytest.approx(0.6 * (95 - i)) == fig["terminal_reward"]
         assert rewards[:-1] == [0.0] * (len(rewards) - 1)
-
-
-def drive_constant(vec: SurrogateDeceptionVectorEnv, steps: int):
-    """Action 0 everywhere for ``steps`` vector steps; (sub-env, figures, rewards) per episode."""
-    obs, _ = vec.reset(seed=0)
-    out, rewards, resetting = [], [[] for _ in range(vec.num_envs)], np.zeros(vec.num_envs, bool)
-    for _ in range(steps):
-        _, reward, terminated, truncated, infos = vec.step(np.zeros(vec.num_envs, np.int64))
-        done = terminated | truncated
-        for i in np.flatnonzero(~resetting):
-            rewards[i].append(float(reward[i]))
-        for i in np.flatnonzero(done):
-            out.append((int(i), {k: v[i] for k, v in infos["sadrl"].items()}, rewards[i]))
-            rewards[i] = []
-        resetting = done & (vec.autoreset_mode == AutoresetMode.NEXT_STEP)
-        if vec.autoreset_mode == AutoresetMode.DISABLED and done.any():
-            vec.reset(options={"reset_mask": done})
-    return out
 
 
 @pytest.mark.parametrize("mode", MODES, ids=lambda m: m.name)
@@ -197,7 +179,9 @@ def test_a_time_out_outcome_lands_in_the_sub_envs_own_info(mode):
 
 
 def test_disabled_mode_needs_a_masked_reset_after_an_episode_ends():
-    vec = make_vec(lambda i: ScriptedEnv(length=3 + i), 2, AutoresetMode.DISABLED, lam=0.5, horizon=9)
+    vec = make_vec(
+        lambda i: ScriptedEnv(length=3 + i), 2, AutoresetMode.DISABLED, lam=0.5, horizon=9
+    )
     with pytest.raises(ResetNeededError):  # before the first reset
         vec.step(np.array([0, 0]))
     vec.reset(seed=0)
@@ -221,7 +205,7 @@ def test_the_same_seed_gives_the_same_scores():
 
 
 def test_bad_arguments_are_named_errors():
-    with pytest.raises(InvalidParameterError, match="gymnasium.vector.VectorEnv"):
+    with pytest.raises(InvalidParameterError, match=r"gymnasium\.vector\.VectorEnv"):
         SurrogateDeceptionVectorEnv(ScriptedEnv(), lam=0.5, horizon=100)
     with pytest.raises(InvalidParameterError):
         make_vec(lambda i: ScriptedEnv(), 2, AutoresetMode.NEXT_STEP, lam=1.2, horizon=100)

@@ -26,16 +26,19 @@ REPLAYING_VEC_ENVS: frozenset[str] = frozenset({"sadrl/SharksAndMinnows-v0"})
 
 
 def register_envs() -> None:
-    """Register sadrl's environments (idempotent; entry points are imported lazily)."""
+    """Register sadrl's environments (idempotent; entry points are imported lazily).
+
+    No ``max_episode_steps``: each env truncates its own episodes at ``max_steps`` (an env
+    parameter, part of its dynamics), so the step limit lives in one place; the wrappers
+    read it from ``env.unwrapped.max_episode_steps``.
+    """
     if ENV_IDS[0] not in registry:
         register(
             id=ENV_IDS[0],
             entry_point="sadrl.envs.grid_world:AdversarialGridWorldEnv",
-            max_episode_steps=100,
         )
     if ENV_IDS[1] not in registry:
         register(
             id=ENV_IDS[1],
             entry_point="sadrl.envs.sharks_minnows:SharksAndMinnowsEnv",
-            max_episode_steps=6000,
         )

@@ -180,7 +180,7 @@ class SharksAndMinnowsEnv(gym.Env):
     Terminated when the minnow reaches the goal wall (wins even if the shark is
     near), hits another wall, or comes closer than ``capture_radius`` (4) to a live
     shark. A shark that leaves the arena is eliminated; the minnow plays on.
-    Truncated after ``max_steps`` (6000, matching the registered time limit).
+    Truncated after ``max_steps`` (6000; the only step limit, none is registered).
 
     ## Arguments
     ``render_mode`` (None or "rgb_array"), ``params`` (a ``SamParams``) and any

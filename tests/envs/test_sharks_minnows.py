@@ -218,7 +218,8 @@ def test_gymnasium_and_sb3_checks() -> None:
     gym_check_env(made.unwrapped, skip_render_check=False)
     sb3_check_env(SharksAndMinnowsEnv(), warn=True)
     env = gym.make("sadrl/SharksAndMinnows-v0")
-    assert env.spec.max_episode_steps == env.unwrapped.params.max_steps
+    assert env.spec.max_episode_steps is None  # the step limit lives in the env alone
+    assert env.unwrapped.max_episode_steps == env.unwrapped.params.max_steps
     env.reset(seed=0)
     env.step(env.action_space.sample())
 
