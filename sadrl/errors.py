@@ -7,6 +7,7 @@ from gymnasium.error import ResetNeeded
 __all__ = [
     "ConfigMismatchError",
     "CorruptFileError",
+    "Detached",
     "HorizonError",
     "IncompatibleSpaceError",
     "InvalidActionError",
@@ -76,3 +77,8 @@ class ConfigMismatchError(OutputError):
 
 class CorruptFileError(SadrlError, OSError):
     """A result file (config, model, episode table, ...) is empty, truncated or unreadable."""
+
+
+class Detached(SadrlError):
+    """Tasks were submitted to a cluster and left running (``--detach``): not a failure;
+    the same command run again collects them. The CLI prints it and exits 0."""

@@ -1,8 +1,11 @@
 """Executors: where a sweep's tasks run. Local worker processes by default.
 
 An executor only maps a picklable function over picklable items and yields each
-``(item, outcome)`` as it finishes; it knows nothing about training. A distributed
-engine (Ray, Dask, a cluster queue) can be added by implementing :class:`Executor`.
+``(item, outcome)`` as it finishes; it knows nothing about training. Executors are found
+by name in the ``sadrl.executors`` entry-point group (``local``, ``slurm``, ``ray``
+ship with sadrl); a package adds one by declaring a class there whose constructor
+takes ``workers`` and keyword options (``--executor-opt``) and that implements
+:class:`Executor`.
 """
 
 from __future__ import annotations
@@ -18,13 +21,16 @@ from typing import Any, Generic, Protocol, TypeVar
 from sadrl.errors import InvalidParameterError
 
 __all__ = [
+    "ENTRY_POINT_GROUP",
     "Executor",
     "LocalExecutor",
     "Outcome",
     "SerialExecutor",
+    "available_executors",
     "check_workers",
     "init_process",
     "make_executor",
+    "remote_call",
 ]
 
 T = TypeVar("T")
@@ -49,6 +55,13 @@ def _call(fn: Callable[[T], R], item: T) -> Outcome[R]:
         return Outcome(result=fn(item))
     except Exception as err:  # reported per task; the sweep goes on with the others
         return Outcome(error=f"{type(err).__name__}: {err}\n{traceback.format_exc()}")
+
+
+def remote_call(fn: Callable[[T], R], item: T) -> Outcome[R]:
+    """What a worker of another engine (a cluster job, a Ray task) runs: the process-wide
+    set-up of a sadrl worker, then ``fn(item)`` as an :class:`Outcome`."""
+    init_process()
+    return _call(fn, item)
 
 
 def _exit_with_parent(parent: int, every: float = 1.0) -> None:
@@ -147,7 +160,58 @@ def check_workers(workers: int | None) -> int:
     return workers
 
 
-def make_executor(workers: int | None = None) -> Any:
-    """``SerialExecutor`` for one worker, else a :class:`LocalExecutor` (default: all cores)."""
-    workers = check_workers(workers)
-    return SerialExecutor() if workers == 1 else LocalExecutor(workers)
+ENTRY_POINT_GROUP = "sadrl.executors"
+#: The executors sadrl ships (also declared as entry points in its package metadata, so
+#: they are found when sadrl runs from a source tree that was not installed).
+BUILTIN_EXECUTORS: dict[str, str] = {
+    "local": "sadrl.executors:LocalExecutor",
+    "slurm": "sadrl.executors_slurm:SlurmExecutor",
+    "ray": "sadrl.executors_ray:RayExecutor",
+}
+
+
+def available_executors() -> dict[str, str]:
+    """Executor name -> ``module:class``: sadrl's own and every installed plug-in's."""
+    from importlib.metadata import entry_points
+
+    found = dict(BUILTIN_EXECUTORS)
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        found[ep.name] = ep.value
+    return found
+
+
+def _load(target: str) -> Any:
+    import importlib
+
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def make_executor(
+    workers: int | None = None, name: str = "local", options: dict[str, Any] | None = None
+) -> Any:
+    """The executor called ``name`` with ``workers`` and keyword ``options``.
+
+    ``local`` (the default): a :class:`SerialExecutor` for one worker, else a
+    :class:`LocalExecutor` (default: all cores). Any other name is looked up in
+    :func:`available_executors` and built as ``cls(workers, **options)``.
+    """
+    options = dict(options or {})
+    if name == "local":
+        if options:
+            raise InvalidParameterError(
+                f"the local executor takes no options, got {sorted(options)}"
+            )
+        workers = check_workers(workers)
+        return SerialExecutor() if workers == 1 else LocalExecutor(workers)
+    known = available_executors()
+    if name not in known:
+        raise InvalidParameterError(
+            f"unknown executor {name!r}; choose one of {', '.join(sorted(known))}"
+        )
+    if workers is not None:
+        check_workers(workers)
+    try:
+        return _load(known[name])(workers, **options)
+    except TypeError as err:
+        raise InvalidParameterError(f"the {name} executor rejected its options: {err}") from None

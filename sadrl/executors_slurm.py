@@ -1,0 +1,113 @@
+"""A Slurm executor through submitit (``pip install sadrl[slurm]``): one job-array task
+per item, with the array's parallelism capped.
+
+Each task runs in a fresh process on a cluster node, set up as every sadrl worker is
+(:func:`~sadrl.executors.init_process`). Outcomes are collected as the jobs finish; a
+job that dies (killed, out of time or memory) comes back as a failed outcome, and the
+sweep that submitted it rebuilds the run when it is run again. With ``detach=True``
+the executor submits and returns at once (:class:`~sadrl.errors.Detached`): the jobs
+outlive the driver and write their run folders themselves, and running the same
+command again finds what finished and submits what is missing.
+"""
+
+from __future__ import annotations
+
+import math
+import time as clock
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any, TypeVar
+
+from sadrl.errors import Detached, InvalidParameterError
+from sadrl.executors import Outcome, remote_call
+
+__all__ = ["SlurmExecutor"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+class SlurmExecutor:
+    """Run each item as one task of a Slurm job array (submitit's ``AutoExecutor``).
+
+    ``folder`` holds submitit's logs and pickles (default ``sadrl-slurm`` in the working
+    directory); ``cluster`` is submitit's (None: Slurm when ``sbatch`` is found, else
+    local processes; ``"local"`` runs real subprocesses, as the tests do); ``workers``
+    caps how many array tasks run at once; ``time`` (minutes), ``mem_gb`` and
+    ``partition`` go to Slurm, and any other keyword to ``update_parameters`` as
+    submitit names it (e.g. ``slurm_account``).
+    """
+
+    def __init__(
+        self,
+        workers: int | None = None,
+        *,
+        folder: str = "sadrl-slurm",
+        cluster: str | None = None,
+        time: float = 60.0,
+        mem_gb: float = 4.0,
+        partition: str | None = None,
+        detach: bool = False,
+        poll: float = 1.0,
+        **parameters: Any,
+    ) -> None:
+        try:
+            import submitit
+        except ImportError:
+            raise InvalidParameterError(
+                "the slurm executor needs submitit: pip install 'sadrl[slurm]'"
+            ) from None
+        if workers is not None and (isinstance(workers, bool) or int(workers) != workers):
+            raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
+        if workers is not None and workers < 1:
+            raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
+        self.folder = Path(folder).absolute()
+        self.detach = bool(detach)
+        self.poll = float(poll)
+        self._executor = submitit.AutoExecutor(folder=str(self.folder), cluster=cluster)
+        params: dict[str, Any] = {"timeout_min": math.ceil(time), "cpus_per_task": 1}
+        if self._executor.cluster == "slurm":
+            params |= {"mem_gb": math.ceil(mem_gb), "slurm_array_parallelism": workers or 256}
+            if partition:
+                params["slurm_partition"] = partition
+        try:
+            self._executor.update_parameters(**params, **parameters)
+        except (TypeError, ValueError, AssertionError) as err:
+            raise InvalidParameterError(f"submitit rejected the executor options: {err}") from None
+
+    def map_unordered(
+        self, fn: Callable[[T], R], items: Iterable[T]
+    ) -> Iterator[tuple[T, Outcome[R]]]:
+        """Submit every item as one array task; yield each outcome as its job ends."""
+        items = list(items)
+        if not items:
+            return
+        jobs = self._executor.map_array(remote_call, [fn] * len(items), items)
+        if self.detach:
+            ids = ", ".join(j.job_id for j in jobs[:3]) + (", ..." if len(jobs) > 3 else "")
+            raise Detached(
+                f"submitted {len(jobs)} task(s) (jobs {ids}); logs in {self.folder}. Run the "
+                "same command again to collect what finished and submit what is missing"
+            )
+        pending = dict(zip(range(len(jobs)), jobs, strict=True))
+        try:
+            while pending:
+                finished = [k for k, job in pending.items() if job.done()]
+                for k in finished:
+                    yield items[k], _outcome(pending.pop(k))
+                if pending and not finished:
+                    clock.sleep(self.poll)
+        except BaseException:
+            for job in pending.values():
+                job.cancel(check=False)
+            raise
+
+
+def _outcome(job: Any) -> Outcome[Any]:
+    """A finished job's outcome; a job that died without a result is a failed outcome."""
+    try:
+        return job.result()
+    except Exception as err:  # the job was killed, timed out, or its process crashed
+        return Outcome(
+            error=f"{type(err).__name__}: job {job.job_id} ended without a result: {err}"
+        )
