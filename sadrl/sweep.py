@@ -4,6 +4,14 @@ Each task is one run folder under ``<out>/runs/``. A run folder only appears,
 complete, when its training ends (see :func:`sadrl.training.train`), and its
 evaluation file is written atomically, so a sweep that is killed and started again
 skips what is finished and redoes only what was cut short.
+
+Several sweeps, on one host or on many sharing a file system, may work on one ``out``:
+each run is claimed while it is built (see :mod:`sadrl.io`), a run another process
+holds or finished first is reported as done elsewhere (``elsewhere``, or ``skipped``
+when nothing is left to do), never as a failure, and a run killed part-way (e.g. by a
+wall-time limit) is rebuilt from scratch by the next sweep once its claim is stale.
+Every path handed to a worker is absolute, so a worker with another working directory
+(a cluster job, another host) writes where the sweep meant.
 """
 
 from __future__ import annotations
@@ -34,6 +42,10 @@ class RunTask:
     eval_episodes: int = 0
     eval_checkpoints: bool = False
     deterministic: bool = True
+
+    def __post_init__(self) -> None:
+        # absolute, not resolved: a symlinked mount point keeps the name every host knows
+        object.__setattr__(self, "run_dir", Path(self.run_dir).absolute())
 
     def is_done(self) -> bool:
         """True when training and (if asked) evaluation are both finished."""
@@ -70,8 +82,10 @@ def run_task(task: RunTask) -> str:
 
     Returns ``"done"``, :data:`ELSEWHERE` when another live process holds the run's
     claim (it trains and evaluates it), or :data:`FOUND` when another process finished
-    everything meanwhile (nothing left to do here; counted as skipped). A finished run
-    made with other settings is a :class:`~sadrl.errors.ConfigMismatchError`.
+    everything meanwhile (nothing left to do here; counted as skipped). Losing the race
+    to a duplicate -- the folder appeared finished while this process trained, or its
+    claim was taken over -- is one of these two, never a failure. A finished run made
+    with other settings is a :class:`~sadrl.errors.ConfigMismatchError`.
     """
     did = False
     if is_finished_run(task.run_dir):
@@ -80,13 +94,13 @@ def run_task(task: RunTask) -> str:
         did = True
         try:
             train(task.config, task.run_dir)
-        except RunClaimedError:
-            return ELSEWHERE
-        except OutputError:
-            if not is_finished_run(task.run_dir):
-                raise
-            check_same_config(task.run_dir, task.config)
-            return ELSEWHERE  # finished by another process meanwhile, which evaluates it
+        except OutputError as err:  # RunClaimedError included
+            if is_finished_run(task.run_dir):  # lost the race: another process finished it
+                check_same_config(task.run_dir, task.config)
+                return FOUND if task.is_done() else ELSEWHERE  # the finisher evaluates it
+            if isinstance(err, RunClaimedError):
+                return ELSEWHERE  # a live process holds the claim: it builds the run
+            raise
     if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
         # claimed, so that a run finished by one sweep is evaluated by one sweep only
         try:
@@ -116,11 +130,15 @@ def run_sweep(
     workers: int | None = None,
     progress: bool = True,
 ) -> SweepResult:
-    """Run every config into ``<out>/runs/<run name>/``, skipping finished runs."""
+    """Run every config into ``<out>/runs/<run name>/``, skipping finished runs.
+
+    ``out`` is made absolute (against this process's working directory) before any task
+    is handed to the executor; run names and the configs recorded are unchanged.
+    """
     executor = executor or make_executor(workers)  # bad worker counts fail before any write
     if not configs:
         raise InvalidParameterError("the sweep has no runs (empty λ or seed list)")
-    runs = Path(out) / "runs"
+    runs = Path(out).absolute() / "runs"
     try:
         runs.mkdir(parents=True, exist_ok=True)
     except OSError as err:

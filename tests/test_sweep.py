@@ -2,18 +2,23 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
 
+import sadrl.sweep
 from sadrl.evaluation import EVAL_FILE
-from sadrl.executors import SerialExecutor
-from sadrl.sweep import grid, run_sweep
+from sadrl.executors import Outcome, SerialExecutor
+from sadrl.io import atomic_write_json, building_folder
+from sadrl.sweep import RunTask, grid, run_sweep
 from sadrl.training import TrainConfig
+from sadrl.training.run import run_name
 
 TINY = TrainConfig(
     env="sadrl/AdversarialGridWorld-v0",
@@ -151,3 +156,71 @@ def test_a_bad_worker_count_or_empty_grid_writes_nothing(tmp_path):
     with pytest.raises(InvalidParameterError, match="no runs"):
         run_sweep([], tmp_path / "b", progress=False)
     assert list(tmp_path.iterdir()) == []
+
+
+class _Recording:
+    """An executor that records the tasks handed to it and runs none of them."""
+
+    def __init__(self) -> None:
+        self.tasks: list[RunTask] = []
+
+    def map_unordered(self, fn, items):
+        for item in items:
+            self.tasks.append(item)
+            yield item, Outcome(result="done")
+
+
+def test_the_paths_handed_to_workers_are_absolute(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    configs = grid(TINY, [0.0, 1.0], [0])
+    executor = _Recording()
+    result = run_sweep(configs, "rel/out", executor=executor, progress=False)
+    runs = Path.cwd() / "rel" / "out" / "runs"
+    assert [t.run_dir for t in executor.tasks] == [runs / run_name(c) for c in configs]
+    assert all(t.run_dir.is_absolute() for t in executor.tasks)
+    # run names and configs are unchanged
+    assert [t.config for t in executor.tasks] == configs
+    assert result.completed == [run_name(c) for c in configs]
+    assert RunTask(TINY, Path("x")).run_dir == Path.cwd() / "x"
+
+
+def _finish(run_dir: Path, config: TrainConfig) -> None:
+    """A finished run folder, as a duplicate on another host leaves it."""
+    run_dir.mkdir()
+    atomic_write_json(run_dir / "config.json", config.to_dict())
+    for name in ("episodes.parquet", "model.zip"):
+        (run_dir / name).write_bytes(b"x")
+
+
+@pytest.mark.parametrize(
+    ("duplicate", "eval_episodes", "outcome"),
+    [
+        ("finished it while we trained", 0, "skipped"),
+        ("finished it while we trained", 3, "elsewhere"),  # the finisher evaluates it
+        ("holds a live claim on another host", 0, "elsewhere"),
+    ],
+)
+def test_a_run_that_loses_the_race_to_a_duplicate_is_done_elsewhere_not_failed(
+    tmp_path, monkeypatch, duplicate, eval_episodes, outcome
+):
+    config = TINY.replace(lam=0.0, seed=0)
+    run = tmp_path / "runs" / run_name(config)
+
+    def fake_train(config: TrainConfig, out: Path, **_: object) -> Path:
+        with building_folder(out) as tmp:  # no training: only the race
+            atomic_write_json(tmp / "config.json", config.to_dict())
+            if duplicate.startswith("finished"):
+                _finish(out, config)
+        return out
+
+    monkeypatch.setattr(sadrl.sweep, "train", fake_train)
+    if duplicate.startswith("holds"):
+        run.parent.mkdir(parents=True)
+        claim = {"host": "far-node", "pid": 1, "token": "beef"}
+        (run.parent / f".{run.name}.claim").write_text(json.dumps(claim))
+    result = run_sweep(
+        [config], tmp_path, eval_episodes=eval_episodes, executor=SerialExecutor(), progress=False
+    )
+    assert not result.failed and not result.completed
+    assert getattr(result, outcome) == [run.name]
+    assert not list(run.parent.glob(".*.tmp-*"))  # our temporary folder is gone
