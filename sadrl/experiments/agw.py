@@ -2,7 +2,8 @@
 
 DQN agents for nine λ values over several seeds, evaluated on common episodes; the
 analysis reproduces Figures 3-5 with intervals across seeds and tests the paper's
-three AGW claims.
+three AGW claims. Every policy is run by the sweep or by :func:`finish`, which caches
+what it plays in the reproduction folder; :func:`write_report` only reads.
 """
 
 from __future__ import annotations
@@ -26,9 +27,15 @@ from sadrl.analysis.figures import (
 from sadrl.analysis.stats import mean_ci, paired_difference
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
-from sadrl.experiments.entropy_control import entropy_section, run_controls
+from sadrl.experiments.entropy_control import (
+    cache_parquet,
+    entropy_section,
+    read_cached,
+    read_controls,
+    run_controls,
+)
 from sadrl.experiments.presets import Preset
-from sadrl.io import atomic_write_parquet, atomic_write_text
+from sadrl.io import atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 
@@ -122,17 +129,18 @@ def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
     return [base.replace(lam=lam, seed=seed) for lam in preset.lams for seed in preset.seeds]
 
 
-def random_baseline(out: Path, preset: Preset) -> pd.DataFrame:
-    """A random navigator on the evaluation episodes (cached in ``baselines/``)."""
-    path = out / "baselines" / "random_eval.parquet"
-    if path.is_file():
-        return pd.read_parquet(path)
+#: The random navigator's evaluation episodes (written by :func:`finish`).
+RANDOM_FILE = "baselines/random_eval.parquet"
+#: The scripted navigators' evaluation episodes (written by :func:`finish`).
+REFERENCE_FILE = "baselines/references.parquet"
+
+
+def random_episodes(preset: Preset) -> pd.DataFrame:
+    """A random navigator on the evaluation episodes (the baseline's floor)."""
     config = configs(preset)[0].replace(lam=0.0)
     env = gym.make(ENV_ID)
     policy = RandomPolicy(env.observation_space, env.action_space)
-    frame = evaluate_model(policy, config, preset.eval_episodes)
-    atomic_write_parquet(path, frame)
-    return frame
+    return evaluate_model(policy, config, preset.eval_episodes)
 
 
 def _final(frame: pd.DataFrame) -> pd.DataFrame:
@@ -333,18 +341,12 @@ def load(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     return tuple(f.assign(success=f["success"].astype(float)) for f in frames)  # type: ignore[return-value]
 
 
-def _reference_section(out: Path, preset: Preset, evals: pd.DataFrame) -> str:
-    """Equation-1 returns of scripted navigators beside the agents' (see the collapse
-    study, ``sadrl reproduce agw-variants``); the navigators' episodes are cached."""
+def _reference_section(preset: Preset, evals: pd.DataFrame, episodes: pd.DataFrame) -> str:
+    """Equation-1 returns of scripted navigators (their evaluation ``episodes``) beside
+    the agents' (see the collapse study, ``sadrl reproduce agw-variants``)."""
     from sadrl.analysis.objectives import objective_returns
-    from sadrl.experiments.agw_variants import reference_episodes, reference_returns
+    from sadrl.experiments.agw_variants import reference_returns
 
-    path = out / "baselines" / "references.parquet"
-    if path.is_file():
-        episodes = pd.read_parquet(path)
-    else:
-        episodes = reference_episodes(preset.eval_episodes)
-        atomic_write_parquet(path, episodes)
     refs = reference_returns(preset.lams, frame=episodes)
     rows = []
     for lam in preset.lams:
@@ -372,13 +374,22 @@ study (`sadrl reproduce agw-variants`) tests why.
 SAD_LAM = 0.8  # the SAD agent the entropy-matched control is compared with (§4.3)
 
 
-def _controls(
-    out: Path, preset: Preset, evals: pd.DataFrame, result: dict[str, Any]
-) -> tuple[dict[float, pd.DataFrame], str]:
-    """The entropy-matched controls against SAD(0.8) and the most deceptive effective λ."""
+def _control_lams(result: dict[str, Any]) -> tuple[list[float], str]:
+    """The SAD λs of the entropy-matched controls — 0.8 and the most deceptive effective
+    λ — and the rule that chose the second."""
     lam, choice = effective_lam(result)
-    lams = [SAD_LAM] + ([lam] if lam is not None and lam != SAD_LAM else [])
-    controls = run_controls(
+    return [SAD_LAM] + ([lam] if lam is not None and lam != SAD_LAM else []), choice
+
+
+def finish(out: Path, preset: Preset, *, executor: Any = None, progress: bool = True) -> None:
+    """After the sweep, every policy the report needs, each cached (so a second finish
+    skips it), in this process and in this order: the entropy-matched controls, the
+    random navigator, the scripted navigators."""
+    from sadrl.experiments.agw_variants import reference_episodes
+
+    train, evals = load(out)
+    lams, _ = _control_lams(analyze(train, evals))
+    run_controls(
         out,
         configs(preset),
         evals,
@@ -387,13 +398,8 @@ def _controls(
         max_level=1.0,
         deterministic=True,
     )
-    return controls, choice
-
-
-def finish(out: Path, preset: Preset, *, executor: Any = None, progress: bool = True) -> None:
-    """After the sweep: the entropy-matched controls (cached; run in this process)."""
-    train, evals = load(out)
-    _controls(out, preset, evals, analyze(train, evals))
+    cache_parquet(out / RANDOM_FILE, lambda: random_episodes(preset))
+    cache_parquet(out / REFERENCE_FILE, lambda: reference_episodes(preset.eval_episodes))
 
 
 def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
@@ -417,10 +423,12 @@ def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
 
 
 def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Path:
-    """Figures, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
+    """Figures, ``summary.csv`` and ``report.md`` from the runs under ``out`` and what
+    :func:`finish` cached (read only: a missing cache is a :class:`CorruptFileError`)."""
     train, evals = load(out)
     result = analyze(train, evals)
-    controls, choice = _controls(out, preset, evals, result)
+    lams, choice = _control_lams(result)
+    controls = read_controls(out, configs(preset), lams)
     entropy = entropy_section(
         evals,
         controls,
@@ -429,8 +437,8 @@ def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Pat
         choice=choice,
     )
     paired = _paired_rows(result["per_run_eval"])
-    rand = random_baseline(out, preset)
-    references = _reference_section(out, preset, evals)
+    rand = read_cached(out / RANDOM_FILE)
+    references = _reference_section(preset, evals, read_cached(out / REFERENCE_FILE))
     figs = out / "figures"
     f3 = save_figure(
         tradeoff_figure(train, ROLL_WINDOW, FINAL_FRACTION), figs / "fig3_tradeoff.png"

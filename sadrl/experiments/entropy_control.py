@@ -20,25 +20,58 @@ from gymnasium import spaces
 
 from sadrl.analysis.entropy import entropy_correlations
 from sadrl.analysis.stats import mean_ci, rate_ci
-from sadrl.errors import InvalidParameterError
+from sadrl.errors import CorruptFileError, InvalidParameterError
 from sadrl.evaluation import evaluate_model, load_run_model
-from sadrl.io import atomic_write_parquet
+from sadrl.io import atomic_write_parquet, read_parquet
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 
 __all__ = [
     "SAD_STD_LAM",
+    "STD_CONTROL_FILE",
     "NoisyPolicy",
+    "cache_parquet",
+    "control_file",
     "control_runs",
     "entropy_claims",
     "entropy_section",
     "match_level",
     "policy_std",
+    "read_cached",
+    "read_controls",
+    "read_std_control",
+    "require",
     "run_control",
     "run_controls",
     "run_std_control",
 ]
+
+#: Where the policy-std-matched control is cached (in the reproduction folder).
+STD_CONTROL_FILE = "std_control.parquet"
+
+
+def require(path: Path) -> Path:
+    """``path``, which the finish step of ``sadrl reproduce`` writes; a missing one is a
+    one-line :class:`CorruptFileError` that says how to make it (a report only reads)."""
+    if not path.is_file():
+        raise CorruptFileError(
+            f"{path} is missing; finish the reproduction with sadrl reproduce "
+            "(same experiment, preset and --out): sadrl report runs no policy"
+        )
+    return path
+
+
+def read_cached(path: Path) -> pd.DataFrame:
+    """The Parquet table the finish step cached at ``path`` (see :func:`require`)."""
+    return read_parquet(require(path))
+
+
+def cache_parquet(path: Path, compute: Callable[[], pd.DataFrame]) -> Path:
+    """Write ``compute()`` to ``path`` unless an earlier finish did (so finish resumes)."""
+    if not path.is_file():
+        atomic_write_parquet(path, compute())
+    return path
 
 
 class NoisyPolicy:
@@ -93,6 +126,13 @@ def match_level(
     return (low + high) / 2
 
 
+def control_file(out: Path, sad_lam: float | None = None) -> Path:
+    """Where the entropy-matched control against SAD(``sad_lam``) is cached:
+    ``entropy_control_lam<λ>.parquet``, or ``entropy_control.parquet`` for None."""
+    name = "entropy_control" + ("" if sad_lam is None else f"_lam{sad_lam:g}")
+    return out / f"{name}.parquet"
+
+
 def run_control(
     out: Path,
     base_runs: dict[int, Path],
@@ -106,10 +146,8 @@ def run_control(
     sad_lam: float | None = None,
 ) -> pd.DataFrame:
     """Per seed: match the λ = 0 agent's entropy to the SAD agent's and evaluate it
-    (cached in ``entropy_control_lam<λ>.parquet``, or ``entropy_control.parquet`` when
-    ``sad_lam`` is None)."""
-    name = "entropy_control" + ("" if sad_lam is None else f"_lam{sad_lam:g}")
-    path = out / f"{name}.parquet"
+    (cached in :func:`control_file`)."""
+    path = control_file(out, sad_lam)
     if path.is_file():
         return pd.read_parquet(path)
     rows = []
@@ -167,7 +205,7 @@ def run_std_control(
     episodes: int,
 ) -> pd.DataFrame:
     """Per seed: the λ = 0 agent with the SAD agent's policy std (its log_std copied in),
-    evaluated with sampled actions on the same episodes (cached in ``std_control.parquet``).
+    evaluated with sampled actions on the same episodes (cached in :data:`STD_CONTROL_FILE`).
 
     The entropy-matched control adds noise until the *binned empirical* entropy matches,
     which needs far less noise than the SAD agent's policy has; this control gives the
@@ -176,7 +214,7 @@ def run_std_control(
     """
     import torch
 
-    path = out / "std_control.parquet"
+    path = out / STD_CONTROL_FILE
     if path.is_file():
         return pd.read_parquet(path)
     rows = []
@@ -384,6 +422,20 @@ def control_runs(configs: list[TrainConfig], out: Path, lam: float) -> dict[int,
     return {c.seed: out / "runs" / run_name(c) for c in configs if c.lam == lam}
 
 
+def _control_pairs(
+    configs: list[TrainConfig], out: Path, sad_lams: list[float]
+) -> list[tuple[float, dict[int, Path], dict[int, Path]]]:
+    """(SAD λ, λ = 0 runs, SAD runs) of each control ``sad_lams`` asks for and the sweep
+    has (λ = 0 itself, and λs the sweep lacks, are left out)."""
+    base = control_runs(configs, out, 0.0)
+    pairs = []
+    for lam in sad_lams:
+        sad = control_runs(configs, out, lam)
+        if base and sad and lam != 0.0:
+            pairs.append((lam, base, sad))
+    return pairs
+
+
 def run_controls(
     out: Path,
     configs: list[TrainConfig],
@@ -396,13 +448,8 @@ def run_controls(
 ) -> dict[float, pd.DataFrame]:
     """The entropy-matched control of each seed's λ = 0 run against each SAD(λ) of
     ``sad_lams`` (cached); λs the sweep lacks are left out."""
-    base = control_runs(configs, out, 0.0)
-    controls = {}
-    for lam in sad_lams:
-        sad = control_runs(configs, out, lam)
-        if not base or not sad or lam == 0.0:
-            continue
-        controls[lam] = run_control(
+    return {
+        lam: run_control(
             out,
             base,
             sad,
@@ -413,4 +460,23 @@ def run_controls(
             deterministic=deterministic,
             sad_lam=lam,
         )
-    return controls
+        for lam, base, sad in _control_pairs(configs, out, sad_lams)
+    }
+
+
+def read_controls(
+    out: Path, configs: list[TrainConfig], sad_lams: list[float]
+) -> dict[float, pd.DataFrame]:
+    """The controls :func:`run_controls` cached for the same ``sad_lams``, read only."""
+    return {
+        lam: read_cached(control_file(out, lam))
+        for lam, _, _ in _control_pairs(configs, out, sad_lams)
+    }
+
+
+def read_std_control(out: Path, configs: list[TrainConfig]) -> pd.DataFrame | None:
+    """The cached policy-std-matched control, or None where the sweep has no λ = 0 or no
+    SAD(:data:`SAD_STD_LAM`) runs (so none was run)."""
+    if not (control_runs(configs, out, 0.0) and control_runs(configs, out, SAD_STD_LAM)):
+        return None
+    return read_cached(out / STD_CONTROL_FILE)

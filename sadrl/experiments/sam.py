@@ -3,6 +3,8 @@
 Per seed, a PPO minnow learns through the shark curriculum (stationary → slow →
 half-speed → equal-speed pure pursuit); that base policy is continued for each λ
 with checkpoints, and every checkpoint is evaluated against the equal-speed shark.
+Every policy is run by the sweep or by :func:`finish`, which caches what it plays in
+the reproduction folder; :func:`write_report` only reads.
 """
 
 from __future__ import annotations
@@ -21,14 +23,19 @@ from sadrl.analysis.figures import win_deception_figure
 from sadrl.analysis.stats import paired_difference, paired_p, rate_ci
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
-from sadrl.errors import RunFailedError
+from sadrl.errors import CorruptFileError, RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.entropy_control import (
     SAD_STD_LAM,
+    cache_parquet,
     control_runs,
     entropy_section,
     policy_std,
+    read_cached,
+    read_controls,
+    read_std_control,
+    require,
     run_controls,
     run_std_control,
 )
@@ -43,6 +50,8 @@ __all__ = [
     "PAPER_LAMS",
     "PPO_KWARGS",
     "PRESETS",
+    "BaseTask",
+    "NoiseTask",
     "analyze",
     "base_config",
     "configs",
@@ -127,18 +136,31 @@ def base_config(seed: int, lam: float = 0.0) -> TrainConfig:
     )
 
 
-def _base_task(args: tuple[int, SamPreset, str]) -> str:
-    seed, preset, folder = args
-    return str(train_curriculum(base_config(seed), curriculum(preset), Path(folder)))
+@dataclass(frozen=True)
+class BaseTask:
+    """One seed's curriculum base policy, trained into ``folder`` (sent to a worker)."""
+
+    seed: int
+    preset: SamPreset
+    folder: str
+
+    def is_done(self) -> bool:
+        """True when the base policy is already saved."""
+        return (Path(self.folder) / "model.zip").is_file()
+
+
+def _base_task(task: BaseTask) -> str:
+    """Train ``task``'s curriculum base policy; returns the folder it is saved in."""
+    return str(train_curriculum(base_config(task.seed), curriculum(task.preset), Path(task.folder)))
 
 
 def prepare(out: Path, preset: SamPreset, *, executor: Executor, progress: bool = True) -> None:
     """Train (or find) the post-curriculum base policy of every seed in ``out/base``."""
-    tasks = [(s, preset, str(out / "base" / f"seed{s}")) for s in preset.seeds]
-    todo = [t for t in tasks if not (Path(t[2]) / "model.zip").is_file()]
+    tasks = [BaseTask(s, preset, str(out / "base" / f"seed{s}")) for s in preset.seeds]
+    todo = [t for t in tasks if not t.is_done()]
     for task, outcome in executor.map_unordered(_base_task, todo):
         if not outcome.ok:
-            raise RunFailedError(f"curriculum of seed {task[0]} failed: {outcome.error}")
+            raise RunFailedError(f"curriculum of seed {task.seed} failed: {outcome.error}")
         if progress:
             print(f"curriculum base ready: {outcome.result}")
 
@@ -158,11 +180,14 @@ def configs(preset: SamPreset, out: Path) -> list[TrainConfig]:
     ]
 
 
-def scripted_baselines(out: Path, preset: SamPreset) -> pd.DataFrame:
-    """Straight-line and random minnows on the evaluation episodes (cached)."""
-    path = out / "baselines" / "scripted_eval.parquet"
-    if path.is_file():
-        return pd.read_parquet(path)
+#: The scripted minnows' evaluation episodes (written by :func:`finish`).
+SCRIPTED_FILE = "baselines/scripted_eval.parquet"
+#: The episodes of Figure 6, one row per step (written by :func:`finish`).
+TRAJECTORY_FILE = "baselines/trajectories.parquet"
+
+
+def scripted_episodes(preset: SamPreset) -> pd.DataFrame:
+    """Straight-line and random minnows on the evaluation episodes (the task's floor)."""
     env = SharksAndMinnowsEnv()
     config = base_config(0)
     policies = {
@@ -173,9 +198,7 @@ def scripted_baselines(out: Path, preset: SamPreset) -> pd.DataFrame:
         evaluate_model(p, config, preset.eval_episodes).assign(policy=name)
         for name, p in policies.items()
     ]
-    frame = pd.concat(frames, ignore_index=True)
-    atomic_write_parquet(path, frame)
-    return frame
+    return pd.concat(frames, ignore_index=True)
 
 
 def outcome_shares(frame: pd.DataFrame) -> pd.DataFrame:
@@ -300,6 +323,44 @@ def _run_dir(out: Path, lam: float, seed: int, preset: SamPreset) -> Path:
     return out / "runs" / run_name(cfg)
 
 
+#: The agents of Figure 6: (λ, figure label), each drawn when the preset has its λ.
+FIG6_AGENTS: tuple[tuple[float, str], ...] = ((0.0, "baseline"), (0.5, "lam0.5"))
+_XY = ("minnow_x", "minnow_y", "shark_x", "shark_y")
+
+
+def _fig6_agents(preset: SamPreset) -> list[tuple[float, str]]:
+    return [(lam, label) for lam, label in FIG6_AGENTS if lam in preset.lams]
+
+
+def trajectory_frame(
+    label: str, minnow: np.ndarray, shark: np.ndarray, outcome: float
+) -> pd.DataFrame:
+    """One episode's paths as a table, one row per step (a figure's cached input)."""
+    xy = np.column_stack([minnow, shark])
+    return pd.DataFrame(xy, columns=list(_XY)).assign(figure=label, outcome=outcome)
+
+
+def figure_trajectories(out: Path, preset: SamPreset) -> pd.DataFrame:
+    """The Figure 6 episodes: first seed's final model of each agent, in figure order."""
+    frames = [
+        trajectory_frame(label, *trajectory(_run_dir(out, lam, preset.seeds[0], preset)))
+        for lam, label in _fig6_agents(preset)
+    ]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["figure"])
+
+
+def trajectory_arrays(frame: pd.DataFrame, label: str) -> tuple[np.ndarray, np.ndarray, float]:
+    """Minnow path, shark path and outcome of figure ``label`` from the cached table."""
+    rows = frame[frame["figure"] == label]
+    if rows.empty:
+        raise CorruptFileError(
+            f"the cached Figure 6 episodes lack {label!r}; delete {TRAJECTORY_FILE} and "
+            "finish the reproduction with sadrl reproduce"
+        )
+    xy = rows[list(_XY)].to_numpy(float)
+    return xy[:, :2], xy[:, 2:], float(rows["outcome"].iloc[0])
+
+
 def _curriculum_lines(out: Path, preset: SamPreset) -> list[str]:
     lines = []
     for seed in preset.seeds:
@@ -322,10 +383,23 @@ DET_FILE = "eval_deterministic.parquet"
 STD_FILE = "policy_std.csv"
 
 
-def noise_task(args: tuple[str, int]) -> str:
+@dataclass(frozen=True)
+class NoiseTask:
+    """One run's deterministic re-evaluation on ``episodes`` episodes (sent to a worker)."""
+
+    run_dir: str
+    episodes: int
+
+    def is_done(self) -> bool:
+        """True when both of the run's files are already written."""
+        run = Path(self.run_dir)
+        return (run / DET_FILE).is_file() and (run / STD_FILE).is_file()
+
+
+def noise_task(task: NoiseTask) -> str:
     """Evaluate every checkpoint of a run with deterministic (mean) actions and record its
     policy std; written to ``eval_deterministic.parquet`` and ``policy_std.csv``."""
-    run_dir, episodes = Path(args[0]), args[1]
+    run_dir, episodes = Path(task.run_dir), task.episodes
     frames, stds = [], []
     for path in sorted(run_dir.glob("checkpoints/*.zip")):
         name = path.relative_to(run_dir).as_posix()
@@ -366,29 +440,29 @@ def _final_evals(evals: pd.DataFrame) -> pd.DataFrame:
 
 
 def finish(out: Path, preset: SamPreset, *, executor: Executor, progress: bool = True) -> None:
-    """After the sweep: deterministic evaluations and policy stds of every checkpoint, the
-    entropy-matched and the policy-std-matched controls (each cached)."""
+    """After the sweep, every policy the report needs, each cached (so a second finish
+    skips it): deterministic evaluations and policy stds of every checkpoint (on
+    ``executor``), then in this process and in this order the entropy-matched and
+    policy-std-matched controls, the scripted minnows and the Figure 6 episodes."""
     runs = [out / "runs" / run_name(c) for c in configs(preset, out)]
-    todo = [
-        (str(r), preset.eval_episodes)
-        for r in runs
-        if not ((r / DET_FILE).is_file() and (r / STD_FILE).is_file())
-    ]
+    todo = [t for t in (NoiseTask(str(r), preset.eval_episodes) for r in runs) if not t.is_done()]
     for task, outcome in executor.map_unordered(noise_task, todo):
         if not outcome.ok:
-            raise RunFailedError(f"deterministic evaluation of {task[0]} failed: {outcome.error}")
+            raise RunFailedError(
+                f"deterministic evaluation of {task.run_dir} failed: {outcome.error}"
+            )
         if progress:
             print(f"deterministic evaluation done: {outcome.result}")
-    _controls(out, preset, _final_evals(load_episodes(out / "runs", "eval")))
+    _run_controls(out, preset, _final_evals(load_episodes(out / "runs", "eval")))
+    cache_parquet(out / SCRIPTED_FILE, lambda: scripted_episodes(preset))
+    cache_parquet(out / TRAJECTORY_FILE, lambda: figure_trajectories(out, preset))
 
 
-def _controls(
-    out: Path, preset: SamPreset, last: pd.DataFrame
-) -> tuple[dict[float, pd.DataFrame], pd.DataFrame | None]:
-    """The entropy-matched control against SAD(0.5) and the policy-std-matched one
-    (each cached; ``last``: the final checkpoints' evaluation episodes)."""
+def _run_controls(out: Path, preset: SamPreset, last: pd.DataFrame) -> None:
+    """Run (or find cached) the entropy-matched control against SAD(0.5) and the
+    policy-std-matched one (``last``: the final checkpoints' evaluation episodes)."""
     cfgs = configs(preset, out)
-    controls = run_controls(
+    run_controls(
         out,
         cfgs,
         last,
@@ -398,16 +472,23 @@ def _controls(
         deterministic=DETERMINISTIC_EVAL,
     )
     base, sad = control_runs(cfgs, out, 0.0), control_runs(cfgs, out, SAD_STD_LAM)
-    if not (base and sad):
-        return controls, None
-    return controls, run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
+    if base and sad:
+        run_std_control(out, base, sad, last, episodes=preset.eval_episodes)
 
 
-def load_noise(out: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """Every run's deterministic evaluation episodes and policy stds."""
-    runs = sorted(p for p in (out / "runs").iterdir() if (p / DET_FILE).is_file())
-    det = pd.concat([pd.read_parquet(r / DET_FILE) for r in runs], ignore_index=True)
-    std = pd.concat([pd.read_csv(r / STD_FILE) for r in runs], ignore_index=True)
+def _read_controls(
+    out: Path, preset: SamPreset
+) -> tuple[dict[float, pd.DataFrame], pd.DataFrame | None]:
+    """The controls :func:`_run_controls` cached: entropy-matched, policy-std-matched."""
+    cfgs = configs(preset, out)
+    return read_controls(out, cfgs, [SAD_LAM]), read_std_control(out, cfgs)
+
+
+def load_noise(out: Path, preset: SamPreset) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Every run's deterministic evaluation episodes and policy stds (from :func:`finish`)."""
+    runs = sorted(out / "runs" / run_name(c) for c in configs(preset, out))
+    det = pd.concat([read_cached(r / DET_FILE) for r in runs], ignore_index=True)
+    std = pd.concat([pd.read_csv(require(r / STD_FILE)) for r in runs], ignore_index=True)
     return det, std
 
 
@@ -507,10 +588,11 @@ turn), mean over seeds, per λ and checkpoint:
 
 
 def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> Path:
-    """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out``."""
+    """Figures 6-7, ``summary.csv`` and ``report.md`` from the runs under ``out`` and what
+    :func:`finish` cached (read only: a missing cache is a :class:`CorruptFileError`)."""
     evals = load_episodes(out / "runs", "eval")
     result = analyze(evals, preset.eval_episodes)
-    controls, std_control = _controls(out, preset, _final_evals(evals))
+    controls, std_control = _read_controls(out, preset)
     entropy = entropy_section(
         evals,
         controls,
@@ -518,20 +600,20 @@ def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> 
         episodes=preset.eval_episodes,
         std_control=std_control,
     )
-    det, std = load_noise(out)
+    det, std = load_noise(out, preset)
     noise = noise_tables(evals, det, std, preset.eval_episodes)
     atomic_write_csv(out / "policy_std.csv", noise["std"])
     atomic_write_csv(out / "paired.csv", result["paired"])
-    scripted = scripted_baselines(out, preset)
+    scripted = read_cached(out / SCRIPTED_FILE)
+    paths = read_cached(out / TRAJECTORY_FILE)
     figs = out / "figures"
     names = []
-    for lam, label in ((0.0, "baseline"), (0.5, "lam0.5")):
-        if lam in preset.lams:
-            minnow, shark, outcome = trajectory(_run_dir(out, lam, preset.seeds[0], preset))
-            fig = plot_trajectory(
-                minnow, shark, outcome=outcome, title=f"λ = {lam:g} minnow (seed {preset.seeds[0]})"
-            )
-            names.append(save_figure(fig, figs / f"fig6_{label}.png"))
+    for lam, label in _fig6_agents(preset):
+        minnow, shark, outcome = trajectory_arrays(paths, label)
+        fig = plot_trajectory(
+            minnow, shark, outcome=outcome, title=f"λ = {lam:g} minnow (seed {preset.seeds[0]})"
+        )
+        names.append(save_figure(fig, figs / f"fig6_{label}.png"))
     f7 = save_figure(
         win_deception_figure(result["points"], result["medians"]), figs / "fig7_win_deception.png"
     )

@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
 from conftest import run_sadrl
 
+from sadrl.errors import CorruptFileError
+from sadrl.executors import SerialExecutor
+from sadrl.experiments import agw
 from sadrl.experiments.agw import PRESETS, analyze, configs
+
+#: What a report writes besides the figures.
+REPORT_FILES = ("report.md", "summary.csv")
+#: What agw.finish caches for the report.
+CACHES = (agw.RANDOM_FILE, agw.REFERENCE_FILE, "entropy_control_lam0.8.parquet")
 
 
 def _fixture(success_of, deception_of, lams=(0.0, 0.4, 0.8, 1.0), seeds=(0, 1, 2), n=200):
@@ -73,6 +84,68 @@ def test_reproduce_smoke(agw_smoke):
         "reproduce", "agw", "--preset", "quick", "--out", str(out), "--no-progress", timeout=60
     )
     assert wrong.returncode == 2 and "at preset smoke" in wrong.stderr
+
+
+def _without_models(src: Path, dst: Path) -> Path:
+    """A copy of the reproduction ``src`` that no policy can be loaded from, its report
+    removed: every saved model and checkpoint is deleted, and each run keeps an empty
+    model.zip (a run folder without one is not a finished run, sadrl.layout)."""
+    shutil.copytree(src, dst)
+    for path in dst.rglob("*.zip"):
+        path.unlink()
+    for config in (dst / "runs").glob("*/config.json"):
+        (config.parent / "model.zip").write_bytes(b"")
+    for name in REPORT_FILES:
+        (dst / name).unlink()
+    shutil.rmtree(dst / "figures")
+    return dst
+
+
+def _stable_lines(report: Path) -> list[str]:
+    """A report's lines but its wall time (reproduce.json's total, which grows by the
+    time each reproduce invocation spends writing its report)."""
+    return [x for x in report.read_text().splitlines() if not x.startswith("- Wall time:")]
+
+
+def test_report_reads_only(agw_smoke, tmp_path):
+    # sadrl report on a folder without models gives the same report, table and figures
+    copy = _without_models(agw_smoke, tmp_path / "agw")
+    result = run_sadrl("report", str(copy), timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert _stable_lines(copy / "report.md") == _stable_lines(agw_smoke / "report.md")
+    for name in REPORT_FILES[1:]:
+        assert (copy / name).read_text() == (agw_smoke / name).read_text(), name
+    for fig in sorted((agw_smoke / "figures").iterdir()):
+        assert (copy / "figures" / fig.name).read_bytes() == fig.read_bytes(), fig.name
+
+
+def test_finish_again_runs_no_policy(agw_smoke, tmp_path):
+    copy = _without_models(agw_smoke, tmp_path / "agw")
+    before = {c: (copy / c).read_bytes() for c in CACHES}
+    agw.finish(copy, PRESETS["smoke"], executor=SerialExecutor(), progress=False)
+    assert {c: (copy / c).read_bytes() for c in CACHES} == before
+
+
+def test_report_without_a_cache_asks_for_reproduce(agw_smoke, tmp_path):
+    copy = _without_models(agw_smoke, tmp_path / "agw")
+    (copy / agw.REFERENCE_FILE).unlink()
+    result = run_sadrl("report", str(copy), timeout=600)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "references.parquet" in lines[0], result.stderr
+    assert "sadrl reproduce" in lines[0]
+    assert not (copy / agw.REFERENCE_FILE).exists() and not (copy / "report.md").exists()
+
+
+@pytest.mark.parametrize("cache", CACHES)
+def test_write_report_needs_every_cache(agw_smoke, tmp_path, cache):
+    copy = _without_models(agw_smoke, tmp_path / "agw")
+    (copy / cache).unlink()
+    with pytest.raises(
+        CorruptFileError, match="missing; finish the reproduction with sadrl reproduce"
+    ):
+        agw.write_report(copy, PRESETS["smoke"], 0.0, "sadrl reproduce agw")
+    assert not (copy / cache).exists()
 
 
 @pytest.mark.slow

@@ -2,11 +2,18 @@
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import run_sadrl
 
 from sadrl.analysis.figures import covariance_ellipse, win_deception_figure
+from sadrl.errors import CorruptFileError
+from sadrl.executors import SerialExecutor
+from sadrl.experiments import sam
 from sadrl.experiments.sam import (
     PRESETS,
     analyze,
@@ -14,6 +21,18 @@ from sadrl.experiments.sam import (
     noise_tables,
     outcome_shares,
     paired_vs_baseline,
+)
+
+#: What a report writes besides the figures.
+REPORT_FILES = ("report.md", "summary.csv", "checkpoints.csv", "paired.csv", "policy_std.csv")
+#: What sam.finish caches for the report (patterns: the first match is the one removed).
+CACHES = (
+    sam.SCRIPTED_FILE,
+    sam.TRAJECTORY_FILE,
+    "entropy_control_lam0.5.parquet",
+    "std_control.parquet",
+    f"runs/*/{sam.DET_FILE}",
+    f"runs/*/{sam.STD_FILE}",
 )
 
 
@@ -130,3 +149,82 @@ def test_noise_tables_pair_the_two_evaluations_by_seed():
     vs = tables["vs_baseline"]
     assert set(vs["way"]) == {"sampled", "deterministic"}
     assert tables["std"].set_index("lam").loc[0.5, "std_0"] == pytest.approx(1.0)
+
+
+def _without_models(src: Path, dst: Path) -> Path:
+    """A copy of the reproduction ``src`` that no policy can be loaded from, its report
+    removed: every saved model and checkpoint is deleted, and each run keeps an empty
+    model.zip (a run folder without one is not a finished run, sadrl.layout)."""
+    shutil.copytree(src, dst)
+    for path in dst.rglob("*.zip"):
+        path.unlink()
+    for config in (dst / "runs").glob("*/config.json"):
+        (config.parent / "model.zip").write_bytes(b"")
+    for name in REPORT_FILES:
+        (dst / name).unlink()
+    shutil.rmtree(dst / "figures")
+    return dst
+
+
+def _caches(out: Path) -> dict[Path, bytes]:
+    return {p: p.read_bytes() for pattern in CACHES for p in sorted(out.glob(pattern))}
+
+
+def test_task_records_cross_processes_by_name(tmp_path):
+    task = sam.NoiseTask(str(tmp_path / "run"), 16)
+    assert task.episodes == 16 and not task.is_done()
+    base = sam.BaseTask(0, PRESETS["smoke"], str(tmp_path / "seed0"))
+    assert base.seed == 0 and base.preset is PRESETS["smoke"] and not base.is_done()
+    (tmp_path / "seed0").mkdir()
+    (tmp_path / "seed0" / "model.zip").write_bytes(b"")
+    assert base.is_done()
+    with pytest.raises(AttributeError):
+        task.episodes = 3  # type: ignore[misc]
+
+
+def _stable_lines(report: Path) -> list[str]:
+    """A report's lines but its wall time (reproduce.json's total, which grows by the
+    time each reproduce invocation spends writing its report)."""
+    return [x for x in report.read_text().splitlines() if not x.startswith("- Wall time:")]
+
+
+def test_report_reads_only(sam_smoke, tmp_path):
+    # sadrl report on a folder without models gives the same report, tables and figures
+    copy = _without_models(sam_smoke, tmp_path / "sam")
+    result = run_sadrl("report", str(copy), timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert _stable_lines(copy / "report.md") == _stable_lines(sam_smoke / "report.md")
+    for name in REPORT_FILES[1:]:
+        assert (copy / name).read_text() == (sam_smoke / name).read_text(), name
+    for fig in sorted((sam_smoke / "figures").iterdir()):
+        assert (copy / "figures" / fig.name).read_bytes() == fig.read_bytes(), fig.name
+
+
+def test_finish_again_runs_no_policy(sam_smoke, tmp_path):
+    copy = _without_models(sam_smoke, tmp_path / "sam")
+    before = _caches(copy)
+    sam.finish(copy, PRESETS["smoke"], executor=SerialExecutor(), progress=False)
+    assert _caches(copy) == before
+
+
+def test_report_without_a_cache_asks_for_reproduce(sam_smoke, tmp_path):
+    copy = _without_models(sam_smoke, tmp_path / "sam")
+    (copy / sam.TRAJECTORY_FILE).unlink()
+    result = run_sadrl("report", str(copy), timeout=600)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "trajectories.parquet" in lines[0], result.stderr
+    assert "sadrl reproduce" in lines[0]
+    assert not (copy / sam.TRAJECTORY_FILE).exists() and not (copy / "report.md").exists()
+
+
+@pytest.mark.parametrize("cache", CACHES)
+def test_write_report_needs_every_cache(sam_smoke, tmp_path, cache):
+    copy = _without_models(sam_smoke, tmp_path / "sam")
+    path = sorted(copy.glob(cache))[0]
+    path.unlink()
+    with pytest.raises(
+        CorruptFileError, match="missing; finish the reproduction with sadrl reproduce"
+    ):
+        sam.write_report(copy, PRESETS["smoke"], 0.0, "sadrl reproduce sam")
+    assert not path.exists()
