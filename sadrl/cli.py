@@ -48,8 +48,15 @@ def _converter(hint: Any) -> Callable[[str], Any]:
 
 
 def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[str]) -> None:
-    """Add a ``--field-name`` option for every field of dataclass ``cls``."""
+    """Add a ``--field-name`` option for every field of dataclass ``cls``, and
+    ``--config FILE``. Options left out are absent from the parsed namespace (their
+    defaults come from the file, then from ``cls``), so a flag overrides the file."""
     hints = typing.get_type_hints(cls)
+    parser.add_argument(
+        "--config",
+        default=None,
+        help="a TOML or JSON file of the same fields as these flags (flags override it)",
+    )
     for f in dataclasses.fields(cls):
         if f.name in skip:
             continue
@@ -59,23 +66,65 @@ def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[s
                 "--" + f.name.replace("_", "-"),
                 dest=f.name,
                 action=argparse.BooleanOptionalAction,
-                default=default,
-                help=f.metadata.get("help", ""),
+                default=argparse.SUPPRESS,
+                help=f.metadata.get("help", "") + f" (default: {default})",
             )
             continue
         parser.add_argument(
             "--" + f.name.replace("_", "-"),
             dest=f.name,
             type=_converter(hints[f.name]),
-            default=default,
+            default=argparse.SUPPRESS,
             help=f.metadata.get("help", "") + ("" if default is None else f" (default: {default})"),
         )
 
 
-def config_from_args(cls: type, args: argparse.Namespace) -> Any:
-    """Build dataclass ``cls`` from the parsed options added by :func:`add_config_arguments`."""
+def read_config_file(path: str) -> dict[str, Any]:
+    """The fields of a ``--config`` file: a TOML table or a JSON object (keys may be
+    written with dashes, as the flags are)."""
+    from pathlib import Path
+
+    import tomllib
+
+    from sadrl.errors import CorruptFileError, InvalidParameterError
+
+    file = Path(path)
+    if not file.is_file():
+        raise InvalidParameterError(f"config file {path} does not exist")
+    text = file.read_text(encoding="utf-8")
+    try:
+        data = json.loads(text) if file.suffix == ".json" else tomllib.loads(text)
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
+        kind = "JSON" if file.suffix == ".json" else "TOML"
+        raise CorruptFileError(f"config file {path} is not valid {kind}: {err}") from None
+    if not isinstance(data, dict):
+        raise CorruptFileError(f"config file {path} must hold a table of fields")
+    return {str(k).replace("-", "_"): v for k, v in data.items()}
+
+
+def config_from_args(
+    cls: type, args: argparse.Namespace, extra: Sequence[str] = ()
+) -> Any:
+    """Build dataclass ``cls`` from ``--config`` (if given) and the flags given, flags
+    winning; ``extra`` names other keys the file may hold (e.g. a sweep's ``lams``),
+    which are put on ``args`` unless a flag set them. Unknown keys are an error."""
+    from sadrl.errors import InvalidParameterError
+
     names = {f.name for f in dataclasses.fields(cls)}
-    return cls(**{k: v for k, v in vars(args).items() if k in names})
+    values: dict[str, Any] = {}
+    if getattr(args, "config", None):
+        data = read_config_file(args.config)
+        unknown = set(data) - names - set(extra)
+        if unknown:
+            raise InvalidParameterError(
+                f"config file {args.config} has unknown fields: {sorted(unknown)}"
+            )
+        for key in extra:
+            if key in data and getattr(args, key, None) is None:
+                setattr(args, key, data[key])
+        values = {k: v for k, v in data.items() if k in names}
+    values |= {k: v for k, v in vars(args).items() if k in names}
+    return cls(**values)
 
 
 def _cmd_envs(args: argparse.Namespace) -> int:
@@ -152,16 +201,23 @@ _non_negative_int = _int_at_least(0)
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sadrl.errors import InvalidParameterError
+    from sadrl.executors import make_executor
     from sadrl.sweep import grid, run_sweep
     from sadrl.training import TrainConfig
 
-    base = config_from_args(TrainConfig, args)
-    configs = grid(base, args.lams, args.seeds)  # every (λ, seed) is validated before any run
+    base = config_from_args(TrainConfig, args, extra=("lams", "seeds", "eval_episodes"))
+    if args.lams is None:
+        raise InvalidParameterError("the sweep needs its λ values: --lams (or lams in --config)")
+    lams = args.lams if isinstance(args.lams, list) else [args.lams]
+    seeds = args.seeds if args.seeds is not None else [0]
+    seeds = seeds if isinstance(seeds, list) else [seeds]
+    configs = grid(base, lams, seeds)  # every (λ, seed) is validated before any run
     result = run_sweep(
         configs,
         args.out,
-        eval_episodes=args.eval_episodes,
-        workers=args.workers,
+        eval_episodes=args.eval_episodes or 0,
+        executor=make_executor(args.workers, args.executor, args.executor_opt),
         progress=not args.no_progress,
     )
     print(
@@ -242,7 +298,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sadrl.reproduce import reproduce
 
     report = reproduce(
-        args.experiment, args.preset, args.out, workers=args.workers, progress=not args.no_progress
+        args.experiment,
+        args.preset,
+        args.out,
+        workers=args.workers,
+        progress=not args.no_progress,
+        executor=args.executor,
+        executor_options=args.executor_opt,
     )
     print(f"report: {report}")
     return 0
@@ -300,6 +362,24 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    from sadrl.executors import available_executors
+
+    parser.add_argument(
+        "--executor",
+        default="local",
+        choices=sorted(available_executors()),
+        help="where runs execute: local processes (default), slurm (submitit), ray",
+    )
+    parser.add_argument(
+        "--executor-opt",
+        type=_json_dict,
+        default=None,
+        help='executor options as JSON, e.g. \'{"partition": "cpu", "time": 120}\' (slurm) '
+        'or \'{"address": "auto"}\' (ray)',
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``sadrl`` argument parser with all subcommands."""
     from sadrl.training.config import TrainConfig
@@ -321,15 +401,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep = sub.add_parser("sweep", help="train a grid of λ x seed runs on local workers")
     add_config_arguments(sweep, TrainConfig, skip={"lam", "seed"})
-    sweep.add_argument("--lams", type=_floats, required=True, help="comma-separated λ values")
-    sweep.add_argument("--seeds", type=_ints, default=[0], help="comma-separated seeds")
+    sweep.add_argument("--lams", type=_floats, default=None, help="comma-separated λ values")
+    sweep.add_argument("--seeds", type=_ints, default=None, help="comma-separated seeds (0)")
     sweep.add_argument(
-        "--eval-episodes", type=_non_negative_int, default=0, help="evaluate each run after it"
+        "--eval-episodes", type=_non_negative_int, default=None, help="evaluate each run after it"
     )
     sweep.add_argument("--out", required=True, help="sweep folder (runs go to OUT/runs/)")
     sweep.add_argument(
         "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
     )
+    _add_executor_arguments(sweep)
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     sweep.set_defaults(func=_cmd_sweep)
 
@@ -376,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument(
         "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
     )
+    _add_executor_arguments(repro)
     repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     repro.set_defaults(func=_cmd_reproduce)
 
@@ -402,8 +484,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sadrl.executors import init_process
 
     init_process()  # the entry point sets threads and the figure backend, not the library
+    from sadrl.errors import Detached
+
     try:
         return int(args.func(args))
+    except Detached as note:  # submitted to a cluster and left running: not a failure
+        print(f"sadrl: {note}")
+        return 0
     except SadrlError as err:
         print(f"sadrl: error: {err}", file=sys.stderr)
         return 2

@@ -138,6 +138,8 @@ def reproduce(
     workers: int | None = None,
     progress: bool = True,
     command: str | None = None,
+    executor: str = "local",
+    executor_options: dict[str, Any] | None = None,
 ) -> Path:
     """Run (or resume) experiment ``name`` at ``preset`` into ``out``; returns report.md.
 
@@ -148,8 +150,8 @@ def reproduce(
     exp = experiment(name)
     if preset not in exp.PRESETS:
         raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.PRESETS)}")
-    executor = make_executor(workers)
-    out = Path(out)
+    pool = make_executor(workers, executor, executor_options)
+    out = Path(out).absolute() if executor != "local" else Path(out)
     meta = _check_out(out, name, preset)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -161,17 +163,17 @@ def reproduce(
     p = exp.PRESETS[preset]
     with _Clock(meta_path, meta) as clock:
         if hasattr(exp, "run"):  # an experiment with its own pipeline (several sweeps)
-            completed = exp.run(out, p, executor=executor, progress=progress)
+            completed = exp.run(out, p, executor=pool, progress=progress)
         else:
             if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
-                exp.prepare(out, p, executor=executor, progress=progress)
+                exp.prepare(out, p, executor=pool, progress=progress)
             result = run_sweep(
                 exp.configs(p, out),
                 out,
                 eval_episodes=p.eval_episodes,
                 eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
                 deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
-                executor=executor,
+                executor=pool,
                 progress=progress,
             )
             if result.failed:
@@ -184,7 +186,7 @@ def reproduce(
                 )
             completed = len(result.completed)
             if hasattr(exp, "finish"):  # compute on the finished runs (e.g. controls)
-                exp.finish(out, p, executor=executor, progress=progress)
+                exp.finish(out, p, executor=pool, progress=progress)
         clock.save(runs_completed=completed)
         total = sum(i["seconds"] for i in meta["invocations"])
         report = exp.write_report(out, p, total, command)

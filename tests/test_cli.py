@@ -159,3 +159,77 @@ def test_evaluate_adversaries_writes_the_table_and_rejects_unknown_names(tmp_pat
     table = pd.read_csv(run / "adversaries.csv")
     assert list(table["adversary"]) == ["tree-3", "sequence", "per-episode surrogate"]
     assert "sequence" in ok.stdout
+
+
+def _tiny_toml(path, **extra):
+    lines = [
+        'env = "sadrl/AdversarialGridWorld-v0"',
+        'algo = "dqn"',
+        "lam = 0.25",
+        "timesteps = 300",
+        "episodes = 5",
+        *[f"{k} = {v}" for k, v in extra.items()],
+        "[algo-kwargs]",
+        "learning_starts = 50",
+        "buffer_size = 500",
+    ]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_train_reads_a_config_file_and_flags_override_it(tmp_path):
+    import json
+
+    from sadrl.training import TrainConfig
+
+    toml = _tiny_toml(tmp_path / "run.toml", seed=3)
+    out = tmp_path / "run"
+    code = main(
+        ["train", "--config", str(toml), "--lam", "0.5", "--out", str(out), "--no-progress"]
+    )
+    assert code == 0
+    saved = TrainConfig.from_dict(json.loads((out / "config.json").read_text()))
+    assert (saved.lam, saved.seed, saved.episodes) == (
+        0.5,
+        3,
+        5,
+    )  # flag over file, file over default
+    assert saved.algo_kwargs == {"learning_starts": 50, "buffer_size": 500}
+    as_json = tmp_path / "run.json"
+    as_json.write_text(json.dumps({**saved.to_dict(), "lam": 0.1}))
+    code = main(["train", "--config", str(as_json), "--out", str(tmp_path / "j"), "--no-progress"])
+    assert code == 0
+    assert json.loads((tmp_path / "j" / "config.json").read_text())["lam"] == 0.1
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [("lam = 0.2\nbogus = 1\n", "unknown fields"), ("lam = [", "not valid TOML")],
+)
+def test_a_bad_config_file_is_a_one_line_error(tmp_path, text, needle):
+    bad = tmp_path / "bad.toml"
+    bad.write_text(text)
+    result = run_cli("train", "--config", str(bad), "--out", str(tmp_path / "r"))
+    assert result.returncode == 2
+    assert needle in result.stderr and "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_sweep_takes_its_grid_from_the_config_file(tmp_path):
+    toml = _tiny_toml(tmp_path / "sweep.toml", lams="[0.0, 0.5]", seeds="[1]")
+    code = main(
+        [
+            "sweep",
+            "--config",
+            str(toml),
+            "--out",
+            str(tmp_path / "s"),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    names = sorted(p.name for p in (tmp_path / "s" / "runs").iterdir())
+    assert len(names) == 2 and all("seed1" in n for n in names)
+    assert any("lam0.5" in n for n in names) and any("lam0__" in n for n in names)
