@@ -102,9 +102,7 @@ def read_config_file(path: str) -> dict[str, Any]:
     return {str(k).replace("-", "_"): v for k, v in data.items()}
 
 
-def config_from_args(
-    cls: type, args: argparse.Namespace, extra: Sequence[str] = ()
-) -> Any:
+def config_from_args(cls: type, args: argparse.Namespace, extra: Sequence[str] = ()) -> Any:
     """Build dataclass ``cls`` from ``--config`` (if given) and the flags given, flags
     winning; ``extra`` names other keys the file may hold (e.g. a sweep's ``lams``),
     which are put on ``args`` unless a flag set them. Unknown keys are an error."""
