@@ -150,7 +150,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from sadrl.training import TrainConfig, train
 
     config = config_from_args(TrainConfig, args)
-    out = train(config, args.out, progress_bar=not args.no_progress)
+    out = train(config, args.out, progress_bar=not args.no_progress, tensorboard=args.tensorboard)
     print(f"run folder: {out}")
     return 0
 
@@ -217,6 +217,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         eval_episodes=args.eval_episodes or 0,
         executor=make_executor(args.workers, args.executor, args.executor_opt),
         progress=not args.no_progress,
+        tensorboard=args.tensorboard,
     )
     print(
         f"sweep: {len(result.completed)} run(s) done, {len(result.skipped)} already finished, "
@@ -360,6 +361,15 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_tensorboard_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--tensorboard",
+        metavar="DIR",
+        default=None,
+        help="write TensorBoard events live to DIR/<run name>/ (needs sadrl[tensorboard])",
+    )
+
+
 def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     from sadrl.executors import available_executors
 
@@ -395,6 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_arguments(train, TrainConfig, skip=set())
     train.add_argument("--out", required=True, help="run folder to create (must not exist)")
     train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_tensorboard_argument(train)
     train.set_defaults(func=_cmd_train)
 
     sweep = sub.add_parser("sweep", help="train a grid of λ x seed runs on local workers")
@@ -410,6 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_executor_arguments(sweep)
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _add_tensorboard_argument(sweep)
     sweep.set_defaults(func=_cmd_sweep)
 
     evaluate = sub.add_parser("evaluate", help="evaluate finished runs on common episodes")

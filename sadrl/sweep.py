@@ -42,6 +42,8 @@ class RunTask:
     eval_episodes: int = 0
     eval_checkpoints: bool = False
     deterministic: bool = True
+    #: write SB3's TensorBoard events live to ``tensorboard/<run name>/`` (None: none)
+    tensorboard: str | None = None
 
     def __post_init__(self) -> None:
         # absolute, not resolved: a symlinked mount point keeps the name every host knows
@@ -93,7 +95,7 @@ def run_task(task: RunTask) -> str:
     else:
         did = True
         try:
-            train(task.config, task.run_dir)
+            train(task.config, task.run_dir, tensorboard=task.tensorboard)
         except OutputError as err:  # RunClaimedError included
             if is_finished_run(task.run_dir):  # lost the race: another process finished it
                 check_same_config(task.run_dir, task.config)
@@ -129,6 +131,7 @@ def run_sweep(
     executor: Executor | None = None,
     workers: int | None = None,
     progress: bool = True,
+    tensorboard: Path | str | None = None,
 ) -> SweepResult:
     """Run every config into ``<out>/runs/<run name>/``, skipping finished runs.
 
@@ -144,7 +147,14 @@ def run_sweep(
     except OSError as err:
         raise OutputError(f"cannot write to {runs}: {err.strerror or err}") from None
     tasks = [
-        RunTask(c, runs / run_name(c), eval_episodes, eval_checkpoints, deterministic)
+        RunTask(
+            c,
+            runs / run_name(c),
+            eval_episodes,
+            eval_checkpoints,
+            deterministic,
+            None if tensorboard is None else str(Path(tensorboard).absolute()),
+        )
         for c in configs
     ]
     done = [t for t in tasks if t.is_done()]

@@ -233,3 +233,37 @@ def test_sweep_takes_its_grid_from_the_config_file(tmp_path):
     names = sorted(p.name for p in (tmp_path / "s" / "runs").iterdir())
     assert len(names) == 2 and all("seed1" in n for n in names)
     assert any("lam0.5" in n for n in names) and any("lam0__" in n for n in names)
+
+
+def test_tensorboard_events_are_written_per_run_with_sadrl_scalars(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    toml = _tiny_toml(tmp_path / "run.toml")
+    logs = tmp_path / "tb"
+    code = main(
+        [
+            "sweep",
+            "--config",
+            str(toml),
+            "--lams",
+            "0.5",
+            "--out",
+            str(tmp_path / "s"),
+            "--workers",
+            "1",
+            "--no-progress",
+            "--tensorboard",
+            str(logs),
+        ]
+    )
+    assert code == 0
+    (run,) = (tmp_path / "s" / "runs").iterdir()
+    folder = logs / run.name
+    assert list(folder.glob("events.out.tfevents.*"))
+    events = EventAccumulator(str(folder))
+    events.Reload()
+    tags = set(events.Tags()["scalars"])
+    assert {"sadrl/surrogate_accuracy", "sadrl/episode_return", "sadrl/env_return"} <= tags
+    assert "sadrl/lam" in tags and "rollout/ep_rew_mean" in tags
+    assert all(e.value == 0.5 for e in events.Scalars("sadrl/lam"))

@@ -14,8 +14,11 @@ __all__ = ["EpisodeCheckpoints", "SadrlCallback"]
 class SadrlCallback(BaseCallback):
     """Reads ``info["sadrl"]`` from ``self.locals["infos"]`` after every step.
 
-    Logs ``sadrl/surrogate_accuracy``, ``sadrl/deception`` and ``sadrl/success_rate``
-    (means over the episodes finished since the last dump) and, if a recorder is
+    Logs ``sadrl/surrogate_accuracy``, ``sadrl/deception``, ``sadrl/success_rate``,
+    ``sadrl/lam`` (in use), ``sadrl/episode_return`` (with the SAD-RL terminal reward)
+    and ``sadrl/env_return`` (the env's own; SB3's ``rollout/ep_rew_mean`` is the same,
+    from its Monitor) as means over the episodes finished since the last dump and, if
+    a recorder is
     given, adds one row per finished episode to it. With ``max_episodes`` it stops
     training once that many episodes (over all sub-envs) have finished.
     """
@@ -38,6 +41,10 @@ class SadrlCallback(BaseCallback):
                 continue
             self.logger.record_mean("sadrl/surrogate_accuracy", figures["surrogate_accuracy"])
             self.logger.record_mean("sadrl/deception", figures["deception"])
+            self.logger.record_mean("sadrl/lam", figures["lam"])
+            for key in ("episode_return", "env_return"):
+                if figures.get(key) is not None:
+                    self.logger.record_mean(f"sadrl/{key}", float(figures[key]))
             if "is_success" in info:
                 self.logger.record_mean("sadrl/success_rate", float(info["is_success"]))
             if self.recorder is not None:

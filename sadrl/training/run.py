@@ -168,8 +168,31 @@ def load_scorer_states(run_dir: Path | str) -> list[dict[str, Any]]:
     return pickle.loads(path.read_bytes())
 
 
-def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -> Path:
+def _tensorboard_logger(folder: Path) -> Any:
+    """SB3's logger writing TensorBoard events to ``folder`` (the run's own folder under
+    ``--tensorboard``, so that every run of a sweep is a separate TensorBoard run)."""
+    try:
+        import tensorboard  # noqa: F401  (SB3's writer needs it)
+    except ImportError:
+        raise InvalidParameterError(
+            "--tensorboard needs the tensorboard package: pip install 'sadrl[tensorboard]'"
+        ) from None
+    from stable_baselines3.common.logger import configure
+
+    return configure(str(folder), ["tensorboard"])
+
+
+def train(
+    config: TrainConfig,
+    out: Path | str,
+    *,
+    progress_bar: bool = False,
+    tensorboard: Path | str | None = None,
+) -> Path:
     """Train ``config`` and leave a complete run folder at ``out``; returns its path.
+
+    With ``tensorboard``, SB3's TensorBoard events (its own ``rollout/``, ``train/``
+    scalars and sadrl's ``sadrl/*``) are written live to ``tensorboard/<run name>/``.
 
     Raises :class:`OutputError` if ``out`` holds anything already (nothing is
     overwritten) or cannot be written, and the library's named errors for a bad config
@@ -185,6 +208,8 @@ def train(config: TrainConfig, out: Path | str, *, progress_bar: bool = False) -
         # the model is built before any folder is written: bad arguments fail here
         start, started = time.perf_counter(), utc_now()
         model = _build_model(config, venv)
+        if tensorboard is not None:
+            model.set_logger(_tensorboard_logger(Path(tensorboard) / out.name))
         with building_folder(out) as tmp:
             atomic_write_json(tmp / "config.json", config.to_dict())
             recorder = EpisodeRecorder(
