@@ -324,7 +324,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
         raise CorruptFileError(f"{meta_path} is not a reproduction record")
     exp = experiment(meta["experiment"])
-    preset = exp.PRESETS[meta["preset"]]
+    preset = exp.presets[meta["preset"]]
     missing = missing_runs(exp, out, preset)
     if missing and not args.allow_incomplete:
         shown = ", ".join(missing[:3]) + (

@@ -12,25 +12,22 @@ import sys
 import threading
 import time
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 from sadrl.errors import (
     ConfigMismatchError,
     CorruptFileError,
     OutputError,
-    RunClaimedError,
-    RunFailedError,
     UnknownNameError,
 )
 from sadrl.executors import make_executor
+from sadrl.experiments.base import Experiment
 from sadrl.io import atomic_write_json, read_json
-from sadrl.sweep import RunTask, run_sweep
-from sadrl.training.run import run_name
 
 __all__ = ["EXPERIMENTS", "experiment", "missing_runs", "reproduce"]
 
-#: experiment name -> module path (a module with PRESETS, configs() and write_report())
+#: experiment name -> module path (a module whose ``EXPERIMENT`` is an
+#: :class:`~sadrl.experiments.base.Experiment`)
 EXPERIMENTS: dict[str, str] = {
     "agw": "sadrl.experiments.agw",
     "sam": "sadrl.experiments.sam",
@@ -40,30 +37,20 @@ EXPERIMENTS: dict[str, str] = {
 }
 
 
-def experiment(name: str) -> ModuleType:
-    """The experiment module called ``name``."""
+def experiment(name: str) -> Experiment:
+    """The experiment called ``name``."""
     import importlib
 
     if name not in EXPERIMENTS:
         raise UnknownNameError(
             f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}"
         )
-    return importlib.import_module(EXPERIMENTS[name])
+    return importlib.import_module(EXPERIMENTS[name]).EXPERIMENT
 
 
-def missing_runs(exp: ModuleType, out: Path, preset: Any) -> list[str]:
-    """The runs (or agent evaluations) of ``preset`` that ``out`` lacks, by name.
-
-    An experiment may define ``missing(out, preset)``; the others are single sweeps whose
-    runs are ``configs(preset, out)`` under ``out/runs``, each with its evaluation.
-    """
-    if hasattr(exp, "missing"):
-        return list(exp.missing(out, preset))
-    tasks = [
-        RunTask(c, out / "runs" / run_name(c), preset.eval_episodes)
-        for c in exp.configs(preset, out)
-    ]
-    return [t.run_dir.name for t in tasks if not t.is_done()]
+def missing_runs(exp: Experiment, out: Path, preset: Any) -> list[str]:
+    """The runs (or agent evaluations) of ``preset`` that ``out`` lacks, by name."""
+    return list(exp.missing(out, preset))
 
 
 class _Clock:
@@ -148,8 +135,8 @@ def reproduce(
     killed ones included.
     """
     exp = experiment(name)
-    if preset not in exp.PRESETS:
-        raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.PRESETS)}")
+    if preset not in exp.presets:
+        raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.presets)}")
     pool = make_executor(workers, executor, executor_options)
     out = Path(out).absolute() if executor != "local" else Path(out)
     meta = _check_out(out, name, preset)
@@ -160,33 +147,9 @@ def reproduce(
     meta_path = out / "reproduce.json"
     command = command or meta.get("command") or shlex.join(["sadrl", *sys.argv[1:]])
     meta["command"] = command
-    p = exp.PRESETS[preset]
+    p = exp.presets[preset]
     with _Clock(meta_path, meta) as clock:
-        if hasattr(exp, "run"):  # an experiment with its own pipeline (several sweeps)
-            completed = exp.run(out, p, executor=pool, progress=progress)
-        else:
-            if hasattr(exp, "prepare"):  # e.g. a curriculum base policy per seed
-                exp.prepare(out, p, executor=pool, progress=progress)
-            result = run_sweep(
-                exp.configs(p, out),
-                out,
-                eval_episodes=p.eval_episodes,
-                eval_checkpoints=getattr(exp, "EVAL_CHECKPOINTS", False),
-                deterministic=getattr(exp, "DETERMINISTIC_EVAL", True),
-                executor=pool,
-                progress=progress,
-            )
-            if result.failed:
-                first = next(iter(result.failed.values())).splitlines()[0]
-                raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
-            if result.elsewhere:
-                raise RunClaimedError(
-                    f"{len(result.elsewhere)} run(s) are being built by another process; "
-                    "run this command again when it is done"
-                )
-            completed = len(result.completed)
-            if hasattr(exp, "finish"):  # compute on the finished runs (e.g. controls)
-                exp.finish(out, p, executor=pool, progress=progress)
+        completed = exp.run(out, p, executor=pool, progress=progress)
         clock.save(runs_completed=completed)
         total = sum(i["seconds"] for i in meta["invocations"])
         report = exp.write_report(out, p, total, command)

@@ -39,6 +39,7 @@ from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_SEED, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import agw, sam
+from sadrl.experiments.base import Experiment
 from sadrl.io import (
     atomic_write_csv,
     atomic_write_json,
@@ -1206,3 +1207,7 @@ def _exploit_lines(
         lines += [f"![horizons](figures/{hfig})", ""]
     lines += [f"![exploitability](figures/{fig})", ""]
     return lines
+
+
+#: what ``sadrl reproduce adversaries`` runs
+EXPERIMENT = Experiment(PRESETS, run, missing, write_report)

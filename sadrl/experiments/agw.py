@@ -27,6 +27,7 @@ from sadrl.analysis.figures import (
 from sadrl.analysis.stats import mean_ci, paired_difference
 from sadrl.baselines import RandomPolicy
 from sadrl.evaluation import evaluate_model
+from sadrl.experiments.base import sweep_experiment
 from sadrl.experiments.entropy_control import (
     cache_parquet,
     entropy_section,
@@ -510,3 +511,7 @@ grey = single seeds; dotted = medians over all models):
 
 {entropy}"""
     return atomic_write_text(out / "report.md", text)
+
+
+#: what ``sadrl reproduce agw`` runs
+EXPERIMENT = sweep_experiment(PRESETS, configs, write_report, finish=finish)

@@ -29,6 +29,7 @@ from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config
+from sadrl.experiments.base import Experiment
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.report import fmt_ci, markdown_table, save_figure
@@ -851,3 +852,7 @@ seed the mean over those λ, then across seeds), and its paired difference from 
 {_reading(result)}
 """
     return atomic_write_text(out / "report.md", text)
+
+
+#: what ``sadrl reproduce agw-variants`` runs
+EXPERIMENT = Experiment(PRESETS, run, missing, write_report)

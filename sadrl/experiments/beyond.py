@@ -34,6 +34,7 @@ from sadrl.errors import RunFailedError
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import adversaries, agw_variants, sam
+from sadrl.experiments.base import Experiment
 from sadrl.experiments.entropy_control import NoisyPolicy, match_level
 from sadrl.io import (
     atomic_write_csv,
@@ -885,3 +886,7 @@ def write_report(out: Path, preset: BeyondPreset, seconds: float, command: str) 
     path = out / "report.md"
     atomic_write_text(path, "\n".join(lines))
     return path
+
+
+#: what ``sadrl reproduce beyond`` runs
+EXPERIMENT = Experiment(PRESETS, run, missing, write_report)

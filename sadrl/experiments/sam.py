@@ -26,6 +26,7 @@ from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
 from sadrl.errors import CorruptFileError, RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
+from sadrl.experiments.base import sweep_experiment
 from sadrl.experiments.entropy_control import (
     SAD_STD_LAM,
     cache_parquet,
@@ -704,3 +705,15 @@ per λ; dotted lines are the medians over all checkpoints:
 
 {entropy}"""
     return atomic_write_text(out / "report.md", text)
+
+
+#: what ``sadrl reproduce sam`` runs
+EXPERIMENT = sweep_experiment(
+    PRESETS,
+    configs,
+    write_report,
+    prepare=prepare,
+    finish=finish,
+    eval_checkpoints=EVAL_CHECKPOINTS,
+    deterministic=DETERMINISTIC_EVAL,
+)
