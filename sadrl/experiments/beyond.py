@@ -618,10 +618,26 @@ def analyze(data: dict[str, pd.DataFrame]) -> dict[str, Any]:
         "goal": goal_table(outcomes, best),
         "lam": final_lam(data["train"]),
         "paired": paired_vs_baseline(outcomes, cross),
+        "families": family_means(cross),
         "curves": adversaries._curve_summary(data["curves"]) if len(data["curves"]) else None,
         "noise": data["noise"],
         "train": data["train"],
     }
+
+
+def family_means(suite: pd.DataFrame) -> pd.DataFrame:
+    """Per domain, kind and cross-episode family: the mean held-out accuracy over seeds on
+    the domain's goal view (wide: one column per family)."""
+    parts = []
+    for domain, (view, policy) in GOAL_SUITE.items():
+        part = suite[
+            (suite["domain"] == domain) & (suite["view"] == view) & (suite["policy"] == policy)
+        ]
+        wide = part.pivot_table(
+            index="training", columns="adversary", values="accuracy", aggfunc="mean", sort=False
+        )
+        parts.append(wide.reset_index().assign(domain=domain))
+    return pd.concat(parts, ignore_index=True)
 
 
 def paired_vs_baseline(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
@@ -747,6 +763,18 @@ def _reached_lines(goal: pd.DataFrame) -> list[str]:
     return lines
 
 
+def _family_lines(families: pd.DataFrame) -> list[str]:
+    lines = []
+    for domain in DOMAINS:
+        part = (
+            families[families["domain"] == domain].drop(columns="domain").dropna(axis=1, how="all")
+        )
+        part = part.rename(columns={"training": "kind"})
+        shown = part.assign(**{c: part[c].map(lambda v: f"{v:.2f}") for c in part.columns[1:]})
+        lines += [f"**{LABELS[domain]}**", "", markdown_table(shown), ""]
+    return lines
+
+
 def _noise_lines(noise: pd.DataFrame) -> list[str]:
     agw = noise[noise["noise"] == "random-action probability"]
     if agw.empty:
@@ -781,6 +809,7 @@ def write_report(out: Path, preset: BeyondPreset, seconds: float, command: str) 
     )
     atomic_write_csv(out / "paired.csv", result["paired"])
     atomic_write_csv(out / "lam_final.csv", result["lam"])
+    atomic_write_csv(out / "families.csv", result["families"])
     from sadrl.analysis.figures import kinds_figure, lam_paths_figure
 
     panels = [(d, f"{LABELS[d]} ({GOAL_SUITE[d][0]} view)") for d in DOMAINS]
@@ -869,6 +898,13 @@ def write_report(out: Path, preset: BeyondPreset, seconds: float, command: str) 
         "λ in use over training for the adaptive runs (rolling mean over 50 episodes, one "
         "line per seed).",
         "",
+        "## Every opponent family",
+        "",
+        "Held-out accuracy of each cross-episode family on the goal view (mean over seeds; "
+        "AGW goal-blind with greedy actions, SaM full view with sampled actions; paired "
+        "differences from the baseline with intervals in `paired.csv`):",
+        "",
+        *_family_lines(result["families"]),
         "## Goal recognition (grid world)",
         "",
         "Accuracy of the cost-difference goal recogniser after a fraction of each "
