@@ -7,7 +7,7 @@ hold the state and the generators, and fill ``info``.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -27,10 +27,7 @@ from sadrl.envs.sam_dynamics import (
 )
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
-__all__ = ["SharksAndMinnowsEnv", "plot_trajectory", "render_arena"]
+__all__ = ["SharksAndMinnowsEnv", "render_arena"]
 
 
 def __getattr__(name: str) -> Any:
@@ -287,33 +284,3 @@ def render_arena(state: SamState, index: int, params: SamParams, size: int = 256
         nose = xy + 1.6 * np.array([np.cos(heading), np.sin(heading)])
         disc(nose, 0.4, colour)
     return img
-
-
-def plot_trajectory(
-    minnow_xy: Any,
-    shark_xy: Any,
-    params: SamParams | None = None,
-    outcome: float | None = None,
-    title: str | None = None,
-) -> Figure:
-    """A matplotlib Figure of one episode's minnow and shark paths ((T, 2) arrays)."""
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Circle, Rectangle
-
-    p = params or SamParams()
-    minnow, shark = np.asarray(minnow_xy, float), np.asarray(shark_xy, float)
-    fig = Figure(figsize=(5, 5 * p.arena_height / p.arena_width))
-    ax = fig.add_subplot()
-    ax.add_patch(Rectangle((0, 0), p.arena_width, p.arena_height, fill=False, color="0.3"))
-    ax.axvline(p.arena_width, color="tab:green", lw=3, label="goal wall")
-    ax.plot(minnow[:, 0], minnow[:, 1], color="tab:blue", label="minnow")
-    ax.plot(shark[:, 0], shark[:, 1], color="tab:red", label="shark")
-    for path, colour in ((minnow, "tab:blue"), (shark, "tab:red")):
-        ax.plot(*path[0], "o", color=colour, mfc="white")
-        ax.plot(*path[-1], "o", color=colour)
-    ax.add_patch(Circle(shark[-1], p.capture_radius, fill=False, ls="--", color="tab:red"))
-    ax.set(xlim=(-1, p.arena_width + 1), ylim=(-1, p.arena_height + 1), aspect="equal")
-    label = {1.0: " (goal)", 0.0: " (time-out)", -1.0: " (died)"}.get(outcome, "")  # type: ignore[arg-type]
-    ax.set_title(title or f"Sharks and Minnows{label}")
-    ax.legend(loc="upper left", fontsize="small")
-    return fig

@@ -19,10 +19,10 @@ import pandas as pd
 import torch
 
 from sadrl.analysis import load_episodes, mean_ci
-from sadrl.analysis.figures import win_deception_figure
+from sadrl.analysis.figures import plot_trajectory, win_deception_figure
 from sadrl.analysis.stats import paired_difference, paired_p, rate_ci
 from sadrl.baselines import ConstantPolicy, RandomPolicy
-from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, plot_trajectory
+from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
 from sadrl.errors import CorruptFileError, RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
