@@ -160,6 +160,28 @@ def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     return out
 
 
+def measured_alone(meta: dict[str, Any]) -> bool | None:
+    """Whether every invocation of a reproduction ran with the machine's 1-minute load
+    average at most its core count (None when an invocation did not record its load:
+    reproductions made before the load was recorded)."""
+    verdicts = []
+    for inv in meta.get("invocations", []):
+        if inv.get("load_max") is None or not inv.get("cpus"):
+            return None
+        verdicts.append(inv["load_max"] <= inv["cpus"] + 0.5)
+    return all(verdicts) if verdicts else None
+
+
+def preset_alone() -> dict[str, bool | None]:
+    """For each committed reproduction in results/: :func:`measured_alone`."""
+    root = Path(__file__).resolve().parent.parent / "results"
+    out: dict[str, bool | None] = {}
+    for meta in sorted(root.glob("*/reproduce.json")):
+        data = json.loads(meta.read_text())
+        out[f"{data['experiment']}_{data['preset']}_recorded"] = measured_alone(data)
+    return out
+
+
 def preset_wall_times(run_smoke: bool) -> dict[str, float]:
     """Seconds of each reproduce preset: smoke timed now, the rest as recorded in results/."""
     times: dict[str, float] = {}
@@ -190,8 +212,10 @@ def bench(quick: bool = False, scale: float = 1.0) -> dict[str, Any]:
         "dqn_speedup": train["dqn_tuned"] / train["dqn_naive"],
         "surrogate_overhead": train["surrogate_overhead"],
         "env_steps_per_s": {"sam": envs["sam_batched"], "agw": envs["agw_batched"]},
+        "env_reference_steps_per_s": {"sam": envs["sam_reference"], "agw": envs["agw_reference"]},
         "env": envs,
         "training_steps_per_s": {k: v for k, v in train.items() if k != "surrogate_overhead"},
         "preset_seconds": walls,
+        "preset_measured_alone": preset_alone(),
         "quick": quick,
     }

@@ -7,6 +7,7 @@ the total time.
 
 from __future__ import annotations
 
+import os
 import shlex
 import sys
 import threading
@@ -53,14 +54,30 @@ def missing_runs(exp: Experiment, out: Path, preset: Any) -> list[str]:
     return list(exp.missing(out, preset))
 
 
+def _load() -> float | None:
+    """The machine's 1-minute load average (None where the OS does not give one)."""
+    try:
+        return float(os.getloadavg()[0])
+    except (AttributeError, OSError):
+        return None
+
+
 class _Clock:
     """Keeps this invocation's wall time in ``reproduce.json`` while it runs (every
-    ``every`` seconds), so a killed invocation still counts in the total."""
+    ``every`` seconds), so a killed invocation still counts in the total; also the
+    highest 1-minute load average seen and the core count, so that a wall time can be
+    told measured alone (load at most the cores) or beside other work."""
 
     def __init__(self, path: Path, meta: dict[str, Any], every: float = 5.0) -> None:
         self.path, self.meta, self.every = path, meta, every
         self.start = time.perf_counter()
-        self.entry: dict[str, Any] = {"seconds": 0.0, "runs_completed": 0, "finished": False}
+        self.entry: dict[str, Any] = {
+            "seconds": 0.0,
+            "runs_completed": 0,
+            "finished": False,
+            "cpus": os.cpu_count(),
+            "load_max": _load(),
+        }
         meta["invocations"].append(self.entry)
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -69,6 +86,9 @@ class _Clock:
     def save(self, **fields: Any) -> None:
         with self._lock:
             self.entry["seconds"] = time.perf_counter() - self.start
+            load = _load()
+            if load is not None:
+                self.entry["load_max"] = max(load, self.entry.get("load_max") or 0.0)
             self.entry.update(fields)
             atomic_write_json(self.path, self.meta)
 

@@ -11,7 +11,31 @@ def test_bench_prints_a_json_line_with_the_keys():
     result = run_sadrl("bench", "--quick", "--scale", "0.05", timeout=300)
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout.strip().splitlines()[-1])
-    for key in ("ppo_speedup", "dqn_speedup", "surrogate_overhead", "env_steps_per_s"):
+    keys = ("ppo_speedup", "dqn_speedup", "surrogate_overhead", "env_steps_per_s")
+    keys += ("env_reference_steps_per_s", "preset_seconds", "preset_measured_alone")
+    for key in keys:
         assert key in data
-    assert set(data["env_steps_per_s"]) == {"sam", "agw"}
+    assert set(data["env_steps_per_s"]) == set(data["env_reference_steps_per_s"]) == {"sam", "agw"}
     assert 0.0 <= data["surrogate_overhead"] < 1.0
+
+
+def test_measured_alone_reads_the_recorded_load():
+    from sadrl.bench import measured_alone
+
+    def meta(*loads):
+        return {"invocations": [{"seconds": 1.0, "cpus": 2, "load_max": x} for x in loads]}
+
+    assert measured_alone(meta(1.9, 2.3)) is True
+    assert measured_alone(meta(1.9, 4.2)) is False
+    assert measured_alone({"invocations": [{"seconds": 1.0}]}) is None  # older records
+
+
+def test_a_reproduction_records_its_load_and_cores(tmp_path):
+    from sadrl.io import read_json
+    from sadrl.reproduce import _Clock
+
+    meta = {"invocations": []}
+    with _Clock(tmp_path / "reproduce.json", meta):
+        pass
+    (entry,) = read_json(tmp_path / "reproduce.json")["invocations"]
+    assert entry["cpus"] >= 1 and entry["load_max"] >= 0.0
