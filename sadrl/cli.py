@@ -84,17 +84,29 @@ def read_config_file(path: str) -> dict[str, Any]:
     written with dashes, as the flags are)."""
     from pathlib import Path
 
-    import tomllib
-
     from sadrl.errors import CorruptFileError, InvalidParameterError
 
     file = Path(path)
     if not file.is_file():
         raise InvalidParameterError(f"config file {path} does not exist")
     text = file.read_text(encoding="utf-8")
+    if file.suffix == ".json":
+        parse_error: type[Exception] = json.JSONDecodeError
+        loads: Callable[[str], Any] = json.loads
+    else:
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # Python 3.10
+            try:
+                import tomli as tomllib  # type: ignore[no-redef]
+            except ModuleNotFoundError:
+                raise InvalidParameterError(
+                    "a TOML --config needs Python 3.11 or the tomli package; or use JSON"
+                ) from None
+        parse_error, loads = tomllib.TOMLDecodeError, tomllib.loads
     try:
-        data = json.loads(text) if file.suffix == ".json" else tomllib.loads(text)
-    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as err:
+        data = loads(text)
+    except (json.JSONDecodeError, parse_error) as err:
         kind = "JSON" if file.suffix == ".json" else "TOML"
         raise CorruptFileError(f"config file {path} is not valid {kind}: {err}") from None
     if not isinstance(data, dict):
@@ -198,6 +210,20 @@ _positive_int = _int_at_least(1)
 _non_negative_int = _int_at_least(0)
 
 
+def _listed(value: Any, kind: type, name: str) -> list[Any]:
+    """A sweep's ``lams``/``seeds`` from a flag or a config file: a list of ``kind``."""
+    from sadrl.errors import InvalidParameterError
+
+    values = value if isinstance(value, list) else [value]
+    ok = all(
+        isinstance(v, (int, float)) and not isinstance(v, bool) and (kind is float or v == int(v))
+        for v in values
+    )
+    if not values or not ok:
+        raise InvalidParameterError(f"{name} must be a list of numbers, got {value!r}")
+    return [kind(v) for v in values]
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sadrl.errors import InvalidParameterError
     from sadrl.executors import make_executor
@@ -207,14 +233,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     base = config_from_args(TrainConfig, args, extra=("lams", "seeds", "eval_episodes"))
     if args.lams is None:
         raise InvalidParameterError("the sweep needs its λ values: --lams (or lams in --config)")
-    lams = args.lams if isinstance(args.lams, list) else [args.lams]
-    seeds = args.seeds if args.seeds is not None else [0]
-    seeds = seeds if isinstance(seeds, list) else [seeds]
+    lams = _listed(args.lams, float, "lams")
+    seeds = _listed(args.seeds if args.seeds is not None else base.seed, int, "seeds")
+    episodes = args.eval_episodes or 0
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
+        raise InvalidParameterError(f"eval_episodes must be an integer >= 0, got {episodes!r}")
     configs = grid(base, lams, seeds)  # every (λ, seed) is validated before any run
     result = run_sweep(
         configs,
         args.out,
-        eval_episodes=args.eval_episodes or 0,
+        eval_episodes=episodes,
         executor=make_executor(args.workers, args.executor, args.executor_opt),
         progress=not args.no_progress,
         tensorboard=args.tensorboard,

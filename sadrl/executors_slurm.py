@@ -61,10 +61,16 @@ class SlurmExecutor:
             raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
         if workers is not None and workers < 1:
             raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
+        if not isinstance(detach, bool):
+            raise InvalidParameterError(f"detach must be true or false, got {detach!r}")
         self.folder = Path(folder).absolute()
-        self.detach = bool(detach)
+        self.detach = detach
         self.poll = float(poll)
-        self._executor = submitit.AutoExecutor(folder=str(self.folder), cluster=cluster)
+        self.workers = workers
+        try:
+            self._executor = submitit.AutoExecutor(folder=str(self.folder), cluster=cluster)
+        except ValueError as err:
+            raise InvalidParameterError(f"submitit rejected the cluster: {err}") from None
         params: dict[str, Any] = {"timeout_min": math.ceil(time), "cpus_per_task": 1}
         if self._executor.cluster == "slurm":
             params |= {"mem_gb": math.ceil(mem_gb), "slurm_array_parallelism": workers or 256}
@@ -82,6 +88,9 @@ class SlurmExecutor:
         items = list(items)
         if not items:
             return
+        if self._executor.cluster != "slurm" and not self.detach:
+            yield from self._windowed(fn, items)
+            return
         jobs = self._executor.map_array(remote_call, [fn] * len(items), items)
         if self.detach:
             ids = ", ".join(j.job_id for j in jobs[:3]) + (", ..." if len(jobs) > 3 else "")
@@ -92,6 +101,27 @@ class SlurmExecutor:
         pending = dict(zip(range(len(jobs)), jobs, strict=True))
         try:
             while pending:
+                finished = [k for k, job in pending.items() if job.done()]
+                for k in finished:
+                    yield items[k], _outcome(pending.pop(k))
+                if pending and not finished:
+                    clock.sleep(self.poll)
+        except BaseException:
+            for job in pending.values():
+                job.cancel(check=False)
+            raise
+
+    def _windowed(self, fn: Callable[[T], R], items: list[T]) -> Iterator[tuple[T, Outcome[R]]]:
+        """Without Slurm (submitit's local processes) nothing caps the jobs: keep at most
+        ``workers`` of them running, submitting the next as one ends."""
+        cap = self.workers or len(items)
+        queue = list(range(len(items)))
+        pending: dict[int, Any] = {}
+        try:
+            while queue or pending:
+                while queue and len(pending) < cap:
+                    k = queue.pop(0)
+                    pending[k] = self._executor.submit(remote_call, fn, items[k])
                 finished = [k for k, job in pending.items() if job.done()]
                 for k in finished:
                     yield items[k], _outcome(pending.pop(k))

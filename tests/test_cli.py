@@ -267,3 +267,25 @@ def test_tensorboard_events_are_written_per_run_with_sadrl_scalars(tmp_path):
     assert {"sadrl/surrogate_accuracy", "sadrl/episode_return", "sadrl/env_return"} <= tags
     assert "sadrl/lam" in tags and "rollout/ep_rew_mean" in tags
     assert all(e.value == 0.5 for e in events.Scalars("sadrl/lam"))
+
+
+def test_a_sweep_config_seed_is_the_default_seed_and_bad_lists_are_errors(tmp_path):
+    toml = _tiny_toml(tmp_path / "s.toml", seed=2, lams="[0.0]")
+    code = main(
+        [
+            "sweep",
+            "--config",
+            str(toml),
+            "--out",
+            str(tmp_path / "s"),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
+    assert code == 0
+    (run,) = (tmp_path / "s" / "runs").iterdir()
+    assert "seed2" in run.name
+    bad = _tiny_toml(tmp_path / "b.toml", lams='["a"]')
+    result = run_cli("sweep", "--config", str(bad), "--out", str(tmp_path / "b"))
+    assert result.returncode == 2 and "lams must be a list of numbers" in result.stderr

@@ -30,7 +30,7 @@ import pandas as pd
 
 from sadrl.adversaries.suite import WITHIN_EPISODE, within_episode_row
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.errors import RunFailedError
+from sadrl.errors import RunClaimedError, RunFailedError
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import adversaries, agw_variants, sam
@@ -269,6 +269,11 @@ def _train(out: Path, preset: BeyondPreset, executor: Executor, progress: bool) 
         if result.failed:
             first = next(iter(result.failed.values())).splitlines()[0]
             raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+        if result.elsewhere:
+            raise RunClaimedError(
+                f"{len(result.elsewhere)} run(s) are being built by another process; run "
+                "this command again when it is done"
+            )
 
 
 def _stem(out: Path, c: TrainConfig) -> Path:
@@ -475,9 +480,11 @@ def strongest(suite: pd.DataFrame) -> pd.DataFrame:
                     "seed": int(seed),
                     "accuracy": float(best["accuracy"]),
                     "family": best["adversary"],
+                    "test_episodes": int(best.get("test_episodes", 0) or 0),
                 }
             )
-    return pd.DataFrame(rows, columns=["domain", "training", "seed", "accuracy", "family"])
+    columns = ["domain", "training", "seed", "accuracy", "family", "test_episodes"]
+    return pd.DataFrame(rows, columns=columns)
 
 
 def _by_seed(frame: pd.DataFrame, domain: str, training: str, column: str) -> pd.Series:
@@ -582,21 +589,22 @@ def kind_table(result: dict[str, Any], preset: BeyondPreset) -> pd.DataFrame:
     n = preset.eval_episodes
     rows = []
     order = {
-        name: i
-        for d in DOMAINS
+        (d, name): (j, i)
+        for j, d in enumerate(DOMAINS)
         for i, name in enumerate(
             n for k in kinds(preset, d) for n in (k.name, control_label(k.name))
         )
     }
-    outcomes = outcomes.assign(_order=outcomes["training"].map(order)).sort_values(
-        ["domain", "_order"], key=lambda c: c.map(DOMAINS.index) if c.name == "domain" else c
-    )
+    keys = [order[(d, t)] for d, t in zip(outcomes["domain"], outcomes["training"], strict=True)]
+    outcomes = outcomes.iloc[sorted(range(len(keys)), key=keys.__getitem__)]
     for (domain, training), g in outcomes.groupby(["domain", "training"], sort=False):
         b = best[(best["domain"] == domain) & (best["training"] == training)]
         lam_g = lam[(lam["domain"] == domain) & (lam["training"] == training)]
         row: dict[str, Any] = {"domain": domain, "kind": training, "seeds": len(g)}
         row["success"] = _rate(g["static"], n)
-        row["strongest"] = _rate(b["accuracy"], n) if len(b) else (np.nan,) * 3
+        # the opponents are scored on the held-out episodes only
+        tested = int(b["test_episodes"].min()) if len(b) and b["test_episodes"].min() > 0 else n
+        row["strongest"] = _rate(b["accuracy"], tested) if len(b) else (np.nan,) * 3
         row["family"] = b["family"].mode().iloc[0] if len(b) else ""
         for m in (GOAL_EXPLOIT[domain], "model_gain"):
             row[m] = mean_ci(g[m].to_numpy(float)) if m in g and g[m].notna().any() else None
@@ -681,7 +689,8 @@ def paired_vs_baseline(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFr
 
 CRITERIA = {
     "keeps task": f"success − {KEEP_SUCCESS:g} × baseline success (interval above 0)",
-    "cut": f"baseline − agent accuracy of the strongest opponent (interval above {MIN_CUT:g})",
+    "cut": f"baseline − agent accuracy of the strongest opponent (lower bound at least "
+    f"{MIN_CUT:g})",
     "beyond noise": "noise-matched baseline − agent accuracy of the strongest opponent "
     "(interval above 0)",
     "less exploitable": "agent − baseline exploitability (interval below 0)",

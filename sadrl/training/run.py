@@ -241,5 +241,7 @@ def train(
             )
             atomic_write_json(tmp / PROVENANCE_FILE, provenance(started, utc_now()))
     finally:
+        if tensorboard is not None and "model" in locals():
+            model.logger.close()
         venv.close()
     return out
