@@ -21,6 +21,7 @@ when that reproduction is copied into ``OUT/sam``).
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -449,6 +450,8 @@ def load(out: Path, preset: BeyondPreset) -> dict[str, pd.DataFrame]:
         frame = pd.read_parquet(_run_dir(out, domain, c) / "episodes.parquet")
         cols = ["episode", "success", "surrogate_accuracy", "lam_used"]
         frame = frame[[k for k in cols if k in frame]]
+        if not kind.adaptive and ("lam_used" not in frame or frame["lam_used"].isna().all()):
+            frame = frame.assign(lam_used=c.lam)  # runs recorded before λ in use was logged
         train.append(frame.assign(domain=domain, training=kind.name, seed=seed))
     return {
         "episodes": episodes,
@@ -805,6 +808,29 @@ def _noise_lines(noise: pd.DataFrame) -> list[str]:
     ]
 
 
+def _cores(out: Path) -> int:
+    """The cores the reproduction recorded (this machine's for older records)."""
+    meta = out / "reproduce.json"
+    recorded = [i.get("cpus") for i in read_json(meta)["invocations"]] if meta.is_file() else []
+    return max([c for c in recorded if c] or [os.cpu_count() or 1])
+
+
+def _reused(out: Path) -> str:
+    """Which domain reproductions' runs were found in ``out`` rather than trained here."""
+    found = [
+        f"`{name}` (its memory-0 runs{' and curriculum bases' if name == 'sam' else ''})"
+        for name in ("agw-variants", "sam")
+        if (out / name / "reproduce.json").is_file()
+    ]
+    if not found:
+        return ""
+    return (
+        " Reused, not trained here: the reproductions copied into the output folder, "
+        + " and ".join(found)
+        + "; their training time is in their own records."
+    )
+
+
 def write_report(out: Path, preset: BeyondPreset, seconds: float, command: str) -> Path:
     """Tables, figures and ``report.md`` from the judged agents and controls under ``out``."""
     result = analyze(load(out, preset))
@@ -834,8 +860,8 @@ def write_report(out: Path, preset: BeyondPreset, seconds: float, command: str) 
         f"# Deception against opponents who watch many episodes ({preset.name} preset)",
         "",
         f"- Command: `{command}`",
-        f"- Wall time: {seconds / 60:.1f} min on this machine (2 CPU cores, no GPU), every "
-        "invocation summed.",
+        f"- Wall time: {seconds / 60:.1f} min ({_cores(out)} CPU cores, no GPU), every "
+        "invocation summed." + _reused(out),
         f"- Grid world: the collapse study's `{AGW_VARIANT}` variant (reward r_T − λ·A; the "
         "only variant whose λ ≥ 0.8 agents kept reaching the goal) on the fast DQN path, "
         f"{preset.agw_episodes} training episodes, seeds {list(preset.agw_seeds)}.",
