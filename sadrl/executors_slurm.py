@@ -89,7 +89,11 @@ class SlurmExecutor:
         if not items:
             return
         if self._executor.cluster != "slurm" and not self.detach:
-            yield from self._windowed(fn, items)
+            # submitit's local processes: nothing caps them, so keep ``workers`` running
+            cap = self.workers or len(items)
+            yield from self._collect(
+                items, lambda k: self._executor.submit(remote_call, fn, items[k]), cap
+            )
             return
         jobs = self._executor.map_array(remote_call, [fn] * len(items), items)
         if self.detach:
@@ -98,30 +102,21 @@ class SlurmExecutor:
                 f"submitted {len(jobs)} task(s) (jobs {ids}); logs in {self.folder}. Run the "
                 "same command again to collect what finished and submit what is missing"
             )
-        pending = dict(zip(range(len(jobs)), jobs, strict=True))
-        try:
-            while pending:
-                finished = [k for k, job in pending.items() if job.done()]
-                for k in finished:
-                    yield items[k], _outcome(pending.pop(k))
-                if pending and not finished:
-                    clock.sleep(self.poll)
-        except BaseException:
-            for job in pending.values():
-                job.cancel(check=False)
-            raise
+        yield from self._collect(items, jobs.__getitem__, len(items))
 
-    def _windowed(self, fn: Callable[[T], R], items: list[T]) -> Iterator[tuple[T, Outcome[R]]]:
-        """Without Slurm (submitit's local processes) nothing caps the jobs: keep at most
-        ``workers`` of them running, submitting the next as one ends."""
-        cap = self.workers or len(items)
+    def _collect(
+        self, items: list[T], submit: Callable[[int], Any], cap: int
+    ) -> Iterator[tuple[T, Outcome[R]]]:
+        """Yield each item's outcome as its job ends, with at most ``cap`` jobs pending:
+        ``submit(k)`` starts (or, for a submitted array, returns) item k's job. The jobs
+        still pending are cancelled when the caller stops."""
         queue = list(range(len(items)))
         pending: dict[int, Any] = {}
         try:
             while queue or pending:
                 while queue and len(pending) < cap:
                     k = queue.pop(0)
-                    pending[k] = self._executor.submit(remote_call, fn, items[k])
+                    pending[k] = submit(k)
                 finished = [k for k, job in pending.items() if job.done()]
                 for k in finished:
                     yield items[k], _outcome(pending.pop(k))

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError
+from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError, RunFailedError
 from sadrl.evaluation import EVAL_FILE, evaluate_run
 from sadrl.executors import Executor, make_executor
 from sadrl.io import claimed
@@ -66,6 +66,19 @@ class SweepResult:
     elsewhere: list[str] = field(default_factory=list)
     failed: dict[str, str] = field(default_factory=dict)
     seconds: float = 0.0
+
+    def check(self) -> None:
+        """Raise :class:`RunFailedError` if a run failed, :class:`RunClaimedError` if
+        another process is still building some (what a pipeline that needs every run
+        finished does after its sweep)."""
+        if self.failed:
+            first = next(iter(self.failed.values())).splitlines()[0]
+            raise RunFailedError(f"{len(self.failed)} run(s) failed, e.g. {first}")
+        if self.elsewhere:
+            raise RunClaimedError(
+                f"{len(self.elsewhere)} run(s) are being built by another process; run "
+                "this command again when it is done"
+            )
 
 
 def grid(base: TrainConfig, lams: Sequence[float], seeds: Sequence[int]) -> list[TrainConfig]:

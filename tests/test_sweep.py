@@ -224,3 +224,14 @@ def test_a_run_that_loses_the_race_to_a_duplicate_is_done_elsewhere_not_failed(
     assert not result.failed and not result.completed
     assert getattr(result, outcome) == [run.name]
     assert not list(run.parent.glob(".*.tmp-*"))  # our temporary folder is gone
+
+
+def test_a_sweep_result_check_names_failures_and_runs_built_elsewhere():
+    from sadrl.errors import RunClaimedError, RunFailedError
+    from sadrl.sweep import SweepResult
+
+    SweepResult(completed=["a"], skipped=["b"]).check()  # nothing to say
+    with pytest.raises(RunFailedError, match=r"1 run\(s\) failed, e\.g\. ValueError: bad"):
+        SweepResult(failed={"a": "ValueError: bad\ntraceback"}).check()
+    with pytest.raises(RunClaimedError, match=r"2 run\(s\) are being built"):
+        SweepResult(elsewhere=["a", "b"]).check()

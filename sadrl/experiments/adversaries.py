@@ -182,10 +182,7 @@ def _train(out: Path, preset: AdversaryPreset, executor: Executor, progress: boo
             (out / domain, _static_configs(domain, preset, out)),
             (out / f"{domain}-coadaptive", coadaptive_configs(domain, preset, out)),
         ):
-            result = run_sweep(configs, folder, executor=executor, progress=progress)
-            if result.failed:
-                first = next(iter(result.failed.values())).splitlines()[0]
-                raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
+            run_sweep(configs, folder, executor=executor, progress=progress).check()
 
 
 def strength_kwargs(domain: str, level: tuple[float, ...]) -> dict[str, Any]:

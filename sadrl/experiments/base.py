@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sadrl.errors import RunClaimedError, RunFailedError
 from sadrl.executors import Executor
 from sadrl.sweep import RunTask, run_sweep
 from sadrl.training.config import TrainConfig
@@ -67,14 +66,7 @@ def sweep_experiment(
             executor=executor,
             progress=progress,
         )
-        if result.failed:
-            first = next(iter(result.failed.values())).splitlines()[0]
-            raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
-        if result.elsewhere:
-            raise RunClaimedError(
-                f"{len(result.elsewhere)} run(s) are being built by another process; "
-                "run this command again when it is done"
-            )
+        result.check()
         if finish is not None:
             finish(out, preset, executor=executor, progress=progress)
         return len(result.completed)

@@ -31,7 +31,7 @@ import pandas as pd
 
 from sadrl.adversaries.suite import WITHIN_EPISODE, within_episode_row
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.errors import RunClaimedError, RunFailedError
+from sadrl.errors import RunFailedError
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import adversaries, agw_variants, sam
@@ -266,15 +266,7 @@ def _train(out: Path, preset: BeyondPreset, executor: Executor, progress: bool) 
     for domain, _, _, c in _agents(preset, out):
         groups.setdefault(_folder(out, domain, c), []).append(c)
     for folder, cfgs in groups.items():
-        result = run_sweep(cfgs, folder, executor=executor, progress=progress)
-        if result.failed:
-            first = next(iter(result.failed.values())).splitlines()[0]
-            raise RunFailedError(f"{len(result.failed)} run(s) failed, e.g. {first}")
-        if result.elsewhere:
-            raise RunClaimedError(
-                f"{len(result.elsewhere)} run(s) are being built by another process; run "
-                "this command again when it is done"
-            )
+        run_sweep(cfgs, folder, executor=executor, progress=progress).check()
 
 
 def _stem(out: Path, c: TrainConfig) -> Path:
