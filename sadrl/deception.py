@@ -7,6 +7,7 @@ Algorithm 1, lines 13-20.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -18,6 +19,7 @@ from sadrl.errors import HorizonError, InvalidParameterError
 from sadrl.surrogates import Surrogate, fit_predict
 
 __all__ = [
+    "DECEPTION_OPTIONS",
     "DEGENERATE_ACCURACY",
     "REWARD_KINDS",
     "TASK_REWARDS",
@@ -28,6 +30,8 @@ __all__ = [
     "additive_reward",
     "check_cross_episode",
     "check_lam",
+    "check_scorable",
+    "deception_config",
     "paper_reward",
     "resolve_horizon",
     "score_episode",
@@ -231,7 +235,21 @@ def check_lam(lam: Any, reward: str) -> None:
 
 @dataclass(frozen=True)
 class DeceptionConfig:
-    """Everything that fixes how an episode is scored (one per wrapper)."""
+    """Everything that fixes how an episode is scored: the one object that carries the
+    SAD-RL options. Every wrapper form takes one (or its fields as keywords), and
+    ``TrainConfig.deception`` builds one from a run's settings.
+
+    ``lam``: deception weight λ, in [0, 1] for ``"paper"`` and ``"task-timed"``, >= 0
+    for ``"additive"``. ``reward``: ``"paper"`` (equation 1), ``"task-timed"`` or
+    ``"additive"``. ``epsilon``: equation 2's tolerance for continuous actions.
+    ``val_fraction``: the share of an episode's pairs held out. ``horizon``: H (None: a
+    wrapper takes the env's step limit). ``surrogate``: a preset name, any
+    scikit-learn-style estimator (cloned fresh for every fit), or None for the default
+    of the action space. ``discrete``: set by the wrapper from the action space.
+    ``memory``, ``memory_pairs``: the surrogate with memory (see the README).
+    ``target_accuracy``, ``lam_lr``, ``lam_max``: adaptive λ. A config without a
+    horizon is a spec: a wrapper resolves H before it scores (:func:`check_scorable`).
+    """
 
     lam: float
     reward: RewardKind = "paper"
@@ -247,6 +265,7 @@ class DeceptionConfig:
     target_accuracy: float | None = None
     lam_lr: float = 0.05
     lam_max: float = 1.0
+    surrogate: Any = None
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_KINDS:
@@ -263,11 +282,42 @@ class DeceptionConfig:
         ):
             raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
         check_cross_episode(self)
-        if self.reward in TASK_REWARDS and self.horizon is None:
-            raise InvalidParameterError(
-                f"reward={self.reward!r} needs the horizon H: pass horizon= or use an env "
-                "with a step limit (its max_episode_steps, or gym.make(..., max_episode_steps=))"
-            )
+
+
+#: The options a user sets (every :class:`DeceptionConfig` field but ``discrete``, which
+#: follows the action space): what the wrappers take as keywords.
+DECEPTION_OPTIONS: tuple[str, ...] = tuple(
+    f.name for f in dataclasses.fields(DeceptionConfig) if f.name != "discrete"
+)
+
+
+def deception_config(config: DeceptionConfig | None = None, **options: Any) -> DeceptionConfig:
+    """``config`` with ``options`` replaced, or a new config from ``options`` (``lam``
+    is then required); unknown options are an :class:`InvalidParameterError`."""
+    unknown = set(options) - set(DECEPTION_OPTIONS)
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown deception options {sorted(unknown)}; choose from {DECEPTION_OPTIONS}"
+        )
+    if config is None:
+        if "lam" not in options:
+            raise InvalidParameterError("lam is required (or pass a DeceptionConfig)")
+        return DeceptionConfig(**options)
+    if not isinstance(config, DeceptionConfig):
+        raise InvalidParameterError(
+            f"config must be a DeceptionConfig (or λ as a number), got {type(config).__name__}"
+        )
+    return dataclasses.replace(config, **options) if options else config
+
+
+def check_scorable(config: DeceptionConfig) -> None:
+    """Raise :class:`InvalidParameterError` unless ``config`` can score an episode: the
+    task rewards need the horizon H."""
+    if config.reward in TASK_REWARDS and config.horizon is None:
+        raise InvalidParameterError(
+            f"reward={config.reward!r} needs the horizon H: pass horizon= or use an env "
+            "with a step limit (its max_episode_steps, or gym.make(..., max_episode_steps=))"
+        )
 
 
 @dataclass(frozen=True)

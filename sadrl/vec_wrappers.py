@@ -14,13 +14,13 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sadrl.deception import RewardKind, resolve_horizon
+from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError
-from sadrl.surrogates import Surrogate
 from sadrl.wrappers import (
     EpisodeScorer,
     _check_declared_outcome,
     _validate_unused,
+    as_config,
 )
 
 __all__ = ["SurrogateDeceptionVecEnv"]
@@ -52,19 +52,12 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
     def __init__(
         self,
         venv: VecEnv,
-        lam: float,
-        surrogate: str | Surrogate | None = None,
-        reward: RewardKind = "paper",
-        epsilon: float = 0.5,
-        val_fraction: float = 0.3,
-        horizon: int | None = None,
+        config: DeceptionConfig | float | None = None,
+        *,
         seed: int | None = None,
-        memory: int = 0,
-        memory_pairs: int = 10_000,
-        target_accuracy: float | None = None,
-        lam_lr: float = 0.05,
-        lam_max: float = 1.0,
+        **options: Any,
     ) -> None:
+        config = as_config(config, options)
         if not isinstance(venv, VecEnv):
             raise InvalidParameterError(
                 f"SurrogateDeceptionVecEnv wraps a Stable-Baselines3 VecEnv, got "
@@ -76,25 +69,16 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
             declared = venv.get_attr("reports_task_outcome", indices=[0])[0]
         except (AttributeError, IndexError, KeyError):
             declared = None
-        _check_declared_outcome(declared, reward)
+        _check_declared_outcome(declared, config.reward)
         space = venv.observation_space
         # Dict (and other composite) observations are flattened as the single form does
         self._flat = None if isinstance(space, spaces.Box) else space
         self.scorer = EpisodeScorer(
             space if self._flat is None else spaces.flatten_space(space),
             venv.action_space,
-            lam=lam,
-            surrogate=surrogate,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
-            horizon=resolve_horizon(horizon, _vec_limits(venv), reward=reward),
+            config,
+            limits=_vec_limits(venv),
             seed=seed,
-            memory=memory,
-            memory_pairs=memory_pairs,
-            target_accuracy=target_accuracy,
-            lam_lr=lam_lr,
-            lam_max=lam_max,
         )
         try:
             self._timeout_outcome = venv.get_attr("timeout_outcome", indices=[0])[0]

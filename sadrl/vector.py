@@ -17,10 +17,15 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from gymnasium.vector.utils import iterate
 
-from sadrl.deception import RewardKind, resolve_horizon
+from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError, ResetNeededError
-from sadrl.surrogates import Surrogate
-from sadrl.wrappers import EpisodeScorer, _check_declared_outcome, _copy, _validate_unused
+from sadrl.wrappers import (
+    EpisodeScorer,
+    _check_declared_outcome,
+    _copy,
+    _validate_unused,
+    as_config,
+)
 
 __all__ = ["SurrogateDeceptionVectorEnv"]
 
@@ -105,19 +110,12 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
     def __init__(
         self,
         env: VectorEnv,
-        lam: float,
-        surrogate: str | Surrogate | None = None,
-        reward: RewardKind = "paper",
-        epsilon: float = 0.5,
-        val_fraction: float = 0.3,
-        horizon: int | None = None,
+        config: DeceptionConfig | float | None = None,
+        *,
         seed: int | None = None,
-        memory: int = 0,
-        memory_pairs: int = 10_000,
-        target_accuracy: float | None = None,
-        lam_lr: float = 0.05,
-        lam_max: float = 1.0,
+        **options: Any,
     ) -> None:
+        config = as_config(config, options)
         if not isinstance(env, VectorEnv):
             raise InvalidParameterError(
                 f"SurrogateDeceptionVectorEnv wraps a gymnasium.vector.VectorEnv, got "
@@ -130,22 +128,13 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
             self.autoreset_mode = AutoresetMode(mode)
         except ValueError:
             raise InvalidParameterError(f"unknown autoreset mode {mode!r}") from None
-        _check_declared_outcome(_first_attr(env, "reports_task_outcome"), reward)
+        _check_declared_outcome(_first_attr(env, "reports_task_outcome"), config.reward)
         self.scorer = EpisodeScorer(
             env.single_observation_space,
             env.single_action_space,
-            lam=lam,
-            surrogate=surrogate,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
-            horizon=resolve_horizon(horizon, _step_limits(env), reward=reward),
+            config,
+            limits=_step_limits(env),
             seed=seed,
-            memory=memory,
-            memory_pairs=memory_pairs,
-            target_accuracy=target_accuracy,
-            lam_lr=lam_lr,
-            lam_max=lam_max,
         )
         self._timeout_outcome = _first_attr(env, "timeout_outcome")
         n = self.num_envs

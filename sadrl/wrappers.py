@@ -12,6 +12,8 @@ pure functions in :mod:`sadrl.deception`. The final step's reward is replaced an
 from __future__ import annotations
 
 import copy
+import dataclasses
+from collections.abc import Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -19,11 +21,13 @@ import numpy as np
 from gymnasium import spaces
 
 from sadrl.deception import (
+    DECEPTION_OPTIONS,
     TASK_REWARDS,
     DeceptionConfig,
-    RewardKind,
     action_entropy,
     adapt_lam,
+    check_scorable,
+    deception_config,
     resolve_horizon,
     score_episode,
 )
@@ -33,7 +37,7 @@ from sadrl.errors import (
     ResetNeededError,
 )
 from sadrl.memory import EpisodeMemory
-from sadrl.surrogates import Surrogate, is_discrete_space, make_surrogate
+from sadrl.surrogates import is_discrete_space, make_surrogate
 
 __all__ = ["EpisodeScorer", "SurrogateDeception"]
 
@@ -54,38 +58,27 @@ class EpisodeScorer:
         self,
         observation_space: spaces.Space,
         action_space: spaces.Space,
+        config: DeceptionConfig,
         *,
-        lam: float,
-        surrogate: str | Surrogate | None,
-        reward: RewardKind,
-        epsilon: float,
-        val_fraction: float,
-        horizon: int | None,
-        seed: int | None,
-        memory: int = 0,
-        memory_pairs: int = 10_000,
-        target_accuracy: float | None = None,
-        lam_lr: float = 0.05,
-        lam_max: float = 1.0,
+        limits: Sequence[int | None] = (),
+        seed: int | None = None,
     ) -> None:
-        discrete = is_discrete_space(action_space)
-        self.config = DeceptionConfig(
-            lam=lam,
-            reward=reward,
-            epsilon=epsilon,
-            val_fraction=val_fraction,
+        """``limits``: every step limit that can end the wrapped env's episodes, from which
+        :func:`resolve_horizon` takes H when ``config.horizon`` is None (the one place a
+        horizon is resolved, for every wrapper form)."""
+        horizon = resolve_horizon(config.horizon, limits, reward=config.reward)
+        self.config = dataclasses.replace(
+            config,
             horizon=None if horizon is None else int(horizon),
-            discrete=discrete,
-            memory=memory,
-            memory_pairs=memory_pairs,
-            target_accuracy=target_accuracy,
-            lam_lr=lam_lr,
-            lam_max=lam_max,
+            discrete=is_discrete_space(action_space),
         )
+        check_scorable(self.config)
         #: the λ in use: ``config.lam`` unless adaptive λ has moved it
         self.lam = float(self.config.lam)
-        self.memory = EpisodeMemory(memory, memory_pairs, _memory_seed(seed))
-        self.surrogate = make_surrogate(surrogate, action_space)
+        self.memory = EpisodeMemory(
+            self.config.memory, self.config.memory_pairs, _memory_seed(seed)
+        )
+        self.surrogate = make_surrogate(self.config.surrogate, action_space)
         self.observation_space = observation_space
         self.action_space = action_space
         self._seed = seed
@@ -205,6 +198,16 @@ class EpisodeScorer:
         return info["sadrl"]
 
 
+def as_config(config: DeceptionConfig | float | None, options: dict[str, Any]) -> DeceptionConfig:
+    """A wrapper's config from its arguments: a :class:`DeceptionConfig` (with keyword
+    ``options`` replacing fields), the options alone (``lam=...``, the README's
+    one-liner), or λ as a number followed by options."""
+    if isinstance(config, (int, float)) and not isinstance(config, bool):
+        options = {"lam": float(config), **options}
+        config = None
+    return deception_config(config, **options)
+
+
 def _memory_seed(seed: Any) -> list[int] | None:
     """The memory's subset stream: apart from the split/surrogate stream of the same seed."""
     if seed is None:
@@ -255,29 +258,17 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
 
     Args:
         env: the environment to wrap.
-        lam: deception weight λ, in [0, 1] for ``"paper"`` and ``"task-timed"``, >= 0
-            for ``"additive"``.
-        surrogate: a preset name (see :data:`sadrl.surrogates.PRESETS`), any
-            scikit-learn-style estimator (cloned fresh for every fit), or None for the
-            paper's default for the action space.
-        reward: ``"paper"`` (equation 1), ``"task-timed"`` or ``"additive"``.
-        epsilon: tolerance of equation 2 for continuous actions.
-        val_fraction: share of an episode's pairs held out for validation.
-        horizon: H; defaults to the smallest step limit that can end an episode (the
-            registered ``max_episode_steps`` and the env's own ``max_episode_steps``).
-            An explicit H below it, or an episode longer than H, is a
-            :class:`HorizonError` for the task rewards.
+        config: a :class:`~sadrl.deception.DeceptionConfig` (λ, reward, surrogate, ε,
+            split, horizon, memory, adaptive λ), or λ as a number; any of its fields
+            may be given as keywords instead or on top (``SurrogateDeception(env,
+            lam=0.5)``). ``horizon`` defaults to the smallest step limit that can end an
+            episode (a ``TimeLimit`` and the env's own ``max_episode_steps``); an
+            explicit H below it, or an episode longer than H, is a
+            :class:`HorizonError` for the task rewards. With ``memory=K > 0`` the
+            surrogate is fitted on the previous K episodes' pairs too; with
+            ``target_accuracy`` λ adapts after each episode (``info["sadrl"]["lam"]``
+            and :attr:`lam` are the λ in use).
         seed: seed of the split and surrogate random stream; ``reset(seed=s)`` reseeds it.
-        memory: K > 0 fits the surrogate on the pairs of the previous K episodes as well
-            as this episode's training split (scored on its held-out pairs, as always),
-            so A says how predictable the episode is to a model that has watched the
-            agent for K episodes; 0 (default) is the paper's per-episode split.
-        memory_pairs: at most this many remembered pairs per fit (a seeded uniform
-            subset beyond it); ``info["sadrl"]["memory_pairs"]`` counts the pairs a fit saw.
-        target_accuracy: adaptive λ: after each episode ``λ ← clip(λ + lam_lr·(A −
-            target_accuracy), 0, lam_max)``, starting from ``lam``; the λ in use is
-            ``info["sadrl"]["lam"]`` and :attr:`lam`. None (default): λ stays fixed.
-        lam_lr, lam_max: adaptive λ's step size η and upper bound.
 
     Box actions are scored as the env executes them (clipped to the space), and
     observations are copied when buffered. Stepping after the episode ended, without
@@ -287,39 +278,25 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def __init__(
         self,
         env: gym.Env,
-        lam: float,
-        surrogate: str | Surrogate | None = None,
-        reward: RewardKind = "paper",
-        epsilon: float = 0.5,
-        val_fraction: float = 0.3,
-        horizon: int | None = None,
+        config: DeceptionConfig | float | None = None,
+        *,
         seed: int | None = None,
-        memory: int = 0,
-        memory_pairs: int = 10_000,
-        target_accuracy: float | None = None,
-        lam_lr: float = 0.05,
-        lam_max: float = 1.0,
+        **options: Any,
     ) -> None:
-        options = {
-            "lam": lam,
-            "surrogate": surrogate,
-            "reward": reward,
-            "epsilon": epsilon,
-            "val_fraction": val_fraction,
-            "horizon": horizon,
-            "seed": seed,
-            "memory": memory,
-            "memory_pairs": memory_pairs,
-            "target_accuracy": target_accuracy,
-            "lam_lr": lam_lr,
-            "lam_max": lam_max,
-        }
-        gym.utils.RecordConstructorArgs.__init__(self, **options)
+        config = as_config(config, options)
+        # the options as keywords, so that gymnasium can rebuild the wrapper from env.spec
+        fields = {name: getattr(config, name) for name in DECEPTION_OPTIONS}
+        gym.utils.RecordConstructorArgs.__init__(self, seed=seed, **fields)
         super().__init__(env)
-        _check_declared_outcome(getattr(env.unwrapped, "reports_task_outcome", None), reward)
+        _check_declared_outcome(getattr(env.unwrapped, "reports_task_outcome", None), config.reward)
         spec_limit = env.spec.max_episode_steps if env.spec is not None else None
-        options["horizon"] = resolve_horizon(horizon, [spec_limit, _env_limit(env)], reward=reward)
-        self.scorer = EpisodeScorer(env.observation_space, env.action_space, **options)
+        self.scorer = EpisodeScorer(
+            env.observation_space,
+            env.action_space,
+            config,
+            limits=[spec_limit, _env_limit(env)],
+            seed=seed,
+        )
         self._timeout_outcome = getattr(env.unwrapped, "timeout_outcome", None)
         self._observations: list[Any] = []
         self._actions: list[Any] = []

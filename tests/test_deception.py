@@ -9,9 +9,12 @@ import pytest
 from sklearn.tree import DecisionTreeClassifier
 
 from sadrl.deception import (
+    DECEPTION_OPTIONS,
     DeceptionConfig,
     action_entropy,
     additive_reward,
+    check_scorable,
+    deception_config,
     paper_reward,
     score_episode,
     split_indices,
@@ -115,8 +118,9 @@ def test_config_validation():
         DeceptionConfig(lam=-0.1, reward="additive")
     with pytest.raises(InvalidParameterError, match="lam"):
         DeceptionConfig(lam=float("nan"), horizon=10)
-    with pytest.raises(InvalidParameterError, match="horizon"):
-        DeceptionConfig(lam=0.5)
+    with pytest.raises(InvalidParameterError, match="horizon"):  # a spec, not scorable
+        check_scorable(DeceptionConfig(lam=0.5))
+    check_scorable(DeceptionConfig(lam=0.5, reward="additive"))
     with pytest.raises(InvalidParameterError, match="reward"):
         DeceptionConfig(lam=0.5, reward="bogus", horizon=10)  # type: ignore[arg-type]
     with pytest.raises(InvalidParameterError, match="val_fraction"):
@@ -208,6 +212,32 @@ def test_task_timed_config_rules():
     with pytest.raises(InvalidParameterError, match="lam must be in"):
         DeceptionConfig(lam=1.5, reward="task-timed", horizon=100)
     with pytest.raises(InvalidParameterError, match="needs the horizon"):
-        DeceptionConfig(lam=0.5, reward="task-timed")
+        check_scorable(DeceptionConfig(lam=0.5, reward="task-timed"))
     with pytest.raises(InvalidParameterError, match="reward must be one of"):
         DeceptionConfig(lam=0.5, reward="timed", horizon=100)
+
+
+def test_deception_config_from_options_and_overrides():
+    base = DeceptionConfig(lam=0.5, horizon=10)
+    assert deception_config(base) is base
+    assert deception_config(base, lam=0.2) == DeceptionConfig(lam=0.2, horizon=10)
+    assert deception_config(lam=0.3, reward="additive").lam == 0.3
+    with pytest.raises(InvalidParameterError, match="unknown deception options"):
+        deception_config(base, lamda=0.2)
+    with pytest.raises(InvalidParameterError, match="lam is required"):
+        deception_config(reward="additive")
+    with pytest.raises(InvalidParameterError, match="must be a DeceptionConfig"):
+        deception_config({"lam": 0.5})  # type: ignore[arg-type]
+
+
+def test_every_deception_option_is_a_train_config_field_and_flag():
+    import dataclasses
+
+    from sadrl.training.config import TrainConfig
+
+    fields = {f.name for f in dataclasses.fields(TrainConfig)}
+    assert set(DECEPTION_OPTIONS) <= fields  # a new option without a flag fails here
+    config = TrainConfig(lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree")
+    assert config.deception == DeceptionConfig(
+        lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree"
+    )

@@ -356,3 +356,28 @@ def test_the_wrapper_records_its_arguments_in_the_env_spec():
     spec = env.spec.additional_wrappers[-1]
     assert spec.name == "SurrogateDeception" and spec.kwargs["lam"] == 0.3
     gym_check_env(env, skip_render_check=True)
+
+
+def test_a_deception_config_keywords_and_a_number_build_the_same_wrapper():
+    from sadrl.deception import DeceptionConfig
+
+    def scores(env):
+        return [run_episode(env, lambda obs: 1, seed=k)[1]["sadrl"] for k in range(3)]
+
+    config = DeceptionConfig(lam=0.4, horizon=30, memory=2, surrogate="tree")
+    forms = [
+        SurrogateDeception(ScriptedEnv(length=20), config, seed=5),
+        SurrogateDeception(
+            ScriptedEnv(length=20), lam=0.4, horizon=30, memory=2, surrogate="tree", seed=5
+        ),
+        SurrogateDeception(ScriptedEnv(length=20), 0.4, horizon=30, memory=2, seed=5),
+        SurrogateDeception(
+            ScriptedEnv(length=20), DeceptionConfig(lam=0.9), lam=0.4, horizon=30, memory=2, seed=5
+        ),  # keywords replace fields
+    ]
+    first = scores(forms[0])
+    for env in forms[1:]:
+        assert scores(env) == first
+    assert forms[0].scorer.config.horizon == 30 and forms[0].scorer.config.discrete
+    with pytest.raises(InvalidParameterError, match="unknown deception options"):
+        SurrogateDeception(ScriptedEnv(length=20), lam=0.4, horizn=30)

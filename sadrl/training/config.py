@@ -8,7 +8,13 @@ import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from sadrl.deception import REWARD_KINDS, check_cross_episode, check_lam
+from sadrl.deception import (
+    DECEPTION_OPTIONS,
+    REWARD_KINDS,
+    DeceptionConfig,
+    check_cross_episode,
+    check_lam,
+)
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
@@ -132,6 +138,13 @@ class TrainConfig:
             raise InvalidParameterError(
                 f"device must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
             )
+
+    @property
+    def deception(self) -> DeceptionConfig:
+        """The run's SAD-RL options as the one object every wrapper form takes (its fields
+        are this config's fields of the same names: a new option is a
+        :class:`DeceptionConfig` field plus a field here, which is also its flag)."""
+        return DeceptionConfig(**{name: getattr(self, name) for name in DECEPTION_OPTIONS})
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict."""

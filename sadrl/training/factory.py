@@ -39,28 +39,12 @@ def check_env_id(env_id: str) -> None:
         raise UnknownNameError(f"unknown environment {env_id!r} ({err})") from None
 
 
-def _deception_kwargs(config: TrainConfig) -> dict:
-    return {
-        "lam": config.lam,
-        "surrogate": config.surrogate,
-        "reward": config.reward,
-        "epsilon": config.epsilon,
-        "val_fraction": config.val_fraction,
-        "horizon": config.horizon,
-        "memory": config.memory,
-        "memory_pairs": config.memory_pairs,
-        "target_accuracy": config.target_accuracy,
-        "lam_lr": config.lam_lr,
-        "lam_max": config.lam_max,
-    }
-
-
 def make_env(config: TrainConfig, rank: int = 0, **make_kwargs) -> Callable[[], gym.Env]:
     """A thunk building sub-env ``rank`` of ``config`` (SB3 ``make_env`` style)."""
 
     def thunk() -> gym.Env:
         env = Monitor(_make_gym_env(config, **make_kwargs))
-        return SurrogateDeception(env, seed=config.seed + rank, **_deception_kwargs(config))
+        return SurrogateDeception(env, config.deception, seed=config.seed + rank)
 
     return thunk
 
@@ -79,7 +63,7 @@ def make_native_vec_env(config: TrainConfig, num_envs: int, seed: int) -> VecEnv
     except TypeError as err:
         raise InvalidParameterError(f"{config.env} rejected the env arguments: {err}") from None
     venv = VecMonitor(native)
-    return SurrogateDeceptionVecEnv(venv, seed=seed, **_deception_kwargs(config))
+    return SurrogateDeceptionVecEnv(venv, config.deception, seed=seed)
 
 
 def _make_gym_env(config: TrainConfig, **make_kwargs) -> gym.Env:
