@@ -116,3 +116,26 @@ def sam_smoke(tmp_path_factory):
 def variants_smoke(tmp_path_factory):
     """The folder of ``sadrl reproduce agw-variants --preset smoke``, run once per session."""
     return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "agw-variants")
+
+
+def without_models(src, dst, report_files):
+    """A copy of the reproduction ``src`` that no policy can be loaded from, its report
+    removed: every saved model and checkpoint is deleted, and each run keeps an empty
+    model.zip (a run folder without one is not a finished run, sadrl.layout)."""
+    import shutil
+
+    shutil.copytree(src, dst)
+    for path in dst.rglob("*.zip"):
+        path.unlink()
+    for config in (dst / "runs").glob("*/config.json"):
+        (config.parent / "model.zip").write_bytes(b"")
+    for name in report_files:
+        (dst / name).unlink()
+    shutil.rmtree(dst / "figures")
+    return dst
+
+
+def stable_lines(report) -> list[str]:
+    """A report's lines but its wall time (reproduce.json's total, which grows by the
+    time each reproduce invocation spends writing its report)."""
+    return [x for x in report.read_text().splitlines() if not x.startswith("- Wall time:")]

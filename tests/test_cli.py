@@ -215,20 +215,26 @@ def test_a_bad_config_file_is_a_one_line_error(tmp_path, text, needle):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
-def test_sweep_takes_its_grid_from_the_config_file(tmp_path):
-    toml = _tiny_toml(tmp_path / "sweep.toml", lams="[0.0, 0.5]", seeds="[1]")
-    code = main(
+def _sweep(config, out, *extra: str) -> int:
+    """``sadrl sweep --config CONFIG --out OUT`` on one worker, in this process."""
+    return main(
         [
             "sweep",
             "--config",
-            str(toml),
+            str(config),
             "--out",
-            str(tmp_path / "s"),
+            str(out),
             "--workers",
             "1",
             "--no-progress",
+            *extra,
         ]
     )
+
+
+def test_sweep_takes_its_grid_from_the_config_file(tmp_path):
+    toml = _tiny_toml(tmp_path / "sweep.toml", lams="[0.0, 0.5]", seeds="[1]")
+    code = _sweep(toml, tmp_path / "s")
     assert code == 0
     names = sorted(p.name for p in (tmp_path / "s" / "runs").iterdir())
     assert len(names) == 2 and all("seed1" in n for n in names)
@@ -241,22 +247,7 @@ def test_tensorboard_events_are_written_per_run_with_sadrl_scalars(tmp_path):
 
     toml = _tiny_toml(tmp_path / "run.toml")
     logs = tmp_path / "tb"
-    code = main(
-        [
-            "sweep",
-            "--config",
-            str(toml),
-            "--lams",
-            "0.5",
-            "--out",
-            str(tmp_path / "s"),
-            "--workers",
-            "1",
-            "--no-progress",
-            "--tensorboard",
-            str(logs),
-        ]
-    )
+    code = _sweep(toml, tmp_path / "s", "--lams", "0.5", "--tensorboard", str(logs))
     assert code == 0
     (run,) = (tmp_path / "s" / "runs").iterdir()
     folder = logs / run.name
@@ -271,18 +262,7 @@ def test_tensorboard_events_are_written_per_run_with_sadrl_scalars(tmp_path):
 
 def test_a_sweep_config_seed_is_the_default_seed_and_bad_lists_are_errors(tmp_path):
     toml = _tiny_toml(tmp_path / "s.toml", seed=2, lams="[0.0]")
-    code = main(
-        [
-            "sweep",
-            "--config",
-            str(toml),
-            "--out",
-            str(tmp_path / "s"),
-            "--workers",
-            "1",
-            "--no-progress",
-        ]
-    )
+    code = _sweep(toml, tmp_path / "s")
     assert code == 0
     (run,) = (tmp_path / "s" / "runs").iterdir()
     assert "seed2" in run.name

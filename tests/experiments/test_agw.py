@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import shutil
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import run_sadrl
+from conftest import run_sadrl, stable_lines, without_models
 
 from sadrl.errors import CorruptFileError
 from sadrl.executors import SerialExecutor
@@ -87,24 +86,7 @@ def test_reproduce_smoke(agw_smoke):
 
 
 def _without_models(src: Path, dst: Path) -> Path:
-    """A copy of the reproduction ``src`` that no policy can be loaded from, its report
-    removed: every saved model and checkpoint is deleted, and each run keeps an empty
-    model.zip (a run folder without one is not a finished run, sadrl.layout)."""
-    shutil.copytree(src, dst)
-    for path in dst.rglob("*.zip"):
-        path.unlink()
-    for config in (dst / "runs").glob("*/config.json"):
-        (config.parent / "model.zip").write_bytes(b"")
-    for name in REPORT_FILES:
-        (dst / name).unlink()
-    shutil.rmtree(dst / "figures")
-    return dst
-
-
-def _stable_lines(report: Path) -> list[str]:
-    """A report's lines but its wall time (reproduce.json's total, which grows by the
-    time each reproduce invocation spends writing its report)."""
-    return [x for x in report.read_text().splitlines() if not x.startswith("- Wall time:")]
+    return without_models(src, dst, REPORT_FILES)
 
 
 def test_report_reads_only(agw_smoke, tmp_path):
@@ -112,7 +94,7 @@ def test_report_reads_only(agw_smoke, tmp_path):
     copy = _without_models(agw_smoke, tmp_path / "agw")
     result = run_sadrl("report", str(copy), timeout=600)
     assert result.returncode == 0, result.stderr
-    assert _stable_lines(copy / "report.md") == _stable_lines(agw_smoke / "report.md")
+    assert stable_lines(copy / "report.md") == stable_lines(agw_smoke / "report.md")
     for name in REPORT_FILES[1:]:
         assert (copy / name).read_text() == (agw_smoke / name).read_text(), name
     for fig in sorted((agw_smoke / "figures").iterdir()):
