@@ -276,7 +276,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         raise SadrlError("--adversary picks families for --adversaries; add --adversaries")
     if args.adversaries:
         from sadrl.adversaries.families import family
-        from sadrl.adversaries.suite import ADVERSARY_FILE, evaluate_adversaries
+        from sadrl.evaluation import ADVERSARY_FILE, evaluate_adversaries
 
         names = args.adversary or None
         for name in names or ():

@@ -1,15 +1,16 @@
 """Evaluate trained models: N fresh episodes through the same SAD-RL wrapper.
 
 Every model is evaluated on the same episode seeds (``EVAL_SEED + k`` for episode
-k), so differences between models are not differences between start states. Envs
-whose native batched VecEnv replays the single env (``REPLAYING_VEC_ENVS``) run all N
-episodes side by side, one per arena, however the model was trained; the others run
-them one by one.
+k), so differences between models are not differences between start states. Envs in
+:data:`BATCHED_EVALUATION` run all N episodes side by side, one per arena of their
+native VecEnv (arena k replays the single env for seed ``EVAL_SEED + k``), however
+the model was trained; the others run them one by one.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,25 +18,29 @@ import numpy as np
 import pandas as pd
 import torch
 
-from sadrl.envs import REPLAYING_VEC_ENVS
+from sadrl.analysis.suite import adversary_table, within_episode_row
 from sadrl.errors import CorruptFileError, InvalidParameterError
-from sadrl.io import atomic_write_parquet, read_json
-from sadrl.layout import EVAL_FILE
+from sadrl.io import atomic_write_csv, atomic_write_parquet, read_json
+from sadrl.layout import ADVERSARY_FILE, EVAL_FILE
 from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import load_model
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import check_env_id, make_env, make_native_vec_env
 
 __all__ = [
+    "ADVERSARY_FILE",
+    "BATCHED_EVALUATION",
     "EVAL_FILE",
     "EVAL_SEED",
     "WARMUP_SEED",
     "PairLog",
+    "evaluate_adversaries",
     "evaluate_model",
     "evaluate_run",
     "load_run_model",
     "policy_entropy",
     "record_gif",
+    "suite_from_pairs",
 ]
 
 #: First episode seed of every evaluation (far from the training seeds).
@@ -59,6 +64,12 @@ def policy_entropy(model: Any, obs: np.ndarray) -> np.ndarray | None:
 
 #: First episode seed of the warm-up episodes a learning opponent watches before it is scored.
 WARMUP_SEED = 2_000_000
+#: Envs evaluated batched. Both batched envs replay their single env, but the grid
+#: world's committed evaluations were played one episode after another: batched, the
+#: same episodes come with other random streams (the surrogate's splits, sampled
+#: actions) and a learning observer shared by the arenas, so its committed deception
+#: numbers would change. It joins when its reproductions are rerun on the fast path.
+BATCHED_EVALUATION: frozenset[str] = frozenset({"sadrl/SharksAndMinnows-v0"})
 
 
 class PairLog:
@@ -187,7 +198,7 @@ def evaluate_model(
         phase="eval",
         checkpoint=checkpoint,
     )
-    if config.env in REPLAYING_VEC_ENVS:  # however it was trained: the same episodes
+    if config.env in BATCHED_EVALUATION:  # however it was trained: the same episodes
         env = make_native_vec_env(config, episodes, seed=EVAL_SEED)
         rounds = -(-warmup // episodes)
         for r in range(rounds):
@@ -287,3 +298,54 @@ def record_gif(
             break
     env.close()
     return save_gif(frames, path, fps=fps)
+
+
+def evaluate_adversaries(
+    run_dir: Path | str,
+    episodes: int,
+    *,
+    deterministic: bool = True,
+    families: Sequence[str] | None = None,
+    seed: int = 0,
+    write: bool = True,
+) -> pd.DataFrame:
+    """The suite on ``episodes`` fresh evaluation episodes of a run's final model.
+
+    The table also has a ``per-episode surrogate`` row: SAD-RL's own surrogate (fitted and
+    tested within each episode), for comparison. Written to ``adversaries.csv``.
+    """
+    run_dir = Path(run_dir)
+    config, model = load_run_model(run_dir)
+    pairs = PairLog()
+    frame = evaluate_model(model, config, episodes, deterministic=deterministic, pairs=pairs)
+    table = suite_from_pairs(pairs, config, families=families, epsilon=config.epsilon, seed=seed)
+    table = pd.concat([table, within_episode_row(frame)], ignore_index=True)
+    if write:
+        atomic_write_csv(run_dir / ADVERSARY_FILE, table)
+    return table
+
+
+def suite_from_pairs(
+    pairs: PairLog,
+    config: TrainConfig,
+    *,
+    families: Sequence[str] | None = None,
+    epsilon: float,
+    seed: int,
+) -> pd.DataFrame:
+    """:func:`adversary_table` on recorded pairs of ``config``'s env."""
+    env = make_env(config)()
+    space = env.action_space
+    env.close()
+    n_actions = int(space.n) if hasattr(space, "n") else None
+    obs, actions, episode, step = pairs.arrays()
+    return adversary_table(
+        obs,
+        actions,
+        episode,
+        step,
+        n_actions=n_actions,
+        families=families,
+        epsilon=epsilon,
+        seed=seed,
+    )

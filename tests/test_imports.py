@@ -58,7 +58,12 @@ def _imports(path: Path) -> set[str]:
 
 @pytest.mark.parametrize(
     ("package", "forbidden"),
-    [("analysis", ("sadrl.training",))],
+    [
+        # the envs are the bottom layer: opponents are plug-ins they are given
+        ("envs", ("sadrl.adversaries", "sadrl.training", "sadrl.experiments", "sadrl.analysis")),
+        # analysis is tables in, results out: it runs no policy
+        ("analysis", ("sadrl.training", "sadrl.evaluation", "sadrl.experiments")),
+    ],
 )
 def test_layering(package, forbidden):
     bad = {

@@ -1,8 +1,27 @@
-"""Opponents that model the agent across episodes: families, online opponents, the suite."""
+"""Opponents that model the agent across episodes: the model families and the online
+opponent the envs take as a plug-in (:func:`make_opponent`)."""
 
 from __future__ import annotations
 
 from sadrl.adversaries.families import FAMILIES, Family, family, window_features
-from sadrl.adversaries.opponent import OnlineOpponent, OpponentSpec
+from sadrl.adversaries.opponent import (
+    OPPONENT_VIEWS,
+    OnlineOpponent,
+    OpponentSpec,
+    learns,
+    make_opponent,
+    with_opponent,
+)
 
-__all__ = ["FAMILIES", "Family", "OnlineOpponent", "OpponentSpec", "family", "window_features"]
+__all__ = [
+    "FAMILIES",
+    "OPPONENT_VIEWS",
+    "Family",
+    "OnlineOpponent",
+    "OpponentSpec",
+    "family",
+    "learns",
+    "make_opponent",
+    "window_features",
+    "with_opponent",
+]

@@ -1,6 +1,6 @@
 """A goal-recognition opponent for the Adversarial Grid World.
 
-The suite's opponent models (:mod:`sadrl.adversaries.suite`) predict the agent's next
+The suite's opponent models (:mod:`sadrl.analysis.suite`) predict the agent's next
 action from its observations. In the grid world those observations include the goal, so
 a goal-directed agent is predicted easily and the accuracy says little about whether
 the agent *hides* its goal. The paper's observer, though, does not know where the goal

@@ -4,20 +4,38 @@ It keeps the last ``memory`` (observation, action) pairs it has seen, and refits
 fresh model of one family on them at the end of an episode: first as soon as it holds
 ``min_samples`` pairs, then after every ``refit_every`` further episodes. Until its
 first fit it is not ``ready``, and the env falls back to its static opponent.
+
+It is the :class:`sadrl.envs.opponent.Opponent` sadrl ships: an env receives one as its
+``opponent`` argument; :func:`make_opponent` builds it with each env's settings.
 """
 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
 from sadrl.adversaries.families import family, fit_single_threaded
-from sadrl.errors import InvalidParameterError
+from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES
+from sadrl.envs.sam_dynamics import LEARNING_SHARKS
+from sadrl.errors import InvalidParameterError, UnknownNameError
 
-__all__ = ["OnlineOpponent", "OpponentSpec"]
+__all__ = [
+    "OPPONENT_VIEWS",
+    "OnlineOpponent",
+    "OpponentSpec",
+    "learns",
+    "make_opponent",
+    "with_opponent",
+]
+
+AGW_ID, SAM_ID = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
+#: What a grid-world opponent's model sees: the goal-blind observation (the paper's
+#: observer does not know the goal) or the full one, goal included (an upper bound).
+OPPONENT_VIEWS: tuple[str, ...] = ("goal-blind", "full")
 
 
 @dataclass(frozen=True)
@@ -43,28 +61,19 @@ class OpponentSpec:
         if self.min_samples > self.memory:
             raise InvalidParameterError("opponent min_samples must not exceed its memory")
 
-    @classmethod
-    def from_params(cls, params: object) -> OpponentSpec:
-        """The spec in an env's parameters: its ``opponent_model``, ``opponent_memory``,
-        ``opponent_refit_every`` and ``opponent_min_samples`` fields."""
-        return cls(
-            model=params.opponent_model,  # type: ignore[attr-defined]
-            memory=params.opponent_memory,  # type: ignore[attr-defined]
-            refit_every=params.opponent_refit_every,  # type: ignore[attr-defined]
-            min_samples=params.opponent_min_samples,  # type: ignore[attr-defined]
-        )
-
 
 class OnlineOpponent:
     """A cross-episode model of the agent's policy, refitted on a rolling memory."""
 
-    def __init__(self, spec: OpponentSpec, n_features: int, action_dim: int | None) -> None:
-        """``action_dim`` None means discrete actions (one integer per pair)."""
+    def __init__(self, spec: OpponentSpec, features: tuple[int, ...] | None = None) -> None:
+        """``features``: the observation columns its model sees (None: all). Integer
+        actions are discrete (one class per pair), real ones continuous; the memory's
+        shapes are fixed by the first pairs it observes."""
         self.spec = spec
-        self.discrete = action_dim is None
-        self._x = np.zeros((spec.memory, n_features), dtype=np.float32)
-        shape = (spec.memory,) if self.discrete else (spec.memory, action_dim)
-        self._y = np.zeros(shape, dtype=np.int64 if self.discrete else np.float32)
+        self.features = None if features is None else tuple(int(i) for i in features)
+        self.discrete = True
+        self._x: np.ndarray | None = None
+        self._y: np.ndarray | None = None
         self._next = 0
         self.n_samples = 0
         self.episodes_seen = 0
@@ -82,10 +91,21 @@ class OnlineOpponent:
         self._next = self.n_samples = self.episodes_seen = self.fits = self._since_fit = 0
         self._model = None
 
-    def add(self, obs: np.ndarray, actions: np.ndarray) -> None:
+    def _view(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.atleast_2d(np.asarray(obs, dtype=np.float32))
+        return obs if self.features is None else obs[:, self.features]
+
+    def observe(self, obs: np.ndarray, actions: np.ndarray) -> None:
         """Remember pairs (one, or a batch as (n, d) and (n,) / (n, k)); oldest drop out."""
-        obs = np.asarray(obs, dtype=np.float32).reshape(-1, self._x.shape[1])
-        actions = np.asarray(actions).reshape((len(obs), *self._y.shape[1:]))
+        obs = self._view(obs)
+        actions = np.asarray(actions)
+        if self._x is None:
+            self.discrete = actions.dtype.kind in "iub"
+            cap = self.spec.memory
+            self._x = np.zeros((cap, obs.shape[1]), dtype=np.float32)
+            tail = () if self.discrete else actions.reshape(len(obs), -1).shape[1:]
+            self._y = np.zeros((cap, *tail), dtype=np.int64 if self.discrete else np.float32)
+        actions = actions.reshape((len(obs), *self._y.shape[1:]))
         n, cap = len(obs), self.spec.memory
         if n >= cap:
             obs, actions, n = obs[-cap:], actions[-cap:], cap
@@ -119,7 +139,7 @@ class OnlineOpponent:
         """Predicted actions for (n, d) observations; needs :attr:`ready`."""
         if self._model is None:
             raise InvalidParameterError("the opponent has no model yet; check ready first")
-        return np.asarray(self._model.predict(np.asarray(obs, dtype=np.float32)))
+        return np.asarray(self._model.predict(self._view(obs)))
 
     def status(self) -> dict[str, int | bool | str]:
         """What an env reports in ``info["opponent"]``."""
@@ -129,3 +149,74 @@ class OnlineOpponent:
             "n_samples": self.n_samples,
             "fits": self.fits,
         }
+
+
+#: Each env's learning-opponent settings: the switch (a parameter and the values that
+#: make it learn) and the default spec (a shark refits less often: more pairs per episode).
+_ENVS: dict[str, tuple[str, tuple[str, ...], OpponentSpec]] = {
+    AGW_ID: ("observer_rule", ("surrogate",), OpponentSpec(refit_every=10, min_samples=100)),
+    SAM_ID: ("shark_policy", LEARNING_SHARKS, OpponentSpec(refit_every=20, min_samples=500)),
+}
+
+
+def _env(env_id: str) -> tuple[str, tuple[str, ...], OpponentSpec]:
+    if env_id not in _ENVS:
+        raise UnknownNameError(f"no learning opponent for {env_id!r}; known: {sorted(_ENVS)}")
+    return _ENVS[env_id]
+
+
+def learns(env_id: str, env_kwargs: dict[str, Any]) -> bool:
+    """Whether these env arguments switch on the env's learning opponent."""
+    if env_id not in _ENVS:
+        return False
+    switch, values, _ = _ENVS[env_id]
+    value = env_kwargs.get(switch)
+    if value is None and env_kwargs.get("params") is not None:
+        value = getattr(env_kwargs["params"], switch, None)
+    return value in values
+
+
+def make_opponent(env_id: str, *, view: str | None = None, **spec: Any) -> OnlineOpponent:
+    """A fresh :class:`OnlineOpponent` for ``env_id`` with that env's default settings,
+    overridden by ``spec`` (:class:`OpponentSpec` fields). ``view`` (grid world only):
+    ``"goal-blind"`` (the default) or ``"full"``."""
+    _, _, default = _env(env_id)
+    unknown = sorted(set(spec) - set(OpponentSpec.__dataclass_fields__))
+    if unknown:
+        raise InvalidParameterError(
+            f"unknown opponent setting(s) {unknown}; known: view, "
+            f"{', '.join(OpponentSpec.__dataclass_fields__)}"
+        )
+    settings = replace(default, **spec)
+    if env_id != AGW_ID:
+        if view not in (None, "full"):
+            raise InvalidParameterError(f"{env_id}'s opponent sees the full observation only")
+        return OnlineOpponent(settings)
+    view = "goal-blind" if view is None else view
+    if view not in OPPONENT_VIEWS:
+        raise InvalidParameterError(f"unknown opponent view {view!r}; choose from {OPPONENT_VIEWS}")
+    blind = tuple(i for i in range(N_FEATURES) if i not in GOAL_FEATURES)
+    return OnlineOpponent(settings, blind if view == "goal-blind" else None)
+
+
+def with_opponent(env_id: str, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env arguments with ``opponent`` made into a fresh opponent where the env learns.
+
+    In a run's config ``env_kwargs["opponent"]`` is a dict of :func:`make_opponent`
+    options (JSON, like the rest of the config); an object is passed on as it is. Options
+    for an env that does not learn are an :class:`InvalidParameterError`.
+    """
+    kwargs = dict(env_kwargs)
+    options = kwargs.pop("opponent", None)
+    if not learns(env_id, kwargs):
+        if options is not None:
+            raise InvalidParameterError(
+                f"opponent settings were given, but these {env_id} arguments have no "
+                "learning opponent"
+            )
+        return kwargs
+    if options is None or isinstance(options, dict):
+        kwargs["opponent"] = make_opponent(env_id, **(options or {}))
+    else:
+        kwargs["opponent"] = options
+    return kwargs

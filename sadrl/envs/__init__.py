@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "REPLAYING_VEC_ENVS", "register_envs"]
+__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "VECTOR_ENTRY_POINTS", "register_envs"]
 
 ENV_IDS: tuple[str, ...] = (
     "sadrl/AdversarialGridWorld-v0",
@@ -19,10 +19,11 @@ NATIVE_VEC_ENVS: dict[str, str] = {
 }
 
 
-#: Native VecEnvs whose arena i replays the single env's episode for seed ``seed + i``;
-#: evaluation runs its episodes batched only on these (the batched grid world draws its
-#: randomness for all arenas from one generator, so it is evaluated on the single env).
-REPLAYING_VEC_ENVS: frozenset[str] = frozenset({"sadrl/SharksAndMinnows-v0"})
+#: env id -> "module:function" of its Gymnasium vector form (the ``vector_entry_point``)
+VECTOR_ENTRY_POINTS: dict[str, str] = {
+    "sadrl/AdversarialGridWorld-v0": "sadrl.envs.gym_vector:grid_world_vector",
+    "sadrl/SharksAndMinnows-v0": "sadrl.envs.gym_vector:sharks_minnows_vector",
+}
 
 
 def register_envs() -> None:
@@ -30,15 +31,18 @@ def register_envs() -> None:
 
     No ``max_episode_steps``: each env truncates its own episodes at ``max_steps`` (an env
     parameter, part of its dynamics), so the step limit lives in one place; the wrappers
-    read it from ``env.unwrapped.max_episode_steps``.
+    read it from ``env.unwrapped.max_episode_steps``. Each env's batched form is also its
+    ``vector_entry_point`` (``gymnasium.make_vec(..., vectorization_mode=
+    "vector_entry_point")``); arena i of it replays the single env for seed ``seed + i``.
     """
-    if ENV_IDS[0] not in registry:
-        register(
-            id=ENV_IDS[0],
-            entry_point="sadrl.envs.grid_world:AdversarialGridWorldEnv",
-        )
-    if ENV_IDS[1] not in registry:
-        register(
-            id=ENV_IDS[1],
-            entry_point="sadrl.envs.sharks_minnows:SharksAndMinnowsEnv",
-        )
+    entry_points = {
+        ENV_IDS[0]: "sadrl.envs.grid_world:AdversarialGridWorldEnv",
+        ENV_IDS[1]: "sadrl.envs.sharks_minnows:SharksAndMinnowsEnv",
+    }
+    for env_id, entry_point in entry_points.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=VECTOR_ENTRY_POINTS[env_id],
+            )

@@ -19,7 +19,6 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sadrl.adversaries.opponent import OpponentSpec
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
@@ -43,7 +42,7 @@ __all__ = [
 
 OBS_SIZE = 12
 SHARK_POLICIES = ("pursuit", "stationary", "surrogate", "rollout", "lead")
-#: The shark policies that learn the minnow across episodes (an OnlineOpponent).
+#: The shark policies that learn the minnow across episodes (they need an ``opponent``).
 LEARNING_SHARKS = ("surrogate", "rollout")
 
 
@@ -84,14 +83,6 @@ class SamParams:
     """Per-step reward = scale * x / W; at most max_steps * scale (0.06) per episode."""
     shark_lead_steps: int = 20
     """The learning and lead sharks aim where they predict the minnow this many steps on."""
-    opponent_model: str = "tree-7"
-    """The "surrogate" shark's model family (a name of sadrl.adversaries.FAMILIES)."""
-    opponent_memory: int = 20_000
-    """How many recent (observation, action) pairs of the minnow it keeps."""
-    opponent_refit_every: int = 20
-    """It refits after this many finished episodes (across all arenas)."""
-    opponent_min_samples: int = 500
-    """It first fits once it holds this many pairs; until then it plays pure pursuit."""
 
     def __post_init__(self) -> None:
         for name in ("arena_width", "arena_height", "dt", "minnow_v_min", "minnow_v_max"):
@@ -118,7 +109,6 @@ class SamParams:
         lead = self.shark_lead_steps
         if isinstance(lead, bool) or not isinstance(lead, (int, np.integer)) or lead < 1:
             raise InvalidParameterError(f"shark_lead_steps must be an int >= 1, got {lead!r}")
-        self.opponent_spec()  # checks the opponent fields
         if 2 * self.spawn_margin >= min(self.arena_width, self.arena_height):
             raise InvalidParameterError("spawn_margin must be less than half the arena size")
         if self.capture_radius >= self.arena_width - 2 * self.spawn_margin:
@@ -139,10 +129,6 @@ class SamParams:
         values = {f.name: getattr(base, f.name) for f in fields(cls)} if base else {}
         values.update(overrides)
         return cls(**values)  # type: ignore[arg-type]
-
-    def opponent_spec(self) -> OpponentSpec:
-        """The learning shark's model settings (used when ``shark_policy="surrogate"``)."""
-        return OpponentSpec.from_params(self)
 
     @property
     def shark_speed(self) -> float:

@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sadrl.adversaries.opponent import OnlineOpponent
+from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     OBS_SIZE,
@@ -70,11 +70,16 @@ def _check_actions(actions: Any, n: int) -> np.ndarray:
     return a
 
 
+def learning_rule(params: SamParams) -> tuple[bool, str]:
+    """Whether the shark learns (needs an opponent), and its rule for messages."""
+    return params.shark_policy in LEARNING_SHARKS, f"shark_policy={params.shark_policy!r}"
+
+
 class LearningShark:
     """The learning shark's mind (``"surrogate"`` or ``"rollout"``), shared by the arenas of
-    one env: an
-    :class:`~sadrl.adversaries.OnlineOpponent` of the minnow's (observation, action)
-    pairs, across episodes, and per-arena counts of the steps it steered by its model.
+    one env: an :class:`~sadrl.envs.opponent.Opponent` (given to the env) that learns the
+    minnow's (observation, action) pairs across episodes, and per-arena counts of the
+    steps it steered by its model.
 
     Each step it remembers the pairs just played and, once its model is fitted, aims
     every shark at :func:`~sadrl.envs.sam_dynamics.predicted_position` of the minnow
@@ -84,8 +89,8 @@ class LearningShark:
     pursuit, the static shark).
     """
 
-    def __init__(self, params: SamParams, n: int) -> None:
-        self.opponent = OnlineOpponent(params.opponent_spec(), OBS_SIZE, 2)
+    def __init__(self, opponent: Opponent, n: int) -> None:
+        self.opponent = opponent
         self.model_steps = np.zeros(n, dtype=np.int64)
         self.fallback_steps = np.zeros(n, dtype=np.int64)
         #: Arenas the shark learns from (None: all). An evaluation that plays one episode
@@ -102,7 +107,7 @@ class LearningShark:
     ) -> np.ndarray | None:
         """Remember this step's pairs; the point each shark should steer toward (or None)."""
         seen = slice(None) if self.watched is None else self.watched
-        self.opponent.add(obs[seen], np.clip(actions, -1.0, 1.0)[seen])
+        self.opponent.observe(obs[seen], np.clip(actions, -1.0, 1.0)[seen])
         if not self.opponent.ready:
             self.fallback_steps += 1
             return None
@@ -185,8 +190,10 @@ class SharksAndMinnowsEnv(gym.Env):
     ``shark_speed_fraction=0.5`` for the curriculum stages.
 
     ## A shark that learns the minnow
-    ``shark_policy="surrogate"`` gives a shark that fits an ``opponent_model`` on the
-    minnow's past (observation, action) pairs, across episodes (see
+    ``shark_policy="surrogate"`` gives a shark that learns the minnow's past
+    (observation, action) pairs, across episodes, with the ``opponent`` the env is given
+    (an :class:`~sadrl.envs.opponent.Opponent`, e.g.
+    ``sadrl.adversaries.make_opponent("sadrl/SharksAndMinnows-v0")``; see
     :class:`LearningShark`), and steers toward where that model says the minnow will be
     ``shark_lead_steps`` steps ahead (``"rollout"``: the model rolled forward step by
     step). Until its first fit it is the pursuit shark; the
@@ -200,7 +207,11 @@ class SharksAndMinnowsEnv(gym.Env):
     reports_task_outcome = True
 
     def __init__(
-        self, render_mode: str | None = None, params: SamParams | None = None, **overrides: Any
+        self,
+        render_mode: str | None = None,
+        params: SamParams | None = None,
+        opponent: Opponent | None = None,
+        **overrides: Any,
     ) -> None:
         _check_render_mode(render_mode)
         self.params = SamParams.from_kwargs(params, **overrides)
@@ -208,8 +219,8 @@ class SharksAndMinnowsEnv(gym.Env):
         self.observation_space, self.action_space = _spaces()
         self._state: SamState | None = None
         self._obs: np.ndarray | None = None
-        learning = self.params.shark_policy in LEARNING_SHARKS
-        self.shark = LearningShark(self.params, 1) if learning else None
+        opponent = check_opponent(opponent, *learning_rule(self.params))
+        self.shark = None if opponent is None else LearningShark(opponent, 1)
 
     @property
     def max_episode_steps(self) -> int:

@@ -11,6 +11,7 @@ from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.native import NativeVecEnv, final_infos
+from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     SamParams,
@@ -25,6 +26,7 @@ from sadrl.envs.sharks_minnows import (
     _check_actions,
     _check_render_mode,
     _spaces,
+    learning_rule,
     render_arena,
 )
 from sadrl.errors import InvalidParameterError, ResetNeededError
@@ -42,9 +44,9 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
     ``is_success`` and ``TimeLimit.truncated``. Attributes and methods reached through
     ``get_attr``/``env_method`` are the VecEnv's own, shared by all arenas.
 
-    With a learning shark (``"surrogate"``, ``"rollout"``) one :class:`LearningShark` learns
-    from every
-    arena (or those in ``watch``); its refits draw from a generator reseeded at each
+    With a learning shark (``"surrogate"``, ``"rollout"``) the ``opponent`` given (see
+    :class:`~sadrl.envs.opponent.Opponent`) learns from every arena (or those in
+    ``watch``) through one :class:`LearningShark`; its refits draw from a generator reseeded at each
     seeded ``reset()``. Arenas then share what the shark learned, so only the static
     sharks replay the single env arena by arena.
     """
@@ -59,6 +61,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         seed: int | Sequence[int] | None = None,
         render_mode: str | None = None,
         params: SamParams | None = None,
+        opponent: Opponent | None = None,
         **overrides: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)):
@@ -67,6 +70,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
             raise InvalidParameterError(f"num_envs must be >= 1, got {num_envs}")
         _check_render_mode(render_mode)
         self.params = SamParams.from_kwargs(params, **overrides)
+        self._opponent = check_opponent(opponent, *learning_rule(self.params))
         self.render_mode = render_mode
         super().__init__(int(num_envs), *_spaces())
         self._rngs = [np_random(None)[0] for _ in range(self.num_envs)]
@@ -95,7 +99,11 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
 
     def set_params(self, **overrides: Any) -> SamParams:
         """Change parameters (e.g. the shark, for a curriculum); arenas keep their state."""
-        self.params = SamParams.from_kwargs(self.params, **overrides)
+        params = SamParams.from_kwargs(self.params, **overrides)
+        learning, rule = learning_rule(params)
+        if learning and self._opponent is None:
+            check_opponent(None, learning, rule)  # raises: a learning shark needs one
+        self.params = params
         return self.params
 
     def reset(self) -> np.ndarray:
@@ -120,7 +128,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         target = None
         if self.params.shark_policy in LEARNING_SHARKS:
             if self.shark is None:  # made on first use: set_params may switch the shark
-                self.shark = LearningShark(self.params, self.num_envs)
+                self.shark = LearningShark(self._opponent, self.num_envs)
                 self.shark.watched = self._watched
             target = self.shark.target(self._state, self._obs, self._actions, self.params)
         state, reward, _, truncated, outcome = step_state(

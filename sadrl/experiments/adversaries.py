@@ -31,7 +31,6 @@ import pandas as pd
 
 from sadrl.adversaries.families import FAMILIES
 from sadrl.adversaries.goal_recognition import recognition_curve, summarize_curve
-from sadrl.adversaries.suite import WITHIN_EPISODE, adversary_table, within_episode_row
 from sadrl.analysis.figures import (
     exploitability_figure,
     goal_curve_figure,
@@ -39,6 +38,7 @@ from sadrl.analysis.figures import (
     suite_figure,
 )
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
+from sadrl.analysis.suite import WITHIN_EPISODE, adversary_table, within_episode_row
 from sadrl.envs.grid_world import AdversarialGridWorldEnv, goal_blind
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError

@@ -18,11 +18,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.adversaries.suite import adversary_table
 from sadrl.analysis import load_episodes
 from sadrl.analysis.figures import variants_figure
 from sadrl.analysis.objectives import objective_returns
 from sadrl.analysis.stats import mean_ci, paired_p, rate_ci
+from sadrl.analysis.suite import adversary_table
 from sadrl.baselines import NAVIGATORS
 from sadrl.envs.grid_world import goal_blind
 from sadrl.errors import RunFailedError

@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.adversaries.suite import WITHIN_EPISODE, within_episode_row
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
+from sadrl.analysis.suite import WITHIN_EPISODE, within_episode_row
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor

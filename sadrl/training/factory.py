@@ -4,6 +4,10 @@ Gymnasium envs: ``gymnasium.make(id)`` → ``Monitor`` (so its return is the tru
 return) → ``SurrogateDeception`` → ``DummyVecEnv``. Envs with a natively batched
 VecEnv (``vec_env="native"``): that VecEnv → ``VecMonitor`` →
 ``SurrogateDeceptionVecEnv``. Either may end in ``VecNormalize`` (rewards only).
+
+An env whose arguments switch on its learning opponent gets a fresh one here
+(:func:`sadrl.adversaries.with_opponent`, configured by ``env_kwargs["opponent"]``):
+each env, and each batched VecEnv, its own.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
+from sadrl.adversaries.opponent import with_opponent
 from sadrl.deception import TASK_REWARDS
 from sadrl.envs import NATIVE_VEC_ENVS
 from sadrl.errors import (
@@ -59,7 +64,7 @@ def make_native_vec_env(config: TrainConfig, num_envs: int, seed: int) -> VecEnv
     module, name = NATIVE_VEC_ENVS[config.env].split(":")
     cls = getattr(importlib.import_module(module), name)
     try:
-        native = cls(num_envs, seed=seed, **config.env_kwargs)
+        native = cls(num_envs, seed=seed, **with_opponent(config.env, config.env_kwargs))
     except TypeError as err:
         raise InvalidParameterError(f"{config.env} rejected the env arguments: {err}") from None
     venv = VecMonitor(native)
@@ -71,7 +76,7 @@ def _make_gym_env(config: TrainConfig, **make_kwargs) -> gym.Env:
     :class:`InvalidParameterError`, not the env's own exception."""
     check_env_id(config.env)
     try:
-        return gym.make(config.env, **config.env_kwargs, **make_kwargs)
+        return gym.make(config.env, **with_opponent(config.env, config.env_kwargs), **make_kwargs)
     except SadrlError:
         raise
     except (TypeError, ValueError, AssertionError, gym.error.Error) as err:

@@ -14,13 +14,13 @@ def _rng():
 
 
 def test_not_ready_until_min_samples_then_refits_on_schedule():
-    opp = OnlineOpponent(OpponentSpec(memory=50, refit_every=3, min_samples=10), 2, None)
+    opp = OnlineOpponent(OpponentSpec(memory=50, refit_every=3, min_samples=10))
     assert not opp.ready
     with pytest.raises(InvalidParameterError, match="no model yet"):
         opp.predict(np.zeros((1, 2)))
-    opp.add(np.ones((6, 2)), np.ones(6, dtype=int))
+    opp.observe(np.ones((6, 2)), np.ones(6, dtype=int))
     assert not opp.end_episodes(1, _rng())  # 6 < 10 pairs: still the static opponent
-    opp.add(np.ones((6, 2)), np.ones(6, dtype=int))
+    opp.observe(np.ones((6, 2)), np.ones(6, dtype=int))
     assert opp.end_episodes(1, _rng()) and opp.ready and opp.fits == 1  # first fit at once
     assert not opp.end_episodes(2, _rng())  # 2 of 3 episodes since the fit
     assert opp.end_episodes(1, _rng()) and opp.fits == 2
@@ -29,9 +29,9 @@ def test_not_ready_until_min_samples_then_refits_on_schedule():
 
 
 def test_memory_keeps_the_most_recent_pairs():
-    opp = OnlineOpponent(OpponentSpec(memory=4, refit_every=1, min_samples=4), 1, None)
-    opp.add(np.zeros((3, 1)), np.zeros(3, dtype=int))  # old behaviour: action 0
-    opp.add(np.ones((5, 1)), np.full(5, 2))  # new behaviour fills the memory: action 2
+    opp = OnlineOpponent(OpponentSpec(memory=4, refit_every=1, min_samples=4))
+    opp.observe(np.zeros((3, 1)), np.zeros(3, dtype=int))  # old behaviour: action 0
+    opp.observe(np.ones((5, 1)), np.full(5, 2))  # new behaviour fills the memory: action 2
     assert opp.n_samples == 4
     opp.end_episodes(1, _rng())
     assert opp.predict(np.zeros((1, 1)))[0] == 2  # the old pairs are gone
@@ -39,18 +39,18 @@ def test_memory_keeps_the_most_recent_pairs():
 
 def test_learns_a_state_dependent_rule_and_continuous_actions():
     x = np.random.default_rng(1).uniform(-1, 1, size=(400, 2))
-    opp = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100), 2, None)
-    opp.add(x, (x[:, 0] > 0).astype(int))
+    opp = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100))
+    opp.observe(x, (x[:, 0] > 0).astype(int))
     opp.end_episodes(1, _rng())
     assert list(opp.predict(np.array([[0.5, 0.0], [-0.5, 0.0]]))) == [1, 0]
-    cont = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100), 2, 2)
-    cont.add(x, np.stack([x[:, 0], -x[:, 1]], axis=1))
+    cont = OnlineOpponent(OpponentSpec(memory=1000, min_samples=100))
+    cont.observe(x, np.stack([x[:, 0], -x[:, 1]], axis=1))
     cont.end_episodes(1, _rng())
     np.testing.assert_allclose(cont.predict(np.array([[0.5, 0.5]])), [[0.5, -0.5]], atol=0.2)
 
 
 def test_knn_opponent_fits_on_fewer_pairs_than_neighbours():
-    opp = OnlineOpponent(OpponentSpec(model="knn", memory=10, min_samples=3), 1, None)
-    opp.add(np.arange(3.0).reshape(3, 1), np.array([0, 1, 1]))
+    opp = OnlineOpponent(OpponentSpec(model="knn", memory=10, min_samples=3))
+    opp.observe(np.arange(3.0).reshape(3, 1), np.array([0, 1, 1]))
     assert opp.end_episodes(1, _rng())
     assert opp.predict(np.array([[2.0]]))[0] == 1

@@ -1,4 +1,5 @@
-"""Tests for the Adversarial Grid World: pure dynamics, the env shell, rendering."""
+"""Tests for the Adversarial Grid World: the rules (on the cell-at-a-time oracle in
+``grid_rules``, which the env replays exactly), the env shell, rendering."""
 
 from __future__ import annotations
 
@@ -7,24 +8,29 @@ from collections import deque
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
-
-import sadrl  # noqa: F401  (registers the environments)
-from sadrl.envs.grid_world import (
-    DELTAS,
-    AdversarialGridWorldEnv,
-    GridParams,
+from grid_rules import (
+    RuleGridWorld,
     free_cells,
-    goal_candidates,
     is_blocked,
     move,
     observation,
     observer_choice,
     predict_action,
     sample_goal,
-    save_gif,
     walled_in,
+)
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from gymnasium.utils.seeding import np_random
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import sadrl  # noqa: F401  (registers the environments)
+from sadrl.adversaries import make_opponent
+from sadrl.envs.grid_world import (
+    DELTAS,
+    AdversarialGridWorldEnv,
+    GridParams,
+    goal_candidates,
+    save_gif,
 )
 from sadrl.errors import InvalidActionError, InvalidParameterError
 
@@ -219,7 +225,7 @@ def test_reaching_the_goal_ends_with_plus_one() -> None:
 def test_walled_in_ends_early_with_minus_one() -> None:
     env = AdversarialGridWorldEnv(observer_p=1.0, observer_warmup=0)
     env.reset(seed=0)
-    env.obstacles.add((1, 0))
+    env.obstacles = {(1, 0)}
     # UP hits the wall; the predicted cell is a wall, so the observer takes (0, 1)
     _, reward, terminated, truncated, info = env.step(UP)
     assert env.obstacles == {(1, 0), (0, 1)}
@@ -324,7 +330,7 @@ def test_ansi_render() -> None:
     )
     env.reset(seed=0)
     assert env.render() == "N..\n...\n..G\n"
-    env.obstacles.add((1, 1))
+    env.obstacles = {(1, 1)}
     env.step(RIGHT)
     assert env.render() == ".N.\n.#.\n..G\n"
 
@@ -502,3 +508,44 @@ def test_observer_avoids_the_goal_only_when_told_to() -> None:
 def test_bad_observer_strength_raises(kwargs: dict) -> None:
     with pytest.raises(InvalidParameterError):
         AdversarialGridWorldEnv(**kwargs)
+
+
+REPLAY_CASES = {
+    "paper": {},
+    "random rule": {"observer_rule": "random"},
+    "three obstacles": {"observer_obstacles": 3, "observer_p": 0.5},
+    "goal-blind observer": {"observer_avoids_goal": False, "observer_p": 0.6},
+    "small, no time": {"width": 6, "height": 5, "min_goal_distance": 5, "observe_time": False},
+}
+
+
+def _replay(kwargs: dict, episodes: int, opponent=None, rule_opponent=None) -> None:
+    """The env plays exactly the oracle's episodes: same seed, same actions."""
+    env = AdversarialGridWorldEnv(opponent=opponent, **kwargs)
+    oracle = RuleGridWorld(env.params, np_random(11)[0], rule_opponent)
+    obs, want = env.reset(seed=11)[0], oracle.reset()
+    actions = rng(3)
+    for _ in range(episodes):
+        while True:
+            np.testing.assert_array_equal(obs, want)
+            a = int(actions.integers(4))
+            obs, reward, terminated, truncated, _ = env.step(a)
+            want, r, term, trunc = oracle.step(a)
+            assert (reward, terminated, truncated) == (r, term, trunc)
+            if terminated or truncated:
+                np.testing.assert_array_equal(obs, want)
+                obs, want = env.reset()[0], oracle.reset()
+                break
+
+
+@pytest.mark.parametrize("case", sorted(REPLAY_CASES))
+def test_env_replays_the_rules_episode_by_episode(case: str) -> None:
+    _replay(REPLAY_CASES[case], 60)
+
+
+def test_env_with_a_learning_observer_replays_the_rules() -> None:
+    settings = {"min_samples": 30, "refit_every": 2, "memory": 500}
+    agw = "sadrl/AdversarialGridWorld-v0"
+    env_opp, rule_opp = make_opponent(agw, **settings), make_opponent(agw, **settings)
+    _replay({"observer_rule": "surrogate", "observer_p": 0.5}, 40, env_opp, rule_opp)
+    assert env_opp.fits > 3 and env_opp.fits == rule_opp.fits

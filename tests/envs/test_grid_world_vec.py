@@ -1,22 +1,21 @@
-"""The batched grid world agrees with the single env's rules, state by state."""
+"""The array code agrees with the rules state by state; each arena of the batched grid
+world replays the single env's episodes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from grid_rules import observation, predict_action
 
-from sadrl.envs.grid_world import (
-    AdversarialGridWorldEnv,
-    GridParams,
-    observation,
-    predict_action,
-)
-from sadrl.envs.grid_world_vec import (
-    AdversarialGridWorldVecEnv,
+from sadrl.adversaries import make_opponent
+from sadrl.envs.grid_dynamics import (
     GridBatch,
+    GridParams,
     batch_observation,
     batch_predict_action,
 )
+from sadrl.envs.grid_world import AdversarialGridWorldEnv
+from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
 from sadrl.errors import InvalidActionError, InvalidParameterError
 
 P = GridParams()
@@ -50,27 +49,6 @@ def test_batched_prediction_equals_predict_action():
         assert got[i] == predict_action(history[i, : lengths[i]].tolist(), 8)
 
 
-def _goal_rate(policy, episodes: int, vec: bool) -> float:
-    """Goal rate of a scripted policy over many episodes."""
-    wins: list[bool] = []
-    if vec:
-        venv = AdversarialGridWorldVecEnv(64, seed=0)
-        obs = venv.reset()
-        while len(wins) < episodes:
-            obs, _, dones, infos = venv.step(policy(obs))
-            wins += [infos[i]["task_outcome"] > 0 for i in np.flatnonzero(dones)]
-        return float(np.mean(wins[:episodes]))
-    env = AdversarialGridWorldEnv()
-    for k in range(episodes):
-        obs, _ = env.reset(seed=k)
-        while True:
-            obs, _, term, trunc, info = env.step(int(policy(obs[None])[0]))
-            if term or trunc:
-                wins.append(info["task_outcome"] > 0)
-                break
-    return float(np.mean(wins))
-
-
 def _greedy(obs: np.ndarray) -> np.ndarray:
     """Toward the goal: right while dx > 0 and right is free, else down, else any free."""
     dx, dy, blocked = obs[:, 4], obs[:, 5], obs[:, 6:10] > 0
@@ -80,13 +58,58 @@ def _greedy(obs: np.ndarray) -> np.ndarray:
     return np.where(stuck, alt, want)
 
 
-def test_outcomes_agree_in_distribution_with_the_single_env():
-    single = _goal_rate(_greedy, 2000, vec=False)
-    batched = _goal_rate(_greedy, 2000, vec=True)
-    assert 0.1 < single < 0.9  # a rate that can differ
-    # two binomial rates of 2000 episodes: 4 standard errors of their difference
-    se = np.sqrt(2 * single * (1 - single) / 2000)
-    assert abs(single - batched) < 4 * se + 1e-9, (single, batched)
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {},
+        {"observer_rule": "random"},
+        {"observer_obstacles": 3, "observer_p": 0.5},
+        {"observer_avoids_goal": False, "observer_p": 0.6, "observer_obstacles": 2},
+        {"width": 6, "height": 5, "min_goal_distance": 5, "observe_time": False},
+    ],
+)
+def test_each_arena_replays_the_single_env_episode_by_episode(kwargs):
+    n = 5
+    venv = AdversarialGridWorldVecEnv(n, seed=20, **kwargs)
+    envs = [AdversarialGridWorldEnv(**kwargs) for _ in range(n)]
+    obs = venv.reset()
+    np.testing.assert_array_equal(
+        obs, np.stack([e.reset(seed=20 + i)[0] for i, e in enumerate(envs)])
+    )
+    actions, finished = np.random.default_rng(2), 0
+    for _ in range(1500):
+        a = actions.integers(0, 4, n)
+        obs, rewards, dones, infos = venv.step(a)
+        for i, env in enumerate(envs):
+            single, reward, terminated, truncated, _ = env.step(int(a[i]))
+            assert rewards[i] == reward and dones[i] == (terminated or truncated)
+            if dones[i]:
+                np.testing.assert_array_equal(infos[i]["terminal_observation"], single)
+                assert infos[i]["TimeLimit.truncated"] == truncated
+                single, _ = env.reset()
+                finished += 1
+            np.testing.assert_array_equal(obs[i], single)
+    assert finished > 30
+
+
+def test_a_learning_observer_learns_from_the_watched_arenas_and_blocks_in_all():
+    agw = "sadrl/AdversarialGridWorld-v0"
+    opponent = make_opponent(agw, min_samples=20, refit_every=1, memory=300)
+    venv = AdversarialGridWorldVecEnv(
+        4, seed=0, observer_rule="surrogate", observer_p=1.0, opponent=opponent
+    )
+    venv.watch(np.array([True, True, False, False]))
+    venv.reset()
+    venv.step(np.zeros(4, dtype=int))
+    assert opponent.n_samples == 2
+    reports, actions = [], np.random.default_rng(0)
+    while len(reports) < 40:
+        _, _, dones, infos = venv.step(actions.integers(0, 4, 4))
+        reports += [infos[i]["opponent"] for i in np.flatnonzero(dones)]
+    assert reports[0]["fallback"] and reports[-1]["fitted"] and not reports[-1]["fallback"]
+    assert reports[-1]["model_placements"] > 0
+    with pytest.raises(InvalidParameterError, match="needs an opponent"):
+        AdversarialGridWorldVecEnv(2, observer_rule="surrogate")
 
 
 def test_vec_env_is_seeded_and_checks_its_input():
@@ -105,8 +128,8 @@ def test_vec_env_is_seeded_and_checks_its_input():
     venv.reset()
     with pytest.raises(InvalidActionError):
         venv.step(np.array([0, 7]))
-    with pytest.raises(InvalidParameterError, match="single env only"):
-        AdversarialGridWorldVecEnv(2, observer_rule="surrogate")
+    with pytest.raises(InvalidParameterError, match="does not learn"):
+        AdversarialGridWorldVecEnv(2, opponent=make_opponent("sadrl/AdversarialGridWorld-v0"))
 
 
 def test_vec_env_obstacles_never_cover_navigator_or_goal():

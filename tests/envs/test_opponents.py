@@ -7,9 +7,11 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from grid_rules import block_choice
 
 import sadrl  # noqa: F401  (registers the envs)
-from sadrl.envs.grid_world import GOAL_FEATURES, GridParams, block_choice
+from sadrl.adversaries import make_opponent
+from sadrl.envs.grid_world import GOAL_FEATURES, GridParams
 from sadrl.envs.sam_dynamics import (
     SamParams,
     initial_state,
@@ -23,6 +25,11 @@ from sadrl.errors import InvalidParameterError
 
 DOWN, RIGHT = 1, 3
 P = GridParams()
+AGW, SAM = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
+
+
+def _sam_opponent(**spec):
+    return make_opponent(SAM, **{"min_samples": 50, **spec})
 
 
 def test_block_choice_blocks_the_predicted_cell_or_a_free_neighbour():
@@ -34,9 +41,9 @@ def test_block_choice_blocks_the_predicted_cell_or_a_free_neighbour():
     assert block_choice((0, 0), (9, 9), {(1, 0), (0, 1)}, RIGHT, P, rng) is None
 
 
-def _grid(**kw):
-    kw = {"observer_rule": "surrogate", "opponent_min_samples": 30, **kw}
-    return gym.make("sadrl/AdversarialGridWorld-v0", **kw)
+def _grid(view=None, **kw):
+    opponent = make_opponent(AGW, min_samples=30, view=view)
+    return gym.make(AGW, observer_rule="surrogate", opponent=opponent, **kw)
 
 
 def _play(env, action, seed):
@@ -93,8 +100,20 @@ def test_grid_surrogate_observer_is_deterministic():
 
 
 def test_bad_opponent_settings_are_named_errors():
-    with pytest.raises(InvalidParameterError):
-        gym.make("sadrl/AdversarialGridWorld-v0", observer_rule="surrogate", opponent_memory=0)
+    with pytest.raises(InvalidParameterError, match="memory"):
+        make_opponent(AGW, memory=0)
+    with pytest.raises(InvalidParameterError, match="unknown opponent setting"):
+        make_opponent(AGW, refits=3)
+    with pytest.raises(InvalidParameterError, match="needs an opponent"):
+        gym.make(AGW, observer_rule="surrogate")
+    with pytest.raises(InvalidParameterError, match="does not learn"):
+        gym.make(AGW, opponent=make_opponent(AGW))
+    with pytest.raises(InvalidParameterError, match="lacks the Opponent interface"):
+        gym.make(AGW, observer_rule="surrogate", opponent=object())
+    with pytest.raises(InvalidParameterError, match="needs an opponent"):
+        SharksAndMinnowsEnv(shark_policy="rollout")
+    with pytest.raises(InvalidParameterError, match="full observation"):
+        make_opponent(SAM, view="goal-blind")
     with pytest.raises(InvalidParameterError, match="shark_lead_steps"):
         SamParams(shark_lead_steps=0)
 
@@ -123,7 +142,7 @@ def test_shark_steers_toward_the_target_it_is_given():
 
 def _warm_vec(n=8, action=(1.0, 0.5), **kw):
     venv = SharksAndMinnowsVecEnv(
-        n, seed=0, shark_policy="surrogate", opponent_min_samples=50, opponent_refit_every=1, **kw
+        n, seed=0, shark_policy="surrogate", opponent=_sam_opponent(refit_every=1), **kw
     )
     obs = venv.reset()
     first = None
@@ -147,7 +166,7 @@ def test_learning_shark_falls_back_first_and_then_aims_at_the_predicted_position
 
 def test_learning_shark_single_env_reports_and_is_deterministic():
     def wins():
-        env = SharksAndMinnowsEnv(shark_policy="surrogate", opponent_min_samples=50)
+        env = SharksAndMinnowsEnv(shark_policy="surrogate", opponent=_sam_opponent())
         out = []
         for seed in range(6):
             env.reset(seed=seed)
@@ -175,7 +194,7 @@ def test_lead_shark_aims_at_a_straight_full_speed_minnow():
 
 
 def test_learning_shark_learns_only_from_watched_arenas():
-    venv = SharksAndMinnowsVecEnv(4, seed=0, shark_policy="surrogate", opponent_min_samples=50)
+    venv = SharksAndMinnowsVecEnv(4, seed=0, shark_policy="surrogate", opponent=_sam_opponent())
     venv.reset()
     venv.watch(np.array([True, False, True, False]))
     for _ in range(5):
@@ -187,9 +206,11 @@ def test_learning_shark_learns_only_from_watched_arenas():
 
 
 def test_grid_observer_models_a_goal_blind_view_by_default():
-    env = _grid()
+    env, full = _grid(), _grid(view="full")
+    for e in (env, full):
+        e.reset(seed=0)
+        e.step(RIGHT)
     assert env.unwrapped.opponent._x.shape[1] == 13 - len(GOAL_FEATURES)
-    full = _grid(opponent_view="full")
     assert full.unwrapped.opponent._x.shape[1] == 13
     # what the goal-blind observer remembers does not change when only the goal moves
     seen = []
@@ -201,8 +222,8 @@ def test_grid_observer_models_a_goal_blind_view_by_default():
         env.step(RIGHT)
         seen.append(env.unwrapped.opponent._x[:1].copy())
     np.testing.assert_array_equal(seen[0], seen[1])
-    with pytest.raises(InvalidParameterError, match="opponent_view"):
-        _grid(opponent_view="psychic")
+    with pytest.raises(InvalidParameterError, match="opponent view"):
+        _grid(view="psychic")
 
 
 def test_rollout_of_a_constant_policy_is_the_one_arc_prediction():
@@ -234,8 +255,7 @@ def test_rollout_shark_learns_and_aims_at_the_rolled_position():
         8,
         seed=0,
         shark_policy="rollout",
-        opponent_min_samples=50,
-        opponent_refit_every=1,
+        opponent=_sam_opponent(refit_every=1),
         shark_lead_steps=10,
     )
     obs = venv.reset()

@@ -1,17 +1,17 @@
 """The adversary suite: how well cross-episode opponent models predict an agent.
 
-Given an agent's recorded episodes (its (observation, action) pairs), each family of
-:data:`~sadrl.adversaries.FAMILIES` is fitted on the pairs of some episodes and
-tested on the held-out episodes, with equation 2's accuracy (exact for discrete
+Given an agent's recorded episodes (arrays of its (observation, action) pairs), each
+family of :data:`~sadrl.adversaries.FAMILIES` is fitted on the pairs of some episodes
+and tested on the held-out episodes, with equation 2's accuracy (exact for discrete
 actions, ``‖prediction − action‖∞ ≤ ε`` for continuous). The interval is a Student-t
-interval over the held-out episodes' accuracies.
+interval over the held-out episodes' accuracies. Arrays in, tables out: playing the
+agent to record its pairs is :func:`sadrl.evaluation.evaluate_adversaries`' job.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -25,24 +25,16 @@ from sadrl.adversaries.families import (
 )
 from sadrl.analysis.stats import mean_ci
 from sadrl.deception import split_indices, surrogate_accuracy
-from sadrl.evaluation import PairLog, evaluate_model, load_run_model
-from sadrl.io import atomic_write_csv
 from sadrl.surrogates import fit_predict
-from sadrl.training.config import TrainConfig
-from sadrl.training.factory import make_env
 
 __all__ = [
-    "ADVERSARY_FILE",
     "SUITE_COLUMNS",
     "WITHIN_EPISODE",
     "adversary_table",
     "episode_accuracies",
-    "evaluate_adversaries",
-    "suite_from_pairs",
     "within_episode_row",
 ]
 
-ADVERSARY_FILE = "adversaries.csv"
 #: The suite row of SAD-RL's own surrogate, fitted and tested within each episode.
 WITHIN_EPISODE = "per-episode surrogate"
 SUITE_COLUMNS = (
@@ -171,57 +163,6 @@ def adversary_table(
             }
         )
     return pd.DataFrame(rows, columns=list(SUITE_COLUMNS))
-
-
-def evaluate_adversaries(
-    run_dir: Path | str,
-    episodes: int,
-    *,
-    deterministic: bool = True,
-    families: Sequence[str] | None = None,
-    seed: int = 0,
-    write: bool = True,
-) -> pd.DataFrame:
-    """The suite on ``episodes`` fresh evaluation episodes of a run's final model.
-
-    The table also has a ``per-episode surrogate`` row: SAD-RL's own surrogate (fitted and
-    tested within each episode), for comparison. Written to ``adversaries.csv``.
-    """
-    run_dir = Path(run_dir)
-    config, model = load_run_model(run_dir)
-    pairs = PairLog()
-    frame = evaluate_model(model, config, episodes, deterministic=deterministic, pairs=pairs)
-    table = suite_from_pairs(pairs, config, families=families, epsilon=config.epsilon, seed=seed)
-    table = pd.concat([table, within_episode_row(frame)], ignore_index=True)
-    if write:
-        atomic_write_csv(run_dir / ADVERSARY_FILE, table)
-    return table
-
-
-def suite_from_pairs(
-    pairs: PairLog,
-    config: TrainConfig,
-    *,
-    families: Sequence[str] | None = None,
-    epsilon: float,
-    seed: int,
-) -> pd.DataFrame:
-    """:func:`adversary_table` on recorded pairs of ``config``'s env."""
-    env = make_env(config)()
-    space = env.action_space
-    env.close()
-    n_actions = int(space.n) if hasattr(space, "n") else None
-    obs, actions, episode, step = pairs.arrays()
-    return adversary_table(
-        obs,
-        actions,
-        episode,
-        step,
-        n_actions=n_actions,
-        families=families,
-        epsilon=epsilon,
-        seed=seed,
-    )
 
 
 def within_episode_row(frame: pd.DataFrame) -> pd.DataFrame:

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from sadrl.adversaries import FAMILIES
-from sadrl.adversaries.suite import WITHIN_EPISODE, adversary_table, suite_from_pairs
+from sadrl.analysis.suite import WITHIN_EPISODE, adversary_table
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.errors import UnknownNameError
-from sadrl.evaluation import PairLog, evaluate_model
+from sadrl.evaluation import PairLog, evaluate_model, suite_from_pairs
 from sadrl.training.config import TrainConfig
 
 
