@@ -2,7 +2,8 @@
 
 Every CSV file that both folders hold (at any depth, run folders excluded) is compared
 column by column: text columns must be equal, numbers equal within ``--tolerance``
-(absolute). With ``--within-intervals`` a number of the second folder only has to lie
+(absolute); columns that time the computation (:data:`TIMINGS`) are not results and
+are skipped. With ``--within-intervals`` a number of the second folder only has to lie
 inside the first folder's 95 % interval where the table gives one (``X`` with
 ``X_lo``/``X_hi``, or a row's ``ci_low``/``ci_high``, or ``lo``/``hi``) — the test of a
 faster pipeline that changes training; numbers without an interval are still compared
@@ -31,6 +32,8 @@ __all__ = ["Difference", "compare_folders", "compare_tables", "main"]
 _PAIRS = (("{}_lo", "{}_hi"), ("{}_low", "{}_high"))
 #: interval columns that belong to a row's single value column
 _ROW_PAIRS = (("ci_low", "ci_high"), ("lo", "hi"))
+#: columns that time the computation (wall-clock seconds), not results: never compared
+TIMINGS = frozenset({"seconds", "wall_seconds", "wall_time"})
 
 
 @dataclass(frozen=True)
@@ -96,7 +99,7 @@ def compare_tables(
     if within_intervals:
         skip = {c for col in a.columns if (iv := _interval(a, col)) for c in iv}
     for col in a.columns:
-        if col in skip:
+        if col in skip or col in TIMINGS:
             continue
         x, y = a[col], b[col]
         numeric = pd.api.types.is_numeric_dtype(x) and pd.api.types.is_numeric_dtype(y)

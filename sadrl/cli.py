@@ -47,20 +47,37 @@ def _converter(hint: Any) -> Callable[[str], Any]:
     return hint
 
 
+def _flag_fields(cls: type) -> list[dataclasses.Field[Any]]:
+    """The settings of dataclass ``cls`` a user gives (``cls.flag_fields()`` where it
+    nests other configs, e.g. ``TrainConfig``'s deception options)."""
+    flat = getattr(cls, "flag_fields", None)
+    return list(flat()) if flat is not None else list(dataclasses.fields(cls))
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    """Each flag field's type; a surrogate given on the command line is a preset name."""
+    from sadrl.deception import DeceptionConfig
+
+    hints = typing.get_type_hints(DeceptionConfig) | typing.get_type_hints(cls)
+    hints["surrogate"] = str | None
+    hints["reward"] = str
+    return hints
+
+
 def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[str]) -> None:
     """Add a ``--field-name`` option for every field of dataclass ``cls``, and
     ``--config FILE``. Options left out are absent from the parsed namespace (their
     defaults come from the file, then from ``cls``), so a flag overrides the file."""
-    hints = typing.get_type_hints(cls)
+    hints, defaults = _hints(cls), cls()
     parser.add_argument(
         "--config",
         default=None,
         help="a TOML or JSON file of the same fields as these flags (flags override it)",
     )
-    for f in dataclasses.fields(cls):
+    for f in _flag_fields(cls):
         if f.name in skip:
             continue
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        default = getattr(defaults, f.name)
         if hints[f.name] is bool:
             parser.add_argument(
                 "--" + f.name.replace("_", "-"),
@@ -120,7 +137,7 @@ def config_from_args(cls: type, args: argparse.Namespace, extra: Sequence[str] =
     which are put on ``args`` unless a flag set them. Unknown keys are an error."""
     from sadrl.errors import InvalidParameterError
 
-    names = {f.name for f in dataclasses.fields(cls)}
+    names = {f.name for f in _flag_fields(cls)}
     values: dict[str, Any] = {}
     if getattr(args, "config", None):
         data = read_config_file(args.config)

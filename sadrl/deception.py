@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
@@ -233,6 +233,11 @@ def check_lam(lam: Any, reward: str) -> None:
         raise InvalidParameterError(f"lam must be >= 0 for reward='additive', got {lam}")
 
 
+def _help(text: str) -> dict[str, str]:
+    """A field's help text (its CLI flag's help)."""
+    return {"help": text}
+
+
 @dataclass(frozen=True)
 class DeceptionConfig:
     """Everything that fixes how an episode is scored: the one object that carries the
@@ -251,21 +256,31 @@ class DeceptionConfig:
     horizon is a spec: a wrapper resolves H before it scores (:func:`check_scorable`).
     """
 
-    lam: float
-    reward: RewardKind = "paper"
-    epsilon: float = 0.5
-    val_fraction: float = 0.3
-    horizon: int | None = None
+    lam: float = field(metadata=_help("deception weight lambda"))
+    reward: RewardKind = field(
+        default="paper", metadata=_help("terminal reward: paper, task-timed or additive")
+    )
+    epsilon: float = field(default=0.5, metadata=_help("equation-2 tolerance, continuous"))
+    val_fraction: float = field(default=0.3, metadata=_help("held-out share of each episode"))
+    horizon: int | None = field(default=None, metadata=_help("H (default: the env's limit)"))
     discrete: bool = True
     #: fit on the pairs of the previous ``memory`` episodes too (0: the paper's split)
-    memory: int = 0
+    memory: int = field(
+        default=0, metadata=_help("fit the surrogate on the previous K episodes' pairs too")
+    )
     #: at most this many remembered pairs in a fit (a seeded uniform subset beyond it)
-    memory_pairs: int = 10_000
+    memory_pairs: int = field(
+        default=10_000, metadata=_help("at most this many remembered pairs per fit")
+    )
     #: adaptive λ: the running accuracy λ holds the agent at (None: λ stays fixed)
-    target_accuracy: float | None = None
-    lam_lr: float = 0.05
-    lam_max: float = 1.0
-    surrogate: Any = None
+    target_accuracy: float | None = field(
+        default=None, metadata=_help("adaptive lambda: the accuracy it holds the agent at")
+    )
+    lam_lr: float = field(default=0.05, metadata=_help("adaptive lambda's step size"))
+    lam_max: float = field(default=1.0, metadata=_help("adaptive lambda's upper bound"))
+    surrogate: Any = field(
+        default=None, metadata=_help("surrogate preset (default: by action space)")
+    )
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_KINDS:
@@ -273,6 +288,10 @@ class DeceptionConfig:
                 f"reward must be one of {REWARD_KINDS}, got {self.reward!r}"
             )
         check_lam(self.lam, self.reward)
+        for name in ("epsilon", "val_fraction"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InvalidParameterError(f"{name} must be a number, got {value!r}")
         if not (math.isfinite(self.epsilon) and self.epsilon >= 0.0):
             raise InvalidParameterError(f"epsilon must be >= 0, got {self.epsilon}")
         if not 0.0 < self.val_fraction < 1.0:

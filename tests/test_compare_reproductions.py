@@ -29,6 +29,9 @@ def test_equal_tables_agree_and_a_changed_number_is_found():
     assert compare_tables("s", _summary(), _summary(win=[0.90, 0.81]), tolerance=0.02) == []
     (text,) = compare_tables("s", _summary(), _summary(family=["tree-3", "knn"]))
     assert text.column == "family"
+    # how long a fit took is not a result
+    slow = _summary(seconds=[1.0, 2.0]), _summary(seconds=[3.0, 9.0])
+    assert compare_tables("s", *slow) == []
 
 
 def test_within_intervals_accepts_a_value_inside_the_reference_interval():

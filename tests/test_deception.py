@@ -230,14 +230,25 @@ def test_deception_config_from_options_and_overrides():
         deception_config({"lam": 0.5})  # type: ignore[arg-type]
 
 
-def test_every_deception_option_is_a_train_config_field_and_flag():
-    import dataclasses
+def test_a_train_config_holds_one_deception_config_whose_options_are_flags():
+    import argparse
 
+    from sadrl.cli import add_config_arguments
     from sadrl.training.config import TrainConfig
 
-    fields = {f.name for f in dataclasses.fields(TrainConfig)}
-    assert set(DECEPTION_OPTIONS) <= fields  # a new option without a flag fails here
+    fields = {f.name for f in TrainConfig.flag_fields()}
+    assert set(DECEPTION_OPTIONS) <= fields  # every option is a setting (and a flag) at once
+    parser = argparse.ArgumentParser()
+    add_config_arguments(parser, TrainConfig, skip=set())
+    args = parser.parse_args(["--lam", "0.25", "--memory", "3", "--surrogate", "tree"])
+    assert (args.lam, args.memory, args.surrogate) == (0.25, 3, "tree")
     config = TrainConfig(lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree")
+    assert isinstance(config.deception, DeceptionConfig) and config.memory == 3
+    assert config.replace(lam=0.5).deception == config.deception.__class__(
+        lam=0.5, memory=3, target_accuracy=0.4, surrogate="tree"
+    )
+    assert TrainConfig.from_dict(config.to_dict()) == config
+    assert config.to_dict()["lam"] == 0.25 and "deception" not in config.to_dict()
     assert config.deception == DeceptionConfig(
         lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree"
     )

@@ -2,19 +2,14 @@
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import numbers
 import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from sadrl.deception import (
-    DECEPTION_OPTIONS,
-    REWARD_KINDS,
-    DeceptionConfig,
-    check_cross_episode,
-    check_lam,
-)
+from sadrl.deception import DECEPTION_OPTIONS, DeceptionConfig
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
@@ -30,39 +25,30 @@ def _help(text: str) -> dict[str, str]:
     return {"help": text}
 
 
+#: λ of a config that names none (a TrainConfig's default)
+DEFAULT_LAM = 0.5
+
+
 @dataclass(frozen=True)
 class TrainConfig:
-    """One training run: environment, algorithm, SAD-RL settings, budget and seed."""
+    """One training run: environment, algorithm, SAD-RL settings, budget and seed.
+
+    The SAD-RL settings are one :class:`~sadrl.deception.DeceptionConfig`,
+    ``deception``; its options (``lam``, ``reward``, ``surrogate``, ``memory``, ...) may
+    also be given and read as if they were fields of this config
+    (``TrainConfig(lam=0.8).lam``, ``config.replace(memory=5)``), and ``to_dict`` writes
+    them flat, as ``config.json`` always held them. A new wrapper option is a
+    :class:`DeceptionConfig` field (which is also its flag) and the code that uses it.
+    """
 
     env: str = field(default="CartPole-v1", metadata=_help("Gymnasium environment id"))
     algo: str = field(default="ppo", metadata=_help(f"RL algorithm, one of {ALGO_NAMES}"))
-    lam: float = field(default=0.5, metadata=_help("deception weight lambda"))
-    surrogate: str | None = field(
-        default=None, metadata=_help("surrogate preset (default: by action space)")
-    )
-    reward: str = field(
-        default="paper", metadata=_help("terminal reward: paper, task-timed or additive")
-    )
     timesteps: int = field(default=10_000, metadata=_help("environment steps to train for"))
     episodes: int | None = field(
         default=None, metadata=_help("stop after this many episodes (timesteps is then a cap)")
     )
     seed: int = field(default=0, metadata=_help("seed of env, surrogate and torch"))
     n_envs: int = field(default=1, metadata=_help("number of parallel envs (DummyVecEnv)"))
-    epsilon: float = field(default=0.5, metadata=_help("equation-2 tolerance, continuous"))
-    val_fraction: float = field(default=0.3, metadata=_help("held-out share of each episode"))
-    horizon: int | None = field(default=None, metadata=_help("H (default: the env's limit)"))
-    memory: int = field(
-        default=0, metadata=_help("fit the surrogate on the previous K episodes' pairs too")
-    )
-    memory_pairs: int = field(
-        default=10_000, metadata=_help("at most this many remembered pairs per fit")
-    )
-    target_accuracy: float | None = field(
-        default=None, metadata=_help("adaptive lambda: the accuracy it holds the agent at")
-    )
-    lam_lr: float = field(default=0.05, metadata=_help("adaptive lambda's step size"))
-    lam_max: float = field(default=1.0, metadata=_help("adaptive lambda's upper bound"))
     vec_env: str = field(
         default="dummy", metadata=_help("dummy (DummyVecEnv) or native (the env's batched VecEnv)")
     )
@@ -84,8 +70,22 @@ class TrainConfig:
     algo_kwargs: dict[str, Any] = field(
         default_factory=dict, metadata=_help("hyperparameters passed to the SB3 algorithm")
     )
+    deception: DeceptionConfig = field(
+        default_factory=lambda: DeceptionConfig(lam=DEFAULT_LAM),
+        metadata=_help("the SAD-RL options (its fields are flags of their own)"),
+    )
 
     def __post_init__(self) -> None:
+        if not isinstance(self.deception, DeceptionConfig):
+            raise InvalidParameterError(
+                f"deception must be a DeceptionConfig, got {type(self.deception).__name__}"
+            )
+        surrogate = self.deception.surrogate
+        if surrogate is not None and not isinstance(surrogate, str):
+            raise InvalidParameterError(
+                "a run's surrogate is a preset name (config.json is JSON); pass an estimator "
+                "to the wrappers directly"
+            )
         if self.algo not in ALGO_NAMES:
             raise UnknownNameError(
                 f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGO_NAMES)}"
@@ -94,10 +94,6 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidParameterError(f"{name} must be a positive integer, got {value!r}")
-        if self.reward not in REWARD_KINDS:
-            raise InvalidParameterError(
-                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
-            )
         if self.vec_env not in VEC_ENVS:
             raise UnknownNameError(f"vec_env must be one of {VEC_ENVS}, got {self.vec_env!r}")
         if self.checkpoints and self.episodes is None:
@@ -116,20 +112,6 @@ class TrainConfig:
             raise InvalidParameterError(
                 f"episodes must be a positive integer, got {self.episodes!r}"
             )
-        check_lam(self.lam, self.reward)
-        check_cross_episode(self)
-        for name in ("epsilon",):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
-                raise InvalidParameterError(f"{name} must be a number >= 0, got {value!r}")
-        if not isinstance(self.val_fraction, (int, float)) or not 0 < self.val_fraction < 1:
-            raise InvalidParameterError(
-                f"val_fraction must be in (0, 1), got {self.val_fraction!r}"
-            )
-        if self.horizon is not None and (
-            isinstance(self.horizon, bool) or not isinstance(self.horizon, int) or self.horizon < 1
-        ):
-            raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon!r}")
         for name in ("env_kwargs", "algo_kwargs"):
             if not isinstance(getattr(self, name), dict):
                 raise InvalidParameterError(f"{name} must be a JSON object (a dict)")
@@ -139,29 +121,59 @@ class TrainConfig:
                 f"device must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
             )
 
-    @property
-    def deception(self) -> DeceptionConfig:
-        """The run's SAD-RL options as the one object every wrapper form takes (its fields
-        are this config's fields of the same names: a new option is a
-        :class:`DeceptionConfig` field plus a field here, which is also its flag)."""
-        return DeceptionConfig(**{name: getattr(self, name) for name in DECEPTION_OPTIONS})
+    def __getattr__(self, name: str) -> Any:
+        """The deception options read as fields: ``config.lam`` is ``config.deception.lam``."""
+        if name in DECEPTION_OPTIONS:
+            return getattr(self.__dict__["deception"], name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @classmethod
+    def flag_fields(cls) -> list[dataclasses.Field[Any]]:
+        """Every setting a user gives, flat: this config's fields with ``deception``
+        replaced by the :class:`DeceptionConfig` options (the CLI's flags, a config file's
+        keys, ``to_dict``'s keys)."""
+        own = [f for f in dataclasses.fields(cls) if f.name != "deception"]
+        options = {f.name: f for f in dataclasses.fields(DeceptionConfig)}
+        return own + [options[name] for name in DECEPTION_OPTIONS]
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict."""
-        return dataclasses.asdict(self)
+        """A JSON-ready dict, the deception options flat among the other settings."""
+        data = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        data.pop("deception")
+        data |= {name: getattr(self.deception, name) for name in DECEPTION_OPTIONS}
+        return copy.deepcopy(data)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """Rebuild a config saved with :meth:`to_dict` (unknown keys are an error)."""
-        names = {f.name for f in dataclasses.fields(cls)}
+        names = {f.name for f in cls.flag_fields()}
         unknown = set(data) - names
         if unknown:
             raise InvalidParameterError(f"unknown config keys: {sorted(unknown)}")
         return cls(**data)
 
     def replace(self, **changes: Any) -> TrainConfig:
-        """A copy with some fields changed."""
+        """A copy with some settings changed (deception options included)."""
         return dataclasses.replace(self, **changes)
+
+
+_dataclass_init = TrainConfig.__init__
+
+
+def _init(self: TrainConfig, *args: Any, deception: DeceptionConfig | None = None, **kwargs: Any):
+    """The dataclass ``__init__``, taking the deception options as keywords too (applied
+    on top of ``deception``, or of the default :class:`DeceptionConfig`)."""
+    options = {name: kwargs.pop(name) for name in DECEPTION_OPTIONS if name in kwargs}
+    if deception is None:
+        deception = DeceptionConfig(lam=options.pop("lam", DEFAULT_LAM), **options)
+    elif options:
+        if not isinstance(deception, DeceptionConfig):
+            raise InvalidParameterError("deception must be a DeceptionConfig")
+        deception = dataclasses.replace(deception, **options)
+    _dataclass_init(self, *args, deception=deception, **kwargs)
+
+
+TrainConfig.__init__ = _init  # type: ignore[method-assign]
 
 
 #: Keys that sadrl sets itself: the seed is ``TrainConfig.seed`` and models run on the CPU.

@@ -7,7 +7,6 @@ the end, so a run folder that exists is complete: ``config.json``,
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import time
@@ -69,7 +68,7 @@ LATER_FIELDS: tuple[str, ...] = (
     "lam_max",
     "device",
 )
-_DEFAULTS = {f.name: f.default for f in dataclasses.fields(TrainConfig)}
+_DEFAULTS = TrainConfig().to_dict()
 
 
 def _comparable(config: TrainConfig) -> dict[str, Any]:
