@@ -1,4 +1,5 @@
-"""Analysis: run folders → one tidy table → statistics → figures. Never trains."""
+"""Analysis: run folders → one tidy table → statistics → figures; the adversary suite on
+recorded (observation, action) arrays. Never trains, never plays a policy."""
 
 from __future__ import annotations
 

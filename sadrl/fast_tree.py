@@ -1,0 +1,268 @@
+"""Fit-and-predict for the per-episode surrogate trees, without the estimator's overhead.
+
+A depth-3 tree on a few dozen pairs is grown in tens of microseconds by scikit-learn's
+compiled builder, but ``DecisionTreeClassifier.fit`` spends several times that in
+Python around it: a new ``RandomState`` per fit (about 0.1 ms), target checks
+(``type_of_target``), class encoding, parameter resolution and the estimator object.
+:func:`grow` drives the same compiled pieces (``Tree``, ``BestSplitter``, the criterion
+and ``DepthFirstTreeBuilder``) with exactly the arguments ``BaseDecisionTree._fit``
+would pass them, and a reseeded ``RandomState`` that yields the same splitter seed as
+``RandomState(random_state)``, so the tree, and every prediction, is the one the
+estimator grows for the same ``random_state``, bit for bit.
+
+(A tree builder in numpy was considered and measured first: one level of a vectorised
+split search on a Sharks-and-Minnows episode costs several times what the compiled
+builder spends on a whole level, so it could not beat it on the depth-7 regressor.)
+
+Those pieces are private to scikit-learn, so this path is used only for the scikit-learn
+versions it was checked against (:data:`VERIFIED_SKLEARN`) and only for the
+configurations it mirrors (:func:`plan`); anything else returns ``None`` and the caller
+fits the estimator itself.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import sklearn
+from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
+
+__all__ = [
+    "VERIFIED_SKLEARN",
+    "GrownTree",
+    "TreePlan",
+    "enabled",
+    "grow",
+    "plan",
+    "set_enabled",
+    "supported",
+    "tree_fit_predict",
+]
+
+#: scikit-learn versions (major, minor) whose ``BaseDecisionTree._fit`` this module mirrors.
+VERIFIED_SKLEARN: tuple[tuple[int, int], ...] = ((1, 9),)
+
+#: Criteria mirrored here (``poisson`` is left out: the estimator checks its targets).
+_CLASSIFIER_CRITERIA = frozenset({"gini", "entropy", "log_loss"})
+_REGRESSOR_CRITERIA = frozenset({"squared_error", "absolute_error"})
+
+
+def _version() -> tuple[int, int] | None:
+    try:
+        major, minor = sklearn.__version__.split(".")[:2]
+        return int(major), int(minor)
+    except ValueError:
+        return None
+
+
+try:  # the compiled pieces BaseDecisionTree._fit uses; absent or moved: no fast path
+    from sklearn.tree._classes import CRITERIA_CLF, CRITERIA_REG, DENSE_SPLITTERS
+    from sklearn.tree._tree import DepthFirstTreeBuilder, Tree
+
+    _AVAILABLE = _version() in VERIFIED_SKLEARN
+except ImportError:  # pragma: no cover - another scikit-learn layout
+    _AVAILABLE = False
+
+#: One RandomState per thread, reseeded per fit: ``RandomState(seed)`` costs ~0.1 ms,
+#: ``seed(seed)`` on an existing one ~2 us, and both give the same stream.
+_LOCAL = threading.local()
+
+#: Where set (tests, measurements), overrides :data:`_AVAILABLE`.
+_FORCED: bool | None = None
+
+
+def enabled() -> bool:
+    """Whether the fast path is in use (a verified scikit-learn, not switched off)."""
+    return _AVAILABLE if _FORCED is None else (_FORCED and _AVAILABLE)
+
+
+def set_enabled(value: bool | None) -> None:
+    """Switch the fast path off (False), back on (True) or to its default (None)."""
+    global _FORCED
+    _FORCED = value
+
+
+@dataclass(frozen=True)
+class TreePlan:
+    """The template's parameters as ``BaseDecisionTree._fit`` resolves them (less the
+    parts that depend on the data: max_features, min_samples_* fractions)."""
+
+    classifier: bool
+    criterion: str
+    max_depth: int
+    min_samples_split: int | float
+    min_samples_leaf: int | float
+    min_weight_fraction_leaf: float
+    max_features: Any
+    min_impurity_decrease: float
+
+
+def plan(template: Any) -> TreePlan | None:
+    """The :class:`TreePlan` of a plain, unfitted scikit-learn tree template, or None
+    where the template uses an option this module does not mirror."""
+    kind = type(template)
+    if kind is DecisionTreeClassifier:
+        classifier, criteria = True, _CLASSIFIER_CRITERIA
+    elif kind is DecisionTreeRegressor:
+        classifier, criteria = False, _REGRESSOR_CRITERIA
+    else:
+        return None
+    p = template.__dict__
+    criterion = p.get("criterion")
+    if not (isinstance(criterion, str) and criterion in criteria):
+        return None
+    if (
+        p.get("splitter") != "best"
+        or p.get("max_leaf_nodes") is not None
+        or p.get("monotonic_cst") is not None
+        or p.get("ccp_alpha") != 0.0
+        or (classifier and p.get("class_weight") is not None)
+    ):
+        return None
+    max_depth = p.get("max_depth")
+    if max_depth is None:
+        max_depth = np.iinfo(np.int32).max
+    elif not isinstance(max_depth, numbers.Integral) or max_depth < 1:
+        return None
+    return TreePlan(
+        classifier=classifier,
+        criterion=criterion,
+        max_depth=int(max_depth),
+        min_samples_split=p.get("min_samples_split", 2),
+        min_samples_leaf=p.get("min_samples_leaf", 1),
+        min_weight_fraction_leaf=float(p.get("min_weight_fraction_leaf", 0.0)),
+        max_features=p.get("max_features"),
+        min_impurity_decrease=float(p.get("min_impurity_decrease", 0.0)),
+    )
+
+
+def supported(template: Any) -> bool:
+    """Whether :func:`tree_fit_predict` handles ``template`` (on this scikit-learn)."""
+    return enabled() and plan(template) is not None
+
+
+def _max_features(spec: Any, n_features: int) -> int | None:
+    """``max_features`` resolved as ``BaseDecisionTree._fit`` does (None: not mirrored)."""
+    if spec is None:
+        return n_features
+    if isinstance(spec, str):
+        if spec == "sqrt":
+            return max(1, int(np.sqrt(n_features)))
+        if spec == "log2":
+            return max(1, int(np.log2(n_features)))
+        return None
+    if isinstance(spec, numbers.Integral) and not isinstance(spec, bool):
+        return int(spec)
+    if isinstance(spec, numbers.Real) and 0.0 < spec <= 1.0:
+        return max(1, int(spec * n_features))
+    return None
+
+
+def _random_state(seed: int) -> np.random.RandomState:
+    state = getattr(_LOCAL, "state", None)
+    if state is None:
+        state = _LOCAL.state = np.random.RandomState()
+    state.seed(seed)
+    return state
+
+
+@dataclass(frozen=True)
+class GrownTree:
+    """A tree grown by :func:`grow`: scikit-learn's ``Tree`` and, for a classifier, the
+    class labels its outputs index (``classes_`` of the estimator)."""
+
+    tree: Any
+    classes: np.ndarray | None
+    n_outputs: int
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        """``DecisionTree*.predict`` on float32, C-ordered ``x``."""
+        proba = self.tree.predict(x)
+        if self.classes is not None:
+            return self.classes.take(np.argmax(proba, axis=1), axis=0)
+        return proba[:, 0] if self.n_outputs == 1 else proba[:, :, 0]
+
+
+def grow(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> GrownTree | None:
+    """Grow ``template``'s tree with ``random_state=seed``, as
+    ``clone(template).set_params(random_state=seed).fit(x_train, y_train)`` would (its
+    ``tree_``); None where this case is not mirrored (the caller then fits the estimator).
+
+    ``x_train`` must be float32, C-ordered and finite (what the estimator's own checks
+    produce).
+    """
+    p = plan(template)
+    if p is None or not enabled():
+        return None
+    if not (isinstance(seed, numbers.Integral) and 0 <= seed < 2**32):
+        return None
+    if x_train.ndim != 2 or x_train.dtype != np.float32 or not x_train.flags.c_contiguous:
+        return None
+    n_samples, n_features = x_train.shape
+    y = np.asarray(y_train)
+    if n_samples == 0 or n_features == 0 or len(y) != n_samples:
+        return None
+    classes = None
+    if p.classifier:
+        # one output of integer (or boolean) labels: what check_classification_targets
+        # accepts without question; anything else goes to the estimator
+        if y.ndim != 1 or y.dtype.kind not in "biu":
+            return None
+        classes, encoded = np.unique(y, return_inverse=True)
+        n_classes = np.array([classes.shape[0]], dtype=np.intp)
+        y64 = np.ascontiguousarray(encoded.reshape(-1, 1), dtype=np.float64)
+        n_outputs = 1
+    else:
+        if y.ndim not in (1, 2) or y.dtype.kind not in "biuf":
+            return None
+        y64 = np.ascontiguousarray(y.reshape(-1, 1) if y.ndim == 1 else y, dtype=np.float64)
+        n_outputs = y64.shape[1]
+        n_classes = np.ones(n_outputs, dtype=np.intp)
+    max_features = _max_features(p.max_features, n_features)
+    if max_features is None or not 1 <= max_features <= n_features:
+        return None  # the estimator raises for these: let it
+    leaf = p.min_samples_leaf
+    min_samples_leaf = leaf if isinstance(leaf, numbers.Integral) else math.ceil(leaf * n_samples)
+    split = p.min_samples_split
+    if isinstance(split, numbers.Integral):
+        min_samples_split = split
+    else:
+        min_samples_split = max(2, math.ceil(split * n_samples))
+    min_samples_split = max(min_samples_split, 2 * min_samples_leaf)
+    min_weight_leaf = p.min_weight_fraction_leaf * n_samples
+    if p.classifier:
+        criterion = CRITERIA_CLF[p.criterion](n_outputs, n_classes)
+    else:
+        criterion = CRITERIA_REG[p.criterion](n_outputs, n_samples)
+    splitter = DENSE_SPLITTERS["best"](
+        criterion, max_features, min_samples_leaf, min_weight_leaf, _random_state(seed), None
+    )
+    tree = Tree(n_features, n_classes, n_outputs)
+    builder = DepthFirstTreeBuilder(
+        splitter,
+        min_samples_split,
+        min_samples_leaf,
+        min_weight_leaf,
+        p.max_depth,
+        p.min_impurity_decrease,
+    )
+    builder.build(tree, x_train, y64, None, None)
+    return GrownTree(tree, classes, n_outputs)
+
+
+def tree_fit_predict(
+    template: Any, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, seed: int
+) -> np.ndarray | None:
+    """:func:`grow`, then predict ``x_val`` (float32, C-ordered, finite) as the estimator
+    would; None where :func:`grow` does not mirror the case."""
+    if x_val.ndim != 2 or x_val.dtype != np.float32 or not x_val.flags.c_contiguous:
+        return None
+    grown = grow(template, x_train, y_train, seed)
+    if grown is None or x_val.shape[1] != x_train.shape[1]:
+        return None
+    return grown.predict(x_val)

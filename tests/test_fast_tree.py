@@ -1,0 +1,241 @@
+"""The fast tree path grows scikit-learn's tree exactly: same nodes, same predictions."""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from sklearn.base import clone
+from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
+
+import sadrl  # noqa: F401  (registers the envs)
+from sadrl import fast_tree
+from sadrl.surrogates import PRESETS, fit_predict
+from sadrl.wrappers import SurrogateDeception
+
+pytestmark = pytest.mark.skipif(
+    not fast_tree.enabled(), reason="fast tree path not verified for this scikit-learn"
+)
+
+TREE = PRESETS["tree"][1](True)
+REGRESSION_TREE = PRESETS["regression-tree"][1](False)
+
+
+@pytest.fixture(autouse=True)
+def _default_switch():
+    yield
+    fast_tree.set_enabled(None)
+
+
+def _reference(template, x, y, seed):
+    return clone(template).set_params(random_state=seed).fit(x, y)
+
+
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.asarray(a), np.asarray(b)
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+def _probes(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The training points, points between and beyond them, and exact copies of values."""
+    jitter = x + rng.normal(0, 0.05, x.shape)
+    mixed = x[rng.integers(0, len(x), len(x))].copy()
+    cols = rng.integers(0, x.shape[1], len(x))
+    mixed[np.arange(len(x)), cols] = x[rng.integers(0, len(x), len(x)), cols]
+    return np.ascontiguousarray(np.concatenate([x, jitter, mixed, x * 1.5]), dtype=np.float32)
+
+
+def assert_exact(template, x, y, seed: int, rng: np.random.Generator) -> None:
+    """The fast tree equals the estimator's: every node array and every prediction."""
+    x32 = np.ascontiguousarray(x, dtype=np.float32)
+    grown = fast_tree.grow(template, x32, y, seed)
+    assert grown is not None
+    ref = _reference(template, x32, y, seed)
+    ours, theirs = grown.tree, ref.tree_
+    assert ours.node_count == theirs.node_count
+    for name in ("children_left", "children_right", "feature", "threshold", "value"):
+        assert _same_bits(getattr(ours, name), getattr(theirs, name)), name
+    for name in ("impurity", "n_node_samples", "weighted_n_node_samples"):
+        assert _same_bits(getattr(ours, name), getattr(theirs, name)), name
+    probes = _probes(x32, rng)
+    assert _same_bits(grown.predict(probes), ref.predict(probes))
+    fast = fast_tree.tree_fit_predict(template, x32, y, probes, seed)
+    assert fast is not None and _same_bits(fast, ref.predict(probes))
+
+
+def _templates(classifier: bool):
+    if classifier:
+        return [
+            TREE,
+            DecisionTreeClassifier(max_depth=5, criterion="gini"),
+            DecisionTreeClassifier(criterion="log_loss", min_samples_leaf=3),
+            DecisionTreeClassifier(max_depth=4, max_features="sqrt", min_samples_split=0.2),
+        ]
+    return [
+        REGRESSION_TREE,
+        DecisionTreeRegressor(max_depth=3, min_samples_leaf=0.05),
+        DecisionTreeRegressor(criterion="absolute_error", max_depth=5),
+        DecisionTreeRegressor(max_features=0.5, min_weight_fraction_leaf=0.02),
+    ]
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_random_classification_data(case):
+    rng = np.random.default_rng(case)
+    n = int(rng.integers(2, 400))
+    f = int(rng.integers(1, 14))
+    x = rng.normal(size=(n, f))
+    if case % 3 == 0:  # grid-like features: many ties and constant sub-columns
+        x = np.round(x * 2) / 2
+    y = rng.integers(0, int(rng.integers(1, 9)), n)
+    for template in _templates(True):
+        assert_exact(template, x, y, int(rng.integers(2**31 - 1)), rng)
+
+
+@pytest.mark.parametrize("case", range(40))
+def test_random_regression_data(case):
+    rng = np.random.default_rng(1000 + case)
+    n = int(rng.integers(2, 400))
+    f = int(rng.integers(1, 14))
+    x = rng.normal(size=(n, f))
+    outputs = 1 + case % 3
+    y = np.clip(rng.normal(size=(n, outputs)), -1, 1).astype(np.float32).astype(np.float64)
+    if outputs == 1 and case % 2:
+        y = y[:, 0]
+    for template in _templates(False):
+        assert_exact(template, x, y, int(rng.integers(2**31 - 1)), rng)
+
+
+def _adversarial(rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Small data sets where tie-breaking, constants and degenerate sizes matter."""
+    cases = []
+    x = rng.integers(0, 3, (30, 6)).astype(float)  # ties in values and improvements
+    cases.append((x, rng.integers(0, 2, 30)))
+    dup = np.repeat(rng.normal(size=(5, 4)), 4, axis=0)  # duplicated rows, other labels
+    cases.append((dup, rng.integers(0, 3, 20)))
+    const = np.hstack([np.ones((25, 3)), rng.normal(size=(25, 2)), np.zeros((25, 4))])
+    cases.append((const, rng.integers(0, 4, 25)))
+    cases.append((np.zeros((12, 5)), rng.integers(0, 3, 12)))  # every feature constant
+    cases.append((rng.normal(size=(1, 3)), np.array([2])))  # one sample
+    cases.append((rng.normal(size=(2, 3)), np.array([0, 1])))  # two samples
+    cases.append((np.array([[0.0], [0.0]]), np.array([0, 1])))  # two samples, no split
+    cases.append((rng.normal(size=(15, 4)), np.full(15, 3)))  # one class
+    cases.append((rng.normal(size=(90, 5)), rng.integers(0, 30, 90)))  # many classes
+    sym = np.array([[0, 0], [0, 1], [1, 0], [1, 1]] * 3, dtype=float)  # mirrored ties
+    cases.append((sym, np.array([0, 1, 1, 0] * 3)))
+    close = np.array([[0.0], [5e-8], [1e-7], [3e-7], [1.0]])  # within FEATURE_THRESHOLD
+    cases.append((close, np.array([0, 1, 0, 1, 1])))
+    cases.append((np.hstack([x[:, :2], x[:, :2], -x[:, :2]]), rng.integers(0, 3, 30)))
+    return cases
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7, 12345, 2**31 - 2])
+def test_adversarial_classification(seed):
+    rng = np.random.default_rng(seed)
+    for x, y in _adversarial(rng):
+        for template in _templates(True):
+            assert_exact(template, x, y, seed, rng)
+        assert_exact(TREE, x, y.astype(np.int32), seed, rng)
+        assert_exact(TREE, x, y > y.min(), seed, rng)  # boolean labels
+
+
+@pytest.mark.parametrize("seed", [0, 3, 99, 2**31 - 2])
+def test_adversarial_regression(seed):
+    rng = np.random.default_rng(seed)
+    for x, labels in _adversarial(rng):
+        n = len(x)
+        targets = [
+            labels.astype(float),  # few distinct values: ties in improvements
+            np.clip(rng.normal(size=(n, 2)), -1, 1),  # clipped: duplicated targets
+            np.column_stack([labels, -labels]).astype(float),  # mirrored outputs
+            np.full((n, 2), 0.25),  # constant targets
+        ]
+        for y in targets:
+            for template in _templates(False):
+                assert_exact(template, x, y, seed, rng)
+
+
+def test_unsupported_configurations_go_to_the_estimator():
+    rng = np.random.default_rng(5)
+    x = np.ascontiguousarray(rng.normal(size=(40, 3)), dtype=np.float32)
+    y = rng.integers(0, 3, 40)
+    for template in (
+        DecisionTreeClassifier(splitter="random"),
+        DecisionTreeClassifier(max_leaf_nodes=4),
+        DecisionTreeClassifier(class_weight="balanced"),
+        DecisionTreeClassifier(ccp_alpha=0.01),
+        DecisionTreeRegressor(monotonic_cst=[1, 0, 0]),
+        DecisionTreeRegressor(criterion="poisson"),
+    ):
+        assert not fast_tree.supported(template)
+        assert fast_tree.grow(template, x, y, 0) is None
+        ref = _reference(template, x, y, 3).predict(x)
+        assert _same_bits(fit_predict(template, x, y, x, seed=3), ref)
+    # labels the classifier path does not mirror: floats, strings, several outputs
+    assert fast_tree.grow(TREE, x, y.astype(float), 0) is None
+    assert fast_tree.grow(TREE, x, np.array(list("abc" * 14)[:40]), 0) is None
+    assert fast_tree.grow(TREE, x, np.column_stack([y, y]), 0) is None
+    assert fast_tree.grow(TREE, x.astype(np.float64), y, 0) is None
+    for labels in (y.astype(float), np.array(list("abc" * 14)[:40])):
+        ref = _reference(TREE, x, labels, 3).predict(x)
+        assert np.array_equal(fit_predict(TREE, x, labels, x, seed=3), ref)
+
+
+def test_the_presets_take_the_fast_path():
+    assert fast_tree.supported(TREE) and fast_tree.supported(REGRESSION_TREE)
+    fast_tree.set_enabled(False)
+    assert not fast_tree.supported(TREE)
+
+
+def test_threads_do_not_share_a_seed():
+    rng = np.random.default_rng(4)
+    x = np.ascontiguousarray(rng.integers(0, 3, (200, 8)), dtype=np.float32)
+    y = rng.integers(0, 4, 200)
+    seeds = list(range(64))
+    expected = [_reference(TREE, x, y, s).predict(x) for s in seeds]
+    with ThreadPoolExecutor(4) as pool:
+        got = list(pool.map(lambda s: fast_tree.tree_fit_predict(TREE, x, y, x, s), seeds))
+    assert all(_same_bits(a, b) for a, b in zip(got, expected, strict=True))
+
+
+def test_switch_and_fit_predict_agree():
+    rng = np.random.default_rng(2)
+    x, y = rng.normal(size=(80, 12)), rng.integers(0, 5, 80)
+    y2 = np.clip(rng.normal(size=(80, 2)), -1, 1)
+    out = {}
+    for on in (True, False):
+        fast_tree.set_enabled(on)
+        assert fast_tree.enabled() is on
+        out[on] = (
+            fit_predict(TREE, x[:60], y[:60], x[60:], seed=11),
+            fit_predict(REGRESSION_TREE, x[:60], y2[:60], x[60:], seed=11),
+        )
+    for a, b in zip(out[True], out[False], strict=True):
+        assert _same_bits(a, b)
+
+
+def _episodes(env_id: str, n_episodes: int, seed: int) -> list[dict]:
+    env = SurrogateDeception(gym.make(env_id), lam=0.5, seed=seed)
+    env.action_space.seed(seed)
+    figures = []
+    env.reset(seed=seed)
+    while len(figures) < n_episodes:
+        _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        if terminated or truncated:
+            figures.append(info["sadrl"])
+            env.reset()
+    env.close()
+    return figures
+
+
+@pytest.mark.parametrize("env_id", ["sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"])
+def test_wrapper_episode_results_unchanged(env_id):
+    n = 3 if "Sharks" in env_id else 6
+    results = {}
+    for on in (True, False):
+        fast_tree.set_enabled(on)
+        results[on] = [_episodes(env_id, n, seed) for seed in (0, 1)]
+    assert results[True] == results[False]
+    assert all(not f["degenerate"] for run in results[True] for f in run)
