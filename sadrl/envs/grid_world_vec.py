@@ -18,7 +18,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 from sadrl.envs.grid_dynamics import (
     DELTAS,
     N_FEATURES,
-    Draws,
+    ArenaStreams,
     GridBatch,
     GridParams,
     batch_observation,
@@ -75,7 +75,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
-        self._rngs = [np_random(None)[0] for _ in range(self.num_envs)]
+        self._draws = ArenaStreams(self.num_envs)  # every arena's generator, as arrays
+        self._draws.seed_from_entropy(np.arange(self.num_envs))
         self._opponent_rng = np_random(None)[0]
         if isinstance(seed, (int, np.integer)):
             self.seed(int(seed))
@@ -95,14 +96,13 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         return self.params.max_steps
 
     def reset(self) -> np.ndarray:
-        for i, s in enumerate(self._seeds):
-            if s is not None:
-                self._rngs[i] = np_random(s)[0]
+        seeded = [i for i, s in enumerate(self._seeds) if s is not None]
+        if seeded:
+            self._draws.seed(np.array(seeded), [self._seeds[i] for i in seeded])
         if self._seeds[0] is not None:
             self._opponent_rng = np.random.default_rng([self._seeds[0], 0x5AD])
         self._reset_seeds()
         self._reset_options()
-        self._draws = Draws(self._rngs)
         self._batch = GridBatch(self.num_envs, self.params)
         reset_arenas(self._batch, np.arange(self.num_envs), self._candidates, self._draws)
         self._placements[:] = 0
@@ -112,7 +112,11 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         a = np.asarray(actions).reshape(-1)
-        if a.size != self.num_envs or not np.isin(a, (0, 1, 2, 3)).all():
+        if a.dtype.kind in "iu" and a.size:  # integers: a range check is the membership test
+            valid = a.size == self.num_envs and a.min() >= 0 and a.max() <= 3
+        else:
+            valid = a.size == self.num_envs and bool(np.isin(a, (0, 1, 2, 3)).all())
+        if not valid:
             raise InvalidActionError(f"expected {self.num_envs} actions in 0..3, got {actions!r}")
         self._actions = a.astype(np.int64)
 

@@ -15,7 +15,7 @@ import math
 import numbers
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -27,7 +27,9 @@ __all__ = [
     "SHARK_POLICIES",
     "SamParams",
     "SamState",
+    "UniformDraws",
     "action_to_controls",
+    "draw_arenas",
     "dubins_step",
     "initial_state",
     "observe",
@@ -203,15 +205,54 @@ def reset_state(
     return initial_state(heights[:, 0], heights[:, 1], params)
 
 
+class UniformDraws(Protocol):
+    """Per-arena generators drawn for many arenas at once (e.g. ``ArenaStreams``)."""
+
+    def uniform(self, rows: np.ndarray) -> np.ndarray:
+        """One ``Generator.random()`` per arena of ``rows``."""
+        ...
+
+
+def draw_arenas(draws: UniformDraws, rows: np.ndarray, params: SamParams) -> SamState:
+    """Fresh arenas ``rows``, each drawn from its own generator as :func:`reset_state`
+    draws them: ``uniform(lo, hi, size=2)`` is ``lo + (hi - lo) * random()`` twice, the
+    minnow's height, then the shark's."""
+    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
+    span = hi - lo
+    minnow_y = draws.uniform(rows)
+    minnow_y *= span
+    minnow_y += lo
+    shark_y = draws.uniform(rows)
+    shark_y *= span
+    shark_y += lo
+    return initial_state(minnow_y, shark_y, params)
+
+
 def put_arenas(state: SamState, index: np.ndarray, fresh: SamState) -> None:
     """Overwrite arenas ``index`` of ``state`` with ``fresh``, in place (for auto-reset)."""
     for old, new in zip(state, fresh, strict=True):
         old[index] = new
 
 
+_TWO_PI = 2 * math.pi
+
+
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles mapped to [-pi, pi)."""
-    return np.remainder(angle + math.pi, 2 * math.pi) - math.pi
+    """Angles mapped to [-pi, pi): ``remainder(angle + pi, 2 pi) - pi``.
+
+    Computed without ``np.remainder`` (slow) while ``a = angle + pi`` lies in
+    [-2 pi, 4 pi), where it has the same bits: numpy's remainder is ``fmod(a, b)`` plus
+    ``b`` when that is negative, and ``fmod`` is ``a`` on [-b, b) and exactly ``a - b``
+    on [b, 2 b) (Sterbenz). Other values (far off, inf, NaN) take ``np.remainder``.
+    """
+    a = np.add(angle, math.pi)
+    out = a - (a >= _TWO_PI) * _TWO_PI
+    out += (a < 0.0) * _TWO_PI
+    if not (a.min(initial=0.0) >= -_TWO_PI and a.max(initial=0.0) < 2 * _TWO_PI):
+        far = ~((a >= -_TWO_PI) & (a < 2 * _TWO_PI))
+        out[far] = np.remainder(a[far], _TWO_PI)
+    out -= math.pi
+    return out
 
 
 def dubins_step(

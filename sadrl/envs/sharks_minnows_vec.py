@@ -10,15 +10,16 @@ import numpy as np
 from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from sadrl.envs.grid_dynamics import ArenaStreams
 from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     SamParams,
     SamState,
+    draw_arenas,
     observe,
     put_arenas,
-    reset_state,
     step_state,
 )
 from sadrl.envs.sharks_minnows import (
@@ -73,7 +74,8 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._opponent = check_opponent(opponent, *learning_rule(self.params))
         self.render_mode = render_mode
         super().__init__(int(num_envs), *_spaces())
-        self._rngs = [np_random(None)[0] for _ in range(self.num_envs)]
+        self._draws = ArenaStreams(self.num_envs)  # every arena's generator, as arrays
+        self._draws.seed_from_entropy(np.arange(self.num_envs))
         if isinstance(seed, (int, np.integer)):
             self.seed(int(seed))
         elif seed is not None:
@@ -107,15 +109,15 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         return self.params
 
     def reset(self) -> np.ndarray:
-        for i, s in enumerate(self._seeds):
-            if s is not None:
-                self._rngs[i] = np_random(s)[0]
+        seeded = [i for i, s in enumerate(self._seeds) if s is not None]
+        if seeded:
+            self._draws.seed(np.array(seeded), [self._seeds[i] for i in seeded])
         if self._seeds[0] is not None:
             self._shark_rng = np.random.default_rng([self._seeds[0], 0x5AD])
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        self._state = reset_state(self._rngs, self.num_envs, self.params)
+        self._state = draw_arenas(self._draws, np.arange(self.num_envs), self.params)
         self._obs = observe(self._state, self.params)
         return self._obs
 
@@ -146,7 +148,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 reports = self.shark.finish(index, self._shark_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report
-            fresh = reset_state([self._rngs[i] for i in index], len(index), self.params)
+            fresh = draw_arenas(self._draws, index, self.params)
             put_arenas(state, index, fresh)
             obs[index] = observe(fresh, self.params)
         self._state = state
