@@ -22,7 +22,6 @@ from sadrl.envs.grid_dynamics import (
     OBSERVER_RULES,
     START,
     Cell,
-    Draws,
     GridBatch,
     GridParams,
     batch_observation,
@@ -33,6 +32,7 @@ from sadrl.envs.grid_dynamics import (
     step_arenas,
 )
 from sadrl.envs.opponent import Opponent, check_opponent
+from sadrl.envs.streams import Draws
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 from sadrl.rendering import save_gif
 

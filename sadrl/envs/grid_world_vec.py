@@ -12,13 +12,11 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.grid_dynamics import (
     DELTAS,
     N_FEATURES,
-    ArenaStreams,
     GridBatch,
     GridParams,
     batch_observation,
@@ -75,15 +73,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
-        self._draws = ArenaStreams(self.num_envs)  # every arena's generator, as arrays
-        self._draws.seed_from_entropy(np.arange(self.num_envs))
-        self._opponent_rng = np_random(None)[0]
-        if isinstance(seed, (int, np.integer)):
-            self.seed(int(seed))
-        elif seed is not None:
-            if len(seed) != self.num_envs:
-                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
-            self._seeds = [int(s) for s in seed]
+        self._init_streams(seed)
         self._batch: GridBatch | None = None
         self._actions: np.ndarray | None = None
         self._obs: np.ndarray | None = None
@@ -96,13 +86,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         return self.params.max_steps
 
     def reset(self) -> np.ndarray:
-        seeded = [i for i, s in enumerate(self._seeds) if s is not None]
-        if seeded:
-            self._draws.seed(np.array(seeded), [self._seeds[i] for i in seeded])
-        if self._seeds[0] is not None:
-            self._opponent_rng = np.random.default_rng([self._seeds[0], 0x5AD])
-        self._reset_seeds()
-        self._reset_options()
+        self._reseed_streams()
         self._batch = GridBatch(self.num_envs, self.params)
         reset_arenas(self._batch, np.arange(self.num_envs), self._candidates, self._draws)
         self._placements[:] = 0

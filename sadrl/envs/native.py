@@ -7,11 +7,16 @@ and no arena is wrapped.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from sadrl.envs.streams import ArenaStreams
+from sadrl.errors import InvalidParameterError
 
 __all__ = ["NativeVecEnv", "final_infos"]
 
@@ -33,7 +38,35 @@ def final_infos(
 
 
 class NativeVecEnv(VecEnv):
-    """An SB3 ``VecEnv`` whose arenas share one object (subclasses do the stepping)."""
+    """An SB3 ``VecEnv`` whose arenas share one object (subclasses do the stepping).
+
+    Arena i owns a generator (one row of :class:`~sadrl.envs.streams.ArenaStreams`),
+    seeded at the next ``reset()`` from ``seed + i`` (an int, as ``VecEnv.seed``) or
+    ``seed[i]`` (a sequence); a learning opponent's refits draw from a generator of
+    their own, reseeded from the first arena's seed.
+    """
+
+    def _init_streams(self, seed: int | Sequence[int] | None) -> None:
+        """Every arena's generator from fresh entropy; ``seed`` applies at the next reset."""
+        self._draws = ArenaStreams(self.num_envs)
+        self._draws.seed_from_entropy(np.arange(self.num_envs))
+        self._opponent_rng = np_random(None)[0]
+        if isinstance(seed, (int, np.integer)):
+            self.seed(int(seed))
+        elif seed is not None:
+            if len(seed) != self.num_envs:
+                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
+            self._seeds = [int(s) for s in seed]
+
+    def _reseed_streams(self) -> None:
+        """At a reset: reseed the arenas (and the opponent's generator) that have seeds."""
+        seeded = [i for i, s in enumerate(self._seeds) if s is not None]
+        if seeded:
+            self._draws.seed(np.array(seeded), [self._seeds[i] for i in seeded])
+        if self._seeds[0] is not None:
+            self._opponent_rng = np.random.default_rng([self._seeds[0], 0x5AD])
+        self._reset_seeds()
+        self._reset_options()
 
     def watch(self, mask: Any) -> None:
         """Which arenas a learning opponent may learn from (None: all); no-op without one."""

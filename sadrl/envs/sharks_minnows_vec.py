@@ -7,10 +7,8 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium.utils.seeding import np_random
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from sadrl.envs.grid_dynamics import ArenaStreams
 from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
@@ -74,20 +72,12 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._opponent = check_opponent(opponent, *learning_rule(self.params))
         self.render_mode = render_mode
         super().__init__(int(num_envs), *_spaces())
-        self._draws = ArenaStreams(self.num_envs)  # every arena's generator, as arrays
-        self._draws.seed_from_entropy(np.arange(self.num_envs))
-        if isinstance(seed, (int, np.integer)):
-            self.seed(int(seed))
-        elif seed is not None:
-            if len(seed) != self.num_envs:
-                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
-            self._seeds = [int(s) for s in seed]
+        self._init_streams(seed)
         self._state: SamState | None = None
         self._actions: np.ndarray | None = None
         self._obs: np.ndarray | None = None
         self.shark: LearningShark | None = None
         self._watched: np.ndarray | None = None
-        self._shark_rng = np_random(None)[0]
 
     @property
     def state(self) -> SamState | None:
@@ -109,13 +99,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         return self.params
 
     def reset(self) -> np.ndarray:
-        seeded = [i for i, s in enumerate(self._seeds) if s is not None]
-        if seeded:
-            self._draws.seed(np.array(seeded), [self._seeds[i] for i in seeded])
-        if self._seeds[0] is not None:
-            self._shark_rng = np.random.default_rng([self._seeds[0], 0x5AD])
-        self._reset_seeds()
-        self._reset_options()
+        self._reseed_streams()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         self._state = draw_arenas(self._draws, np.arange(self.num_envs), self.params)
         self._obs = observe(self._state, self.params)
@@ -145,7 +129,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
             for i in index.tolist():
                 self.reset_infos[i] = {}
             if self.shark is not None and self.params.shark_policy in LEARNING_SHARKS:
-                reports = self.shark.finish(index, self._shark_rng)
+                reports = self.shark.finish(index, self._opponent_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report
             fresh = draw_arenas(self._draws, index, self.params)

@@ -12,8 +12,6 @@ from gymnasium.error import Error as GymError
 from gymnasium.utils.seeding import np_random
 
 from sadrl.envs.grid_dynamics import (
-    ArenaStreams,
-    Draws,
     GridBatch,
     GridParams,
     batch_observation,
@@ -29,6 +27,7 @@ from sadrl.envs.sam_dynamics import (
     wrap_angle,
 )
 from sadrl.envs.sharks_minnows_vec import SharksAndMinnowsVecEnv
+from sadrl.envs.streams import ArenaStreams, Draws
 from sadrl.errors import InvalidParameterError
 
 SEEDS = [0, 1, 7, 2**32 - 1, 2**32, 2**63 + 5, 2**64 - 1, 2**64, 2**100 + 3, 2**128 - 1]

@@ -1,0 +1,263 @@
+"""Each arena's random numbers: per-arena generators, drawn one call per arena and draw.
+
+:class:`Draws` calls ``Generator.random()`` and ``Generator.integers(n)`` (the single envs,
+whose generator is shared with an opponent's refits). :class:`ArenaStreams` holds the
+same PCG64 streams as arrays and draws for many arenas in one vectorised call (the
+batched VecEnvs), bit for bit what the per-arena Generators would give, so arena i of a
+VecEnv replays the single env for its seed.
+"""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import Sequence
+
+import numpy as np
+from gymnasium.utils.seeding import np_random
+
+from sadrl.errors import InvalidParameterError
+
+__all__ = ["ArenaStreams", "Draws"]
+
+
+class Draws:
+    """Each arena's generator, drawn from exactly as ``Generator.random()`` and
+    ``Generator.integers(n)`` would be, one call per arena and draw (so a single env
+    holding the same generator sees the same numbers)."""
+
+    def __init__(self, generators: Sequence[np.random.Generator]) -> None:
+        self.generators = list(generators)
+
+    def uniform(self, rows: np.ndarray) -> np.ndarray:
+        """One ``random()`` per arena of ``rows``."""
+        gens = self.generators
+        return np.array([gens[i].random() for i in rows.tolist()], dtype=np.float64)
+
+    def integers(self, rows: np.ndarray, highs: np.ndarray) -> np.ndarray:
+        """One ``integers(high)`` per arena of ``rows`` (each high >= 1)."""
+        gens = self.generators
+        pairs = zip(rows.tolist(), highs.tolist(), strict=True)
+        return np.array([gens[i].integers(h) for i, h in pairs], dtype=np.int64)
+
+
+# PCG64 (numpy's default bit generator) and SeedSequence, for ArenaStreams: a 128-bit LCG
+# state (high, low words) stepped as state * _PCG_MULT + inc, with the XSL-RR output.
+_PCG_MULT = 0x2360ED051FC65DA44385DF649FCCF645
+_MULT_HI = np.uint64(_PCG_MULT >> 64)
+_MULT_LO = np.uint64(_PCG_MULT & 0xFFFF_FFFF_FFFF_FFFF)
+_MULT_LO0 = np.uint64(_PCG_MULT & 0xFFFF_FFFF)
+_MULT_LO1 = np.uint64((_PCG_MULT >> 32) & 0xFFFF_FFFF)
+_MASK32 = np.uint64(0xFFFF_FFFF)
+_U1, _U11, _U32, _U58, _U63, _U64 = (np.uint64(k) for k in (1, 11, 32, 58, 63, 64))
+_TWO32 = np.uint64(1 << 32)
+_SS_INIT_A, _SS_MULT_A = 0x43B0D7E5, 0x931E8875
+_SS_INIT_B, _SS_MULT_B = 0x8B51F9DD, 0x58F38DED
+_SS_MIX_L, _SS_MIX_R = np.uint32(0xCA01F9DD), np.uint32(0x4973F715)
+_U16 = np.uint32(16)
+
+
+def _pcg_step(
+    hi: np.ndarray, lo: np.ndarray, inc_hi: np.ndarray, inc_lo: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One PCG64 state step, ``state * MULT + inc`` mod 2**128, on (high, low) uint64 words
+    (the high word of ``low * MULT_LO`` from 32-bit halves, as numpy has no 128-bit type)."""
+    a0 = lo & _MASK32
+    a1 = lo >> _U32
+    u = a1 * _MULT_LO0
+    u += (a0 * _MULT_LO0) >> _U32
+    v = a0 * _MULT_LO1
+    v += u & _MASK32
+    new_hi = a1 * _MULT_LO1
+    new_hi += u >> _U32
+    new_hi += v >> _U32
+    new_hi += hi * _MULT_LO
+    new_hi += lo * _MULT_HI
+    new_hi += inc_hi
+    new_lo = lo * _MULT_LO
+    new_lo += inc_lo
+    new_hi += new_lo < inc_lo  # the carry out of the low word
+    return new_hi, new_lo
+
+
+def _xsl_rr(hi: np.ndarray, lo: np.ndarray) -> np.ndarray:
+    """PCG64's output of a state: (high ^ low) rotated right by the top 6 bits."""
+    x = hi ^ lo
+    rot = hi >> _U58
+    out = x >> rot
+    out |= x << ((_U64 - rot) & _U63)
+    return out
+
+
+def _seed_words(seeds: Sequence[int]) -> np.ndarray:
+    """``SeedSequence(seed).generate_state(4, uint64)`` for each seed (k, 4), the hashing
+    vectorised over the seeds below 2**128 (at most the pool's 4 words of entropy)."""
+    k = len(seeds)
+    if any(s >= 1 << 128 for s in seeds):
+        rows = [np.random.SeedSequence(s).generate_state(4, np.uint64) for s in seeds]
+        return np.array(rows, dtype=np.uint64).reshape(k, 4)
+    entropy = np.zeros((k, 4), dtype=np.uint32)  # each seed's 32-bit words, low first
+    if max(seeds, default=0) < 1 << 64:
+        low = np.array(seeds, dtype=np.uint64).reshape(k)
+        entropy[:, 0] = low & _MASK32
+        entropy[:, 1] = low >> _U32
+    else:
+        wide = [[(s >> (32 * j)) & 0xFFFF_FFFF for j in range(4)] for s in seeds]
+        entropy[:] = np.array(wide, dtype=np.uint64).reshape(k, 4)
+    return _pool_words(entropy)
+
+
+def _pool_words(entropy: np.ndarray) -> np.ndarray:
+    """SeedSequence's hashing (``mix_entropy``, then ``generate_state(4, uint64)``) of
+    each row of 4 uint32 entropy words (k, 4), low word first; a seed with fewer words
+    is the same as one padded with zeros (numpy hashes missing words as 0)."""
+    k = len(entropy)
+    hash_const = _SS_INIT_A
+
+    def hashmix(value: np.ndarray) -> np.ndarray:
+        nonlocal hash_const
+        value = value ^ np.uint32(hash_const)
+        hash_const = (hash_const * _SS_MULT_A) & 0xFFFF_FFFF
+        value *= np.uint32(hash_const)
+        value ^= value >> _U16
+        return value
+
+    pool = [hashmix(entropy[:, i]) for i in range(4)]
+    for src in range(4):
+        for dst in range(4):
+            if src != dst:
+                mixed = _SS_MIX_L * pool[dst] - _SS_MIX_R * hashmix(pool[src])
+                mixed ^= mixed >> _U16
+                pool[dst] = mixed
+    words = np.empty((k, 8), dtype=np.uint32)
+    hash_const = _SS_INIT_B
+    for i in range(8):
+        value = pool[i % 4] ^ np.uint32(hash_const)
+        hash_const = (hash_const * _SS_MULT_B) & 0xFFFF_FFFF
+        value *= np.uint32(hash_const)
+        value ^= value >> _U16
+        words[:, i] = value
+    w = words.astype(np.uint64)
+    return w[:, 0::2] | (w[:, 1::2] << _U32)
+
+
+class ArenaStreams:
+    """N arenas' PCG64 generators held as arrays, each drawn from exactly as its own
+    ``np.random.Generator(np.random.PCG64(seed))`` would be by ``random()`` and
+    ``integers(n)``, but for many arenas in one vectorised call.
+
+    The batched VecEnvs draw through it (a :class:`Draws` stand-in): a Generator per
+    arena costs a Python call per arena and draw, and seeding 2048 of them dominates a
+    reset. The single envs keep :class:`Draws` (their generator is shared with an
+    opponent's refits). Rows passed to one call must be distinct.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.hi = np.zeros(n, dtype=np.uint64)
+        self.lo = np.zeros(n, dtype=np.uint64)
+        self.inc_hi = np.zeros(n, dtype=np.uint64)
+        self.inc_lo = np.ones(n, dtype=np.uint64)
+        # next_uint32's buffer: the unused upper half of the last 64-bit word
+        self.has_uint32 = np.zeros(n, dtype=bool)
+        self.uinteger = np.zeros(n, dtype=np.uint64)
+
+    def seed(self, rows: np.ndarray, seeds: Sequence[int]) -> None:
+        """Reseed arenas ``rows`` as ``PCG64(seed)`` (seeds are ints >= 0, see gymnasium's
+        ``np_random``)."""
+        for s in seeds:
+            if not (isinstance(s, int) and s >= 0):
+                np_random(s)  # raises gymnasium's error for what it refuses as a seed
+        self._set(rows, _seed_words([int(s) for s in seeds]))
+
+    def _set(self, rows: np.ndarray, val: np.ndarray) -> None:
+        """Seed arenas ``rows`` from their ``generate_state(4, uint64)`` words (k, 4)."""
+        # pcg64_set_seed: initstate = (val[0], val[1]), inc = (val[2], val[3]) << 1 | 1
+        inc_hi = (val[:, 2] << _U1) | (val[:, 3] >> _U63)
+        inc_lo = (val[:, 3] << _U1) | _U1
+        hi, lo = inc_hi.copy(), inc_lo.copy()  # state 0, stepped once
+        lo += val[:, 1]
+        hi += val[:, 0] + (lo < val[:, 1])
+        hi, lo = _pcg_step(hi, lo, inc_hi, inc_lo)
+        self.hi[rows], self.lo[rows] = hi, lo
+        self.inc_hi[rows], self.inc_lo[rows] = inc_hi, inc_lo
+        self.has_uint32[rows] = False
+        self.uinteger[rows] = 0
+
+    def seed_from_entropy(self, rows: np.ndarray) -> None:
+        """Seed arenas ``rows`` from fresh OS entropy, as ``np_random(None)`` does (128 bits
+        each)."""
+        entropy = np.frombuffer(secrets.token_bytes(16 * len(rows)), dtype="<u4")
+        self._set(rows, _pool_words(entropy.reshape(len(rows), 4).astype(np.uint32)))
+
+    def next64(self, rows: np.ndarray) -> np.ndarray:
+        """One raw 64-bit word per arena of ``rows`` (``bit_generator.random_raw()``)."""
+        if len(rows) == self.n:  # every arena, in some order: step all in place
+            self.hi, self.lo = _pcg_step(self.hi, self.lo, self.inc_hi, self.inc_lo)
+            return _xsl_rr(self.hi, self.lo)[rows]
+        if 2 * len(rows) > self.n:  # most arenas: step all, keep the steps of ``rows``
+            hi, lo = _pcg_step(self.hi, self.lo, self.inc_hi, self.inc_lo)
+            hi, lo = hi[rows], lo[rows]
+            self.hi[rows], self.lo[rows] = hi, lo
+            return _xsl_rr(hi, lo)
+        hi, lo = _pcg_step(self.hi[rows], self.lo[rows], self.inc_hi[rows], self.inc_lo[rows])
+        self.hi[rows], self.lo[rows] = hi, lo
+        return _xsl_rr(hi, lo)
+
+    def uniform(self, rows: np.ndarray) -> np.ndarray:
+        """One ``random()`` per arena of ``rows``: the word's top 53 bits over 2**53."""
+        return (self.next64(rows) >> _U11).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+    def _next32(self, rows: np.ndarray) -> np.ndarray:
+        """PCG64's ``next_uint32`` per arena: the buffered upper half of the last word if
+        there is one, else the low half of a new word (its upper half buffered)."""
+        has = self.has_uint32[rows]
+        if not has.any():
+            word = self.next64(rows)
+            self.uinteger[rows] = word >> _U32
+            self.has_uint32[rows] = True
+            return word & _MASK32
+        out = self.uinteger[rows]
+        fresh = rows[~has]
+        if len(fresh):
+            word = self.next64(fresh)
+            out[~has] = word & _MASK32
+            self.uinteger[fresh] = word >> _U32
+        self.has_uint32[rows] = ~has
+        return out
+
+    def integers(self, rows: np.ndarray, highs: np.ndarray) -> np.ndarray:
+        """One ``integers(high)`` per arena of ``rows`` (1 <= high <= 2**32): numpy's
+        Lemire rejection on 32-bit draws; ``high = 1`` draws nothing."""
+        highs = np.asarray(highs, dtype=np.int64)
+        out = np.zeros(len(rows), dtype=np.int64)
+        if not len(rows):
+            return out
+        if highs.min() < 1 or highs.max() > 1 << 32:
+            raise InvalidParameterError("ArenaStreams.integers needs 1 <= high <= 2**32")
+        todo = np.flatnonzero(highs > 1)
+        n = highs[todo].astype(np.uint64)
+        threshold = (_TWO32 - n) % n  # (2**32 - n) % n: reject leftovers below it
+        while len(todo):
+            m = self._next32(rows[todo]) * n
+            reject = (m & _MASK32) < threshold
+            if not reject.any():
+                out[todo] = m >> _U32
+                break
+            keep = ~reject
+            out[todo[keep]] = m[keep] >> _U32
+            todo, n, threshold = todo[reject], n[reject], threshold[reject]
+        return out
+
+    def generator(self, i: int) -> np.random.Generator:
+        """A ``Generator`` at arena ``i``'s current state (to check or hand on a stream)."""
+        gen = np.random.Generator(np.random.PCG64(0))
+        gen.bit_generator.state = {
+            "bit_generator": "PCG64",
+            "state": {
+                "state": (int(self.hi[i]) << 64) | int(self.lo[i]),
+                "inc": (int(self.inc_hi[i]) << 64) | int(self.inc_lo[i]),
+            },
+            "has_uint32": int(self.has_uint32[i]),
+            "uinteger": int(self.uinteger[i]),
+        }
+        return gen
