@@ -51,7 +51,7 @@ class ConstantPolicy:
         return (self.action if n is None else np.repeat(self.action[None], n, axis=0)), None
 
 
-# Grid-world observation indices (see sadrl.envs.grid_world.observation): the goal offsets
+# Grid-world observation indices (see the AdversarialGridWorldEnv docstring): the goal offsets
 # dx, dy and the blocked flags of up, down, left, right (+1 blocked).
 _DX, _DY, _BLOCKED = 4, 5, slice(6, 10)
 _UP, _DOWN, _LEFT, _RIGHT = range(4)

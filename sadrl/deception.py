@@ -285,7 +285,7 @@ class DeceptionConfig:
     def __post_init__(self) -> None:
         if self.reward not in REWARD_KINDS:
             raise InvalidParameterError(
-                f"reward must be one of {REWARD_KINDS}, got {self.reward!r}"
+                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
             )
         check_lam(self.lam, self.reward)
         for name in ("epsilon", "val_fraction"):
@@ -296,10 +296,11 @@ class DeceptionConfig:
             raise InvalidParameterError(f"epsilon must be >= 0, got {self.epsilon}")
         if not 0.0 < self.val_fraction < 1.0:
             raise InvalidParameterError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
-        if self.horizon is not None and (
-            isinstance(self.horizon, bool) or int(self.horizon) != self.horizon or self.horizon < 1
-        ):
-            raise InvalidParameterError(f"horizon must be a positive integer, got {self.horizon}")
+        h = self.horizon
+        if h is not None:
+            if isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1:
+                raise InvalidParameterError(f"horizon must be a positive integer, got {h!r}")
+            object.__setattr__(self, "horizon", int(h))
         check_cross_episode(self)
 
 

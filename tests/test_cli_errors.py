@@ -218,3 +218,11 @@ def test_the_horizon_is_the_same_through_every_factory_path():
         scorer = venv.scorer if vec_env == "native" else venv.envs[0].scorer
         assert scorer.config.horizon == 50, vec_env
         venv.close()
+
+
+def test_a_bad_horizon_in_a_config_file_is_one_line_and_exit_2(tmp_path):
+    path = tmp_path / "h.toml"
+    path.write_text('horizon = "abc"\n', encoding="utf-8")
+    result = run_sadrl("train", "--config", str(path), "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    assert "horizon" in result.stderr and "Traceback" not in result.stderr

@@ -252,3 +252,28 @@ def test_a_train_config_holds_one_deception_config_whose_options_are_flags():
     assert config.deception == DeceptionConfig(
         lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree"
     )
+
+
+@pytest.mark.parametrize("horizon", [5.0, "abc", float("nan"), True, 0, [3]])
+def test_a_bad_horizon_is_a_named_error(horizon):
+    from sadrl.training.config import TrainConfig
+
+    with pytest.raises(InvalidParameterError, match="horizon"):
+        DeceptionConfig(lam=0.5, horizon=horizon)
+    with pytest.raises(InvalidParameterError, match="horizon"):
+        TrainConfig(horizon=horizon)
+
+
+def test_a_train_config_keeps_its_name_pickles_and_replaces():
+    import pickle
+
+    from sadrl.training.config import TrainConfig
+    from sadrl.training.run import run_name
+
+    # pinned: the names runs had before the config nested its deception options
+    assert run_name(TrainConfig()) == "CartPole-v1__ppo__lam0.5__seed0__8b38d6d7"
+    adaptive = TrainConfig(lam=0.5, memory=100, memory_pairs=2000, target_accuracy=0.6)
+    adaptive = adaptive.replace(lam_lr=0.01, lam_max=0.75)
+    assert run_name(adaptive) == "CartPole-v1__ppo__lam0.5__seed0__ffb8f0b0"
+    assert pickle.loads(pickle.dumps(adaptive)) == adaptive
+    assert not hasattr(TrainConfig.__new__(TrainConfig), "lam")

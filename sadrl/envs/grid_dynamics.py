@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from sadrl.envs.opponent import OPPONENT_MOVED
 from sadrl.envs.streams import Draws
 from sadrl.errors import InvalidParameterError
 
@@ -122,6 +123,9 @@ class GridParams:
     @classmethod
     def from_kwargs(cls, params: dict[str, Any]) -> GridParams:
         """The params from keywords; an unknown keyword is an :class:`InvalidParameterError`."""
+        moved = sorted(k for k in params if k.startswith("opponent_"))
+        if moved:
+            raise InvalidParameterError(f"{moved}: {OPPONENT_MOVED}")
         try:
             return cls(**params)
         except TypeError as exc:

@@ -9,6 +9,7 @@ for the same seed. Cells are ``(x, y)`` with ``y = 0`` the top row; actions are
 
 from __future__ import annotations
 
+from collections.abc import Set as AbstractSet
 from typing import Any
 
 import gymnasium as gym
@@ -56,6 +57,18 @@ __all__ = [
 def learning_rule(params: GridParams) -> tuple[bool, str]:
     """Whether the observer learns (needs an opponent), and its rule for messages."""
     return params.observer_rule == "surrogate", f"observer_rule={params.observer_rule!r}"
+
+
+def _as_action(action: Any, space: spaces.Discrete) -> int:
+    """``action`` as an int of ``space`` (an int, a numpy integer or a 0-d integer
+    array); anything else, booleans included, is an :class:`InvalidActionError`."""
+    if isinstance(action, np.ndarray) and action.shape == () and action.dtype.kind in "iu":
+        action = action.item()
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
+        raise InvalidActionError(f"action {action!r} is not in {space}")
+    if not 0 <= action < space.n:
+        raise InvalidActionError(f"action {action!r} is not in {space}")
+    return int(action)
 
 
 class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
@@ -165,13 +178,13 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._batch.goal[0] = cell
 
     @property
-    def obstacles(self) -> set[Cell]:
-        """The obstacle cells (a copy; assign a set to change them)."""
+    def obstacles(self) -> frozenset[Cell]:
+        """The obstacle cells (read-only; assign a set to change them)."""
         ys, xs = np.nonzero(self._batch.obstacles[0])
-        return {(int(x), int(y)) for x, y in zip(xs, ys, strict=True)}
+        return frozenset((int(x), int(y)) for x, y in zip(xs, ys, strict=True))
 
     @obstacles.setter
-    def obstacles(self, cells: set[Cell]) -> None:
+    def obstacles(self, cells: AbstractSet[Cell]) -> None:
         grid = np.zeros((self.params.height, self.params.width), dtype=bool)
         for x, y in cells:
             grid[y, x] = True
@@ -191,7 +204,11 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         return batch_observation(self._batch, self.params)[0]
 
     def _draws(self) -> Draws:
-        return Draws((self.np_random,))
+        """Draws on the env's generator (rebuilt when ``np_random`` is replaced)."""
+        draws = self.__dict__.get("_draws_on")
+        if draws is None or draws.generators[0] is not self.np_random:
+            draws = self._draws_on = Draws((self.np_random,))
+        return draws
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -209,9 +226,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         """Move, let the observer place an obstacle, then check the end conditions."""
         if self._done:
             raise ResetNeededError("call reset() before step() and after an episode ends")
-        if isinstance(action, (bool, np.bool_)) or not self.action_space.contains(action):
-            raise InvalidActionError(f"action {action!r} is not in {self.action_space}")
-        action = int(action)
+        action = _as_action(action, self.action_space)
         opponent = self.opponent
         predictor = None
         if opponent is not None:

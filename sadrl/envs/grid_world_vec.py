@@ -150,7 +150,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
 
     def watch(self, mask: np.ndarray | None) -> None:
         """Let the learning observer learn only from the arenas in ``mask`` (None: all)."""
-        self._watched = None if mask is None else np.asarray(mask, dtype=bool).copy()
+        self._watched = self._watch_mask(mask)
 
     def close(self) -> None:
         self._batch = None

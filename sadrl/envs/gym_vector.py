@@ -49,11 +49,11 @@ class NativeVectorEnv(VectorEnv):
         """Start every arena afresh (seeded as the class docstring says)."""
         if options:
             raise InvalidParameterError("sadrl's vector envs take no reset options")
-        if isinstance(seed, (list, tuple)):
-            if len(seed) != self.num_envs:
-                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
-            self.venv._seeds = [int(s) for s in seed]
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            self.venv.seed_each([s.item() if isinstance(s, np.generic) else s for s in seed])
         elif seed is not None:
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+                raise InvalidParameterError(f"seed must be an int or a list of ints, got {seed!r}")
             self.venv.seed(int(seed))
         return self.venv.reset(), {}
 

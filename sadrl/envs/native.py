@@ -54,9 +54,26 @@ class NativeVecEnv(VecEnv):
         if isinstance(seed, (int, np.integer)):
             self.seed(int(seed))
         elif seed is not None:
-            if len(seed) != self.num_envs:
-                raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seed)}")
-            self._seeds = [int(s) for s in seed]
+            self.seed_each(seed)
+
+    def seed_each(self, seeds: Sequence[int]) -> None:
+        """Seed arena i with ``seeds[i]`` (ints >= 0) at the next ``reset()``."""
+        seeds = list(seeds)
+        if len(seeds) != self.num_envs:
+            raise InvalidParameterError(f"need {self.num_envs} seeds, got {len(seeds)}")
+        bad = [s for s in seeds if isinstance(s, bool) or not isinstance(s, (int, np.integer))]
+        if bad or min(seeds) < 0:
+            raise InvalidParameterError(f"seeds must be ints >= 0, got {seeds!r}")
+        self._seeds = [int(s) for s in seeds]
+
+    def _watch_mask(self, mask: Any) -> np.ndarray | None:
+        """``mask`` as one bool per arena (None: every arena)."""
+        if mask is None:
+            return None
+        mask = np.asarray(mask, dtype=bool).reshape(-1)
+        if len(mask) != self.num_envs:
+            raise InvalidParameterError(f"need one watch flag per arena ({self.num_envs})")
+        return mask.copy()
 
     def _reseed_streams(self) -> None:
         """At a reset: reseed the arenas (and the opponent's generator) that have seeds."""

@@ -15,7 +15,15 @@ import numpy as np
 
 from sadrl.errors import InvalidParameterError
 
-__all__ = ["Opponent", "check_opponent"]
+__all__ = ["OPPONENT_MOVED", "Opponent", "check_opponent"]
+
+#: What an old ``opponent_*`` env argument is told: the settings moved to the opponent.
+OPPONENT_MOVED = (
+    "a learning opponent's settings are no env parameters; give the env "
+    "opponent=sadrl.adversaries.make_opponent(env_id, model=..., memory=..., refit_every=..., "
+    "min_samples=..., view=...), or in a run's env_kwargs a dict "
+    '"opponent": {"min_samples": ...}'
+)
 
 
 @runtime_checkable

@@ -19,6 +19,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from sadrl.envs.opponent import OPPONENT_MOVED
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
@@ -124,6 +125,9 @@ class SamParams:
         """``base`` (default: the defaults) with ``overrides``; unknown names are an error."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(overrides) - known)
+        moved = [k for k in unknown if k.startswith("opponent_")]
+        if moved:
+            raise InvalidParameterError(f"{moved}: {OPPONENT_MOVED}")
         if unknown:
             raise InvalidParameterError(
                 f"unknown Sharks and Minnows parameter(s) {unknown}; known: {sorted(known)}"

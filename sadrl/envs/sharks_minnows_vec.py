@@ -69,7 +69,9 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
             raise InvalidParameterError(f"num_envs must be >= 1, got {num_envs}")
         _check_render_mode(render_mode)
         self.params = SamParams.from_kwargs(params, **overrides)
-        self._opponent = check_opponent(opponent, *learning_rule(self.params))
+        learning, rule = learning_rule(self.params)
+        # an opponent given with a static shark waits for a set_params that makes it learn
+        self._opponent = check_opponent(opponent, learning or opponent is not None, rule)
         self.render_mode = render_mode
         super().__init__(int(num_envs), *_spaces())
         self._init_streams(seed)
@@ -90,7 +92,8 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         return self.params.max_steps
 
     def set_params(self, **overrides: Any) -> SamParams:
-        """Change parameters (e.g. the shark, for a curriculum); arenas keep their state."""
+        """Change parameters (e.g. the shark, for a curriculum); arenas keep their state.
+        A learning shark needs the ``opponent`` given at construction."""
         params = SamParams.from_kwargs(self.params, **overrides)
         learning, rule = learning_rule(params)
         if learning and self._opponent is None:
@@ -141,7 +144,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
 
     def watch(self, mask: np.ndarray | None) -> None:
         """Let the learning shark learn only from the arenas in ``mask`` (None: all)."""
-        self._watched = None if mask is None else np.asarray(mask, dtype=bool).copy()
+        self._watched = self._watch_mask(mask)
         if self.shark is not None:
             self.shark.watched = self._watched
 

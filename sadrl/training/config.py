@@ -123,8 +123,9 @@ class TrainConfig:
 
     def __getattr__(self, name: str) -> Any:
         """The deception options read as fields: ``config.lam`` is ``config.deception.lam``."""
-        if name in DECEPTION_OPTIONS:
-            return getattr(self.__dict__["deception"], name)
+        deception = self.__dict__.get("deception")
+        if name in DECEPTION_OPTIONS and deception is not None:
+            return getattr(deception, name)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     @classmethod

@@ -313,6 +313,15 @@ def test_invalid_action_raises(action) -> None:
         env.step(action)
 
 
+def test_the_obstacles_read_back_frozen_and_are_set_by_assignment() -> None:
+    env = AdversarialGridWorldEnv(observer_p=0.0)
+    env.reset(seed=0)
+    with pytest.raises(AttributeError):
+        env.obstacles.add((1, 1))  # a copy could not change the env: refuse it
+    env.obstacles = {(1, 1), (2, 2)}
+    assert env.obstacles == {(1, 1), (2, 2)}
+
+
 def test_numpy_actions_are_accepted() -> None:
     env = AdversarialGridWorldEnv(observer_p=0.0)
     env.reset(seed=0)

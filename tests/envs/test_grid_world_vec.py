@@ -158,3 +158,19 @@ def test_batched_env_hides_the_step_counter_like_the_single_env():
     assert (obs[:, 12] == -1.0).all()
     venv = AdversarialGridWorldVecEnv(4, seed=0, observe_time=False)
     assert (venv.reset()[:, 12] == -1.0).all()
+
+
+def test_seeding_by_sequence_and_a_second_reset_continue_each_arenas_stream():
+    venv = AdversarialGridWorldVecEnv(3, seed=[5, 9, 2])
+    first = venv.reset()
+    envs = [AdversarialGridWorldEnv() for _ in range(3)]
+    np.testing.assert_array_equal(
+        first, np.stack([e.reset(seed=s)[0] for e, s in zip(envs, (5, 9, 2), strict=True)])
+    )
+    # an unseeded reset continues every arena's generator, as the single env's reset does
+    np.testing.assert_array_equal(venv.reset(), np.stack([e.reset()[0] for e in envs]))
+    for bad in ([1, None, 3], [1.5, 2, 3], [1, 2], [-1, 0, 1]):
+        with pytest.raises(InvalidParameterError, match="seeds"):
+            AdversarialGridWorldVecEnv(3, seed=bad)
+    with pytest.raises(InvalidParameterError, match="watch flag"):
+        venv.watch(np.array([True, False]))

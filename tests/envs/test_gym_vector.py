@@ -70,3 +70,10 @@ def test_vector_reset_checks_its_arguments():
         vec.reset(options={"x": 1})
     obs, _ = vec.reset(seed=[4, 9])
     np.testing.assert_array_equal(obs[1], gym.make(AGW).reset(seed=9)[0])
+
+
+def test_make_vec_picks_the_batched_form_unless_told_otherwise():
+    assert isinstance(gym.make_vec(AGW, num_envs=2), NativeVectorEnv)
+    sync = gym.make_vec(AGW, num_envs=2, vectorization_mode="sync")
+    assert isinstance(sync, SyncVectorEnv)
+    assert sync.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP

@@ -264,3 +264,21 @@ def test_rollout_shark_learns_and_aims_at_the_rolled_position():
     target = venv.shark.target(venv.state, obs, np.tile(action, (8, 1)), venv.params)
     expected = predicted_position(venv.state, np.tile(action, (8, 1)), venv.params, 10)
     np.testing.assert_allclose(target, expected, atol=1e-4)
+
+
+def test_a_curriculum_may_switch_the_batched_shark_to_a_learning_one():
+    venv = SharksAndMinnowsVecEnv(2, seed=0, opponent=_sam_opponent(min_samples=10))
+    venv.reset()
+    venv.step(np.tile([1.0, 0.0], (2, 1)))
+    assert venv.shark is None  # the pursuit shark learns nothing
+    venv.set_params(shark_policy="surrogate")
+    venv.step(np.tile([1.0, 0.0], (2, 1)))
+    assert venv.shark is not None and venv.shark.opponent.n_samples == 2
+    with pytest.raises(InvalidParameterError, match="needs an opponent"):
+        SharksAndMinnowsVecEnv(2, seed=0).set_params(shark_policy="rollout")
+
+
+def test_old_opponent_arguments_say_where_the_settings_went():
+    for env_id in (AGW, SAM):
+        with pytest.raises(InvalidParameterError, match="make_opponent"):
+            gym.make(env_id, opponent_min_samples=30)
