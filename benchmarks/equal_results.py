@@ -5,7 +5,8 @@ and are evaluated on the same 300 episodes:
 
 - ``naive``: what a user would write: SB3's DQN defaults, one env, the single-env wrapper;
 - ``paper``: sadrl's reproduction settings (``experiments.agw.DQN_KWARGS``), one env;
-- ``fast``: the fast path (``experiments.agw.fast_config``): 16 batched arenas.
+- ``fast``: the fast path (``experiments.agw.fast_config``): 16 batched arenas, the
+  lean DQN update (``--variant 'fast-sb3={"lean_update": false}'`` is SB3's update).
 
 It prints, per configuration and λ, the final goal rate and deception (mean over seeds,
 95 % t-interval) and the training wall time, and writes them to ``--csv``:
@@ -122,9 +123,19 @@ def main() -> None:
         metavar="NAME=JSON",
         help='a fast-path variant, e.g. fast-g4=\'{"gradient_steps": 4, "batch_size": 64}\'',
     )
+    parser.add_argument(
+        "--config",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="train and report only these configurations (repeatable; default: all)",
+    )
     args = parser.parse_args()
     variants = {v.split("=", 1)[0]: json.loads(v.split("=", 1)[1]) for v in args.variant}
     runs = sam_configs() if args.sam else configs(variants)
+    if unknown := sorted(set(args.config) - set(runs)):
+        parser.error(f"unknown configuration(s) {', '.join(unknown)}; known: {', '.join(runs)}")
+    runs = {name: cfgs for name, cfgs in runs.items() if not args.config or name in args.config}
     for name, cfgs in runs.items():
         result = run_sweep(
             cfgs,

@@ -138,6 +138,7 @@ def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     """Training env steps/s, naive vs sadrl's tuned configuration, and the surrogate's share."""
     from sadrl.experiments.agw import fast_config
     from sadrl.experiments.sam import PPO_KWARGS, base_config
+    from sadrl.training.algorithms import make_model
     from sadrl.training.factory import make_vec_env
 
     torch.set_num_threads(1)
@@ -155,7 +156,7 @@ def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
     dqn_naive = DQN("MlpPolicy", _sad(AGW), seed=0, device="cpu")
     out["dqn_naive"] = _timed(lambda: dqn_naive.learn(dqn_steps).num_timesteps)
     fast = fast_config(seed=0, lam=0.5, episodes=10**6)
-    dqn_tuned = DQN("MlpPolicy", make_vec_env(fast), seed=0, device="cpu", **fast.algo_kwargs)
+    dqn_tuned = make_model(fast.algo, make_vec_env(fast), seed=0, algo_kwargs=fast.algo_kwargs)
     out["dqn_tuned"] = _timed(lambda: dqn_tuned.learn(dqn_steps).num_timesteps)
     return out
 

@@ -78,7 +78,8 @@ DQN_KWARGS: dict[str, Any] = {
 #: The fast path (sadrl bench, BENCHMARKS.md): 16 batched arenas, and the same updates
 #: per transition as above (4 updates of 64 samples per 16 transitions). One update of
 #: 256 samples per 16 transitions was faster but learned less in 3000 episodes (see
-#: BENCHMARKS.md, "Equal results").
+#: BENCHMARKS.md, "Equal results"). Every DQN run trains with sadrl's LeanDQN (SB3's DQN
+#: with the same updates and random draws, less work per update: training/fast_dqn.py).
 FAST_N_ENVS = 16
 FAST_DQN_KWARGS: dict[str, Any] = {
     **DQN_KWARGS,

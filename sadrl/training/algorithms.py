@@ -20,7 +20,7 @@ from sadrl.errors import (
     UnknownNameError,
 )
 
-__all__ = ["ALGORITHMS", "check_algo_space", "load_model", "make_model"]
+__all__ = ["ALGORITHMS", "LEAN_FLAG", "check_algo_space", "load_model", "make_model"]
 
 #: name -> (SB3 class, action-space types it supports)
 ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], tuple[type[spaces.Space], ...]]] = {
@@ -30,6 +30,26 @@ ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], tuple[type[spaces.Space], ...]]
     "sac": (SAC, (spaces.Box,)),
     "td3": (TD3, (spaces.Box,)),
 }
+
+
+#: ``algo_kwargs`` key of the lean DQN update (:mod:`sadrl.training.fast_dqn`), on by
+#: default: SB3's DQN with the same updates and draws, less work per update, saved as
+#: SB3's DQN, so runs keep their names and numbers. ``False`` trains with SB3's update.
+LEAN_FLAG = "lean_update"
+
+
+def _algo_class(algo: str, kwargs: dict[str, Any]) -> type[BaseAlgorithm]:
+    """The class for ``algo``, popping :data:`LEAN_FLAG` from ``kwargs``."""
+    lean = kwargs.pop(LEAN_FLAG, None)
+    if lean is not None and algo != "dqn":
+        raise InvalidParameterError(f"{LEAN_FLAG} is a dqn option, not one of {algo}")
+    if lean is not None and not isinstance(lean, bool):
+        raise InvalidParameterError(f"{LEAN_FLAG} must be true or false, got {lean!r}")
+    if algo != "dqn" or lean is False:
+        return ALGORITHMS[algo][0]
+    from sadrl.training.fast_dqn import LeanDQN
+
+    return LeanDQN
 
 
 def check_algo_space(algo: str, action_space: spaces.Space) -> None:
@@ -52,12 +72,14 @@ def make_model(
     algo_kwargs: dict[str, Any] | None = None,
     device: str = "cpu",
 ) -> BaseAlgorithm:
-    """Build an SB3 model on ``device`` with SB3's defaults overridden by ``algo_kwargs``."""
+    """Build an SB3 model on ``device`` with SB3's defaults overridden by ``algo_kwargs``
+    (``dqn`` builds a :class:`~sadrl.training.fast_dqn.LeanDQN` unless :data:`LEAN_FLAG`
+    is false)."""
     check_algo_space(algo, env.action_space)
-    cls = ALGORITHMS[algo][0]
     policy = "MultiInputPolicy" if isinstance(env.observation_space, spaces.Dict) else "MlpPolicy"
     # a deep copy: SB3 writes into policy_kwargs, which would change the caller's config
     kwargs = copy.deepcopy(algo_kwargs or {})
+    cls = _algo_class(algo, kwargs)
     try:
         return cls(policy, env, seed=seed, device=device, verbose=0, **kwargs)
     except (TypeError, ValueError, KeyError, AssertionError) as err:
@@ -87,7 +109,7 @@ def load_model(
         raise CorruptFileError(f"model file {path} is missing")
     if path.stat().st_size == 0:
         raise CorruptFileError(f"model file {path} is empty")
-    cls = ALGORITHMS[algo][0]
+    cls = _algo_class(algo, kwargs)
     try:
         model = cls.load(path, env=env, device=device, **kwargs)
     except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError) as err:
