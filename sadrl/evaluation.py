@@ -64,12 +64,12 @@ def policy_entropy(model: Any, obs: np.ndarray) -> np.ndarray | None:
 
 #: First episode seed of the warm-up episodes a learning opponent watches before it is scored.
 WARMUP_SEED = 2_000_000
-#: Envs evaluated batched: both of sadrl's (their arena k replays the single env for
-#: seed ``EVAL_SEED + k``). A learning opponent is then one for all arenas, watching
-#: only the episodes being played (see :func:`_batched_episodes`).
-BATCHED_EVALUATION: frozenset[str] = frozenset(
-    {"sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"}
-)
+#: Envs evaluated batched. Both batched envs replay their single env, but the grid
+#: world's committed evaluations were played one episode after another: batched, the
+#: same episodes come with other random streams (the surrogate's splits, sampled
+#: actions) and a learning observer shared by the arenas, so its committed deception
+#: numbers would change. It joins when its reproductions are rerun on the fast path.
+BATCHED_EVALUATION: frozenset[str] = frozenset({"sadrl/SharksAndMinnows-v0"})
 
 
 class PairLog:

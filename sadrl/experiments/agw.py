@@ -119,13 +119,16 @@ PATH_LAMS = (0.0, 0.8, 1.0)
 
 
 def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
-    """The sweep's run configs: one per (λ, seed), on the fast path (:func:`fast_config`:
-    16 batched arenas, the paper path's updates per transition)."""
-    return [
-        fast_config(seed=seed, lam=lam, episodes=preset.episodes)
-        for lam in preset.lams
-        for seed in preset.seeds
-    ]
+    """The sweep's run configs: one per (λ, seed)."""
+    base = TrainConfig(
+        env=ENV_ID,
+        algo="dqn",
+        reward="paper",
+        timesteps=preset.episodes * HORIZON,
+        episodes=preset.episodes,
+        algo_kwargs=DQN_KWARGS,
+    )
+    return [base.replace(lam=lam, seed=seed) for lam in preset.lams for seed in preset.seeds]
 
 
 #: The random navigator's evaluation episodes (written by :func:`finish`).
@@ -459,10 +462,8 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
 - Env: `{ENV_ID}` defaults (10 × 10, observer p = 0.15, 100-step limit).
   Reward: equation 1; surrogate: depth-3 entropy decision tree, 30 % of each episode held out.
 - DQN (§3.4.4 plus our choices): MLP 64-64 ReLU, Adam lr 1e-3, ε-greedy 1 → 0.05 over the
-  first 10 % of the step cap, buffer 50k, batch 64, γ 0.99, target update every 1000
-  steps, learning starts after 1000 steps. Trained on the fast path: {FAST_N_ENVS} batched
-  arenas, 4 gradient steps of 64 per {FAST_N_ENVS} transitions (as one step of 64 every 4
-  transitions on one env), SB3's DQN update computed by sadrl's LeanDQN.
+  first 10 % of the step cap, buffer 50k, batch 64, γ 0.99, train every 4 steps, target
+  update every 1000 steps, learning starts after 1000 steps.
 - Evaluation: greedy policy on the same {preset.eval_episodes} episode seeds for every model.
 - "Final" = the last {FINAL_FRACTION:.0%} of each run's training episodes. Intervals are 95 %
   across seeds (one value per seed; the seed is the unit of replication): goal rates on
