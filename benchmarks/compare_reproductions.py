@@ -5,7 +5,8 @@ column by column: text columns must be equal, numbers equal within ``--tolerance
 (absolute); columns that time the computation (:data:`TIMINGS`) are not results and
 are skipped. With ``--within-intervals`` a number of the second folder only has to lie
 inside the first folder's 95 % interval where the table gives one (``X`` with
-``X_lo``/``X_hi``, or a row's ``ci_low``/``ci_high``, or ``lo``/``hi``) — the test of a
+``X_lo``/``X_hi``, ``success_eval`` with ``success_lo_eval``/``success_hi_eval``, or a
+row's ``ci_low``/``ci_high``, or ``lo``/``hi``) — the test of a
 faster pipeline that changes training; numbers without an interval are still compared
 with the tolerance. Interval columns themselves are not compared in that mode.
 
@@ -57,10 +58,20 @@ def _tables(folder: Path) -> dict[str, Path]:
     }
 
 
+def _inserted(column: str, word: str) -> list[str]:
+    """``column`` with ``_word`` put before each of its later parts: ``success_eval`` ->
+    ``success_lo_eval`` (the summary tables' naming of a bound of ``success_eval``)."""
+    parts = column.split("_")
+    return ["_".join([*parts[:i], word, *parts[i:]]) for i in range(1, len(parts))]
+
+
 def _interval(frame: pd.DataFrame, column: str) -> tuple[str, str] | None:
     for lo, hi in _PAIRS:
         if lo.format(column) in frame and hi.format(column) in frame:
             return lo.format(column), hi.format(column)
+    for lo, hi in zip(_inserted(column, "lo"), _inserted(column, "hi"), strict=True):
+        if lo in frame and hi in frame:
+            return lo, hi
     for lo, hi in _ROW_PAIRS:
         values = [c for c in frame.columns if c not in {lo, hi} and _is_value(frame, c)]
         if lo in frame and hi in frame and values == [column]:
@@ -73,6 +84,7 @@ def _is_value(frame: pd.DataFrame, column: str) -> bool:
     keys = {"lam", "seed", "n_seeds", "seeds", "episodes", "checkpoint", "n_pairs", "n"}
     bounds = {c for pair in _ROW_PAIRS for c in pair}
     bounds |= {c for c in frame.columns if c.endswith(("_lo", "_hi", "_low", "_high"))}
+    bounds |= {c for c in frame.columns if "_lo_" in c or "_hi_" in c}
     return (
         pd.api.types.is_numeric_dtype(frame[column])
         and column not in keys

@@ -34,6 +34,20 @@ def test_equal_tables_agree_and_a_changed_number_is_found():
     assert compare_tables("s", *slow) == []
 
 
+def test_bounds_named_inside_the_column_name_are_found():
+    ref = pd.DataFrame(
+        {
+            "lam": [0.0, 0.8],
+            "success_eval": [0.9, 0.1],
+            "success_lo_eval": [0.8, 0.0],
+            "success_hi_eval": [0.95, 0.2],
+        }
+    )
+    fast = ref.assign(success_eval=[0.85, 0.6], success_lo_eval=[0.7, 0.3])
+    (diff,) = compare_tables("summary", ref, fast, within_intervals=True)
+    assert (diff.column, diff.rows) == ("success_eval", 1)  # λ = 0.8: 0.6 is outside
+
+
 def test_within_intervals_accepts_a_value_inside_the_reference_interval():
     other = _summary(win=[0.86, 0.72], win_lo=[0.0, 0.0], win_hi=[1.0, 1.0])
     assert compare_tables("s", _summary(), other, within_intervals=True) == []

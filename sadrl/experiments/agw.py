@@ -110,6 +110,17 @@ PRESETS: dict[str, Preset] = {
     "demo": Preset("demo", (0.0, 0.5, 0.8, 1.0), (0, 1), 600, 100, "make demo: a few minutes"),
     "quick": Preset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "all nine λ, 3 seeds"),
     "paper": Preset("paper", PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper's scale"),
+    # the paper preset trained on the fast path: a different result at λ >= 0.8
+    # (BENCHMARKS.md, "The fast path at the reproduction's scale")
+    "paper-fast": Preset(
+        "paper-fast",
+        PAPER_LAMS,
+        (0, 1, 2, 3, 4),
+        3000,
+        300,
+        "the paper preset on the fast path (16 arenas): not the paper path's results",
+        fast_path=True,
+    ),
 }
 
 ROLL_WINDOW = 50  # Figure 3
@@ -118,8 +129,26 @@ FINAL_FRACTION = 0.1  # "final" = the last 10 % of each run's training episodes
 PATH_LAMS = (0.0, 0.8, 1.0)
 
 
+def _path_note(preset: Preset) -> str:
+    """The report's line on a fast-path preset (empty for the paper path)."""
+    if not preset.fast_path:
+        return ""
+    return (
+        f"\n  **Fast path**: {FAST_N_ENVS} batched arenas, 4 gradient steps of 64 per "
+        f"{FAST_N_ENVS} transitions (the same updates per transition, {FAST_N_ENVS}x the "
+        "updates per episode); not the paper path's results (see BENCHMARKS.md)."
+    )
+
+
 def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
-    """The sweep's run configs: one per (λ, seed)."""
+    """The sweep's run configs: one per (λ, seed); on the fast path (:func:`fast_config`)
+    for a ``fast_path`` preset."""
+    if preset.fast_path:
+        return [
+            fast_config(seed=seed, lam=lam, episodes=preset.episodes)
+            for lam in preset.lams
+            for seed in preset.seeds
+        ]
     base = TrainConfig(
         env=ENV_ID,
         algo="dqn",
@@ -463,7 +492,7 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
   Reward: equation 1; surrogate: depth-3 entropy decision tree, 30 % of each episode held out.
 - DQN (§3.4.4 plus our choices): MLP 64-64 ReLU, Adam lr 1e-3, ε-greedy 1 → 0.05 over the
   first 10 % of the step cap, buffer 50k, batch 64, γ 0.99, train every 4 steps, target
-  update every 1000 steps, learning starts after 1000 steps.
+  update every 1000 steps, learning starts after 1000 steps.{_path_note(preset)}
 - Evaluation: greedy policy on the same {preset.eval_episodes} episode seeds for every model.
 - "Final" = the last {FINAL_FRACTION:.0%} of each run's training episodes. Intervals are 95 %
   across seeds (one value per seed; the seed is the unit of replication): goal rates on

@@ -17,3 +17,5 @@ class Preset:
     episodes: int
     eval_episodes: int
     note: str = ""
+    #: train on the env's batched VecEnv (the grid world's fast path), not one env
+    fast_path: bool = False
