@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 __all__ = ["Preset"]
 
@@ -17,5 +17,6 @@ class Preset:
     episodes: int
     eval_episodes: int
     note: str = ""
-    #: train on the env's batched VecEnv (the grid world's fast path), not one env
-    fast_path: bool = False
+    #: train on the env's batched VecEnv (the grid world's fast path), not one env;
+    #: keyword-only, so the positional fields of subclasses' presets keep their places
+    fast_path: bool = field(default=False, kw_only=True)
