@@ -12,6 +12,7 @@ It is the :class:`sadrl.envs.opponent.Opponent` sadrl ships: an env receives one
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -19,8 +20,10 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 
 from sadrl.adversaries.families import family, fit_single_threaded
-from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES
-from sadrl.envs.sam_dynamics import LEARNING_SHARKS
+from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES, GridParams
+from sadrl.envs.grid_world import learning_rule as grid_learning_rule
+from sadrl.envs.sam_dynamics import SamParams
+from sadrl.envs.sharks_minnows import learning_rule as sam_learning_rule
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
@@ -151,36 +154,43 @@ class OnlineOpponent:
         }
 
 
-#: Each env's learning-opponent settings: the switch (a parameter and the values that
-#: make it learn) and the default spec (a shark refits less often: more pairs per episode).
-_ENVS: dict[str, tuple[str, tuple[str, ...], OpponentSpec]] = {
-    AGW_ID: ("observer_rule", ("surrogate",), OpponentSpec(refit_every=10, min_samples=100)),
-    SAM_ID: ("shark_policy", LEARNING_SHARKS, OpponentSpec(refit_every=20, min_samples=500)),
+def _grid_learns(env_kwargs: dict[str, Any]) -> bool:
+    params = {k: v for k, v in env_kwargs.items() if k != "render_mode"}
+    return grid_learning_rule(GridParams.from_kwargs(params))[0]
+
+
+def _sam_learns(env_kwargs: dict[str, Any]) -> bool:
+    overrides = {k: v for k, v in env_kwargs.items() if k not in ("render_mode", "params")}
+    return sam_learning_rule(SamParams.from_kwargs(env_kwargs.get("params"), **overrides))[0]
+
+
+#: Each env's learning-opponent settings: whether its arguments make it learn (the env's
+#: own rule) and the default spec (a shark refits less often: more pairs per episode).
+_ENVS: dict[str, tuple[Callable[[dict[str, Any]], bool], OpponentSpec]] = {
+    AGW_ID: (_grid_learns, OpponentSpec(refit_every=10, min_samples=100)),
+    SAM_ID: (_sam_learns, OpponentSpec(refit_every=20, min_samples=500)),
 }
 
 
-def _env(env_id: str) -> tuple[str, tuple[str, ...], OpponentSpec]:
+def _default_spec(env_id: str) -> OpponentSpec:
     if env_id not in _ENVS:
         raise UnknownNameError(f"no learning opponent for {env_id!r}; known: {sorted(_ENVS)}")
-    return _ENVS[env_id]
+    return _ENVS[env_id][1]
 
 
 def learns(env_id: str, env_kwargs: dict[str, Any]) -> bool:
-    """Whether these env arguments switch on the env's learning opponent."""
+    """Whether these env arguments (``opponent`` aside) switch on the env's learning
+    opponent, by the env's own rule; bad arguments are the env's named errors."""
     if env_id not in _ENVS:
         return False
-    switch, values, _ = _ENVS[env_id]
-    value = env_kwargs.get(switch)
-    if value is None and env_kwargs.get("params") is not None:
-        value = getattr(env_kwargs["params"], switch, None)
-    return value in values
+    return _ENVS[env_id][0]({k: v for k, v in env_kwargs.items() if k != "opponent"})
 
 
 def make_opponent(env_id: str, *, view: str | None = None, **spec: Any) -> OnlineOpponent:
     """A fresh :class:`OnlineOpponent` for ``env_id`` with that env's default settings,
     overridden by ``spec`` (:class:`OpponentSpec` fields). ``view`` (grid world only):
     ``"goal-blind"`` (the default) or ``"full"``."""
-    _, _, default = _env(env_id)
+    default = _default_spec(env_id)
     unknown = sorted(set(spec) - set(OpponentSpec.__dataclass_fields__))
     if unknown:
         raise InvalidParameterError(

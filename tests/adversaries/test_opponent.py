@@ -54,3 +54,19 @@ def test_knn_opponent_fits_on_fewer_pairs_than_neighbours():
     opp.observe(np.arange(3.0).reshape(3, 1), np.array([0, 1, 1]))
     assert opp.end_episodes(1, _rng())
     assert opp.predict(np.array([[2.0]]))[0] == 1
+
+
+def test_the_factory_hook_gives_a_fresh_opponent_where_the_env_learns_by_its_own_rule():
+    from sadrl.adversaries import learns, with_opponent
+    from sadrl.envs.sam_dynamics import SamParams
+
+    agw, sam = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
+    assert learns(agw, {"observer_rule": "surrogate"}) and not learns(agw, {})
+    assert learns(sam, {"params": SamParams(shark_policy="rollout")})
+    assert not learns(sam, {"shark_policy": "lead"}) and not learns("CartPole-v1", {})
+    kwargs = {"observer_rule": "surrogate", "opponent": {"min_samples": 7}}
+    first, second = with_opponent(agw, kwargs), with_opponent(agw, kwargs)
+    assert first["opponent"] is not second["opponent"]  # every env its own opponent
+    assert first["opponent"].spec.min_samples == 7 and kwargs["opponent"] == {"min_samples": 7}
+    with pytest.raises(InvalidParameterError, match="no learning opponent"):
+        with_opponent(agw, {"opponent": {"min_samples": 7}})
