@@ -163,8 +163,9 @@ def training_throughput(ppo_steps: int, dqn_steps: int) -> dict[str, float]:
 
 def measured_alone(meta: dict[str, Any]) -> bool | None:
     """Whether every invocation of a reproduction ran with the machine's 1-minute load
-    average at most its core count (None when an invocation did not record its load:
-    reproductions made before the load was recorded)."""
+    average at most its core count plus 0.5 (its own workers load every core; more is
+    other work beside it). None when an invocation did not record its load
+    (reproductions made before the load was recorded)."""
     verdicts = []
     for inv in meta.get("invocations", []):
         if inv.get("load_max") is None or not inv.get("cpus"):
