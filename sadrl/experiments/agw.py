@@ -8,6 +8,7 @@ what it plays in the reproduction folder; :func:`write_report` only reads.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ from sadrl.analysis.figures import (
 )
 from sadrl.analysis.stats import mean_ci, paired_difference
 from sadrl.baselines import RandomPolicy
+from sadrl.errors import UnknownNameError
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.base import sweep_experiment
 from sadrl.experiments.entropy_control import (
@@ -39,13 +41,16 @@ from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
+from sadrl.training.fast_dqn import EPISODE_POLICY_FLAG
 
 __all__ = [
     "DQN_KWARGS",
     "ENV_ID",
     "FAST_DQN_KWARGS",
     "PAPER_LAMS",
+    "PATHS",
     "PRESETS",
+    "TrainingPath",
     "analyze",
     "configs",
     "effective_lam",
@@ -105,21 +110,69 @@ def fast_config(seed: int, lam: float, episodes: int) -> TrainConfig:
     )
 
 
+@dataclass(frozen=True)
+class TrainingPath:
+    """One way to train the sweep's runs: how many arenas step together, and the DQN
+    settings that keep the updates per transition of the paper path's."""
+
+    n_envs: int
+    algo_kwargs: dict[str, Any]
+    note: str
+
+
+#: The ways a preset's runs can train (``Preset.path``). All keep the paper path's
+#: updates per transition; they differ in the updates an episode sees, and ``*-episode``
+#: freezes each episode's acting network (``LeanDQN(act_per_episode=True)``): the test
+#: of within-episode policy drift (BENCHMARKS.md, "The fast path at the reproduction's
+#: scale").
+PATHS: dict[str, TrainingPath] = {
+    "paper": TrainingPath(1, DQN_KWARGS, ""),
+    "fast": TrainingPath(
+        FAST_N_ENVS,
+        FAST_DQN_KWARGS,
+        f"{FAST_N_ENVS} batched arenas, 4 gradient steps of 64 per {FAST_N_ENVS} transitions "
+        f"(the same updates per transition, {FAST_N_ENVS}x the updates per episode)",
+    ),
+    "fast-4": TrainingPath(
+        4,
+        {**DQN_KWARGS, "train_freq": 1, "gradient_steps": 1},
+        "4 batched arenas, 1 gradient step of 64 per 4 transitions (the same updates per "
+        "transition, 4x the updates per episode)",
+    ),
+    "fast-episode": TrainingPath(
+        FAST_N_ENVS,
+        {**FAST_DQN_KWARGS, EPISODE_POLICY_FLAG: True},
+        f"{FAST_N_ENVS} batched arenas as on the fast path, each acting for a whole episode "
+        "with the network of that episode's start (no policy drift within an episode)",
+    ),
+    "paper-episode": TrainingPath(
+        1,
+        {**DQN_KWARGS, EPISODE_POLICY_FLAG: True},
+        "one env as on the paper path, acting for a whole episode with the network of that "
+        "episode's start (no policy drift within an episode)",
+    ),
+}
+
+
+def _study(name: str, path: str, note: str) -> Preset:
+    """The paper preset trained on another :data:`PATHS` entry."""
+    return Preset(name, PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, note, path=path)
+
+
 PRESETS: dict[str, Preset] = {
     "smoke": Preset("smoke", (0.0, 0.8, 1.0), (0, 1), 120, 20, "what the test suite runs"),
     "demo": Preset("demo", (0.0, 0.5, 0.8, 1.0), (0, 1), 600, 100, "make demo: a few minutes"),
     "quick": Preset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "all nine λ, 3 seeds"),
     "paper": Preset("paper", PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper's scale"),
-    # the paper preset trained on the fast path: a different result at λ >= 0.8
+    # the paper preset on other paths: a different result at λ >= 0.8 on the fast one
     # (BENCHMARKS.md, "The fast path at the reproduction's scale")
-    "paper-fast": Preset(
-        "paper-fast",
-        PAPER_LAMS,
-        (0, 1, 2, 3, 4),
-        3000,
-        300,
-        "the paper preset on the fast path (16 arenas): not the paper path's results",
-        fast_path=True,
+    "paper-fast": _study("paper-fast", "fast", "the paper preset on the fast path (16 arenas)"),
+    "paper-fast-4": _study("paper-fast-4", "fast-4", "the paper preset on 4 batched arenas"),
+    "paper-fast-episode": _study(
+        "paper-fast-episode", "fast-episode", "the fast path, each episode's network frozen"
+    ),
+    "paper-episode": _study(
+        "paper-episode", "paper-episode", "the paper path, each episode's network frozen"
     ),
 }
 
@@ -130,33 +183,30 @@ PATH_LAMS = (0.0, 0.8, 1.0)
 
 
 def _path_note(preset: Preset) -> str:
-    """The report's line on a fast-path preset (empty for the paper path)."""
-    if not preset.fast_path:
+    """The report's line on a preset that trains on another path than the paper's."""
+    if preset.path == "paper":
         return ""
-    return (
-        f"\n  **Fast path**: {FAST_N_ENVS} batched arenas, 4 gradient steps of 64 per "
-        f"{FAST_N_ENVS} transitions (the same updates per transition, {FAST_N_ENVS}x the "
-        "updates per episode); not the paper path's results (see BENCHMARKS.md)."
-    )
+    return f"\n  **Training path `{preset.path}`**: {PATHS[preset.path].note}."
 
 
 def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
-    """The sweep's run configs: one per (λ, seed); on the fast path (:func:`fast_config`)
-    for a ``fast_path`` preset."""
-    if preset.fast_path:
-        return [
-            fast_config(seed=seed, lam=lam, episodes=preset.episodes)
-            for lam in preset.lams
-            for seed in preset.seeds
-        ]
+    """The sweep's run configs: one per (λ, seed), trained on the preset's
+    :data:`PATHS` entry (one env on the paper path, batched arenas on the others)."""
+    if preset.path not in PATHS:
+        raise UnknownNameError(
+            f"unknown training path {preset.path!r}; choose one of {', '.join(PATHS)}"
+        )
+    path = PATHS[preset.path]
     base = TrainConfig(
         env=ENV_ID,
         algo="dqn",
         reward="paper",
         timesteps=preset.episodes * HORIZON,
         episodes=preset.episodes,
-        algo_kwargs=DQN_KWARGS,
+        algo_kwargs=path.algo_kwargs,
     )
+    if path.n_envs > 1:
+        base = base.replace(vec_env="native", n_envs=path.n_envs)
     return [base.replace(lam=lam, seed=seed) for lam in preset.lams for seed in preset.seeds]
 
 

@@ -17,6 +17,7 @@ class Preset:
     episodes: int
     eval_episodes: int
     note: str = ""
-    #: train on the env's batched VecEnv (the grid world's fast path), not one env;
-    #: keyword-only, so the positional fields of subclasses' presets keep their places
-    fast_path: bool = field(default=False, kw_only=True)
+    #: how the runs train, for experiments that offer several ways (the grid world's
+    #: ``paper`` path on one env, its ``fast`` paths on batched arenas); keyword-only,
+    #: so the positional fields of subclasses' presets keep their places
+    path: str = field(default="paper", kw_only=True)

@@ -46,6 +46,13 @@ def _algo_class(algo: str, kwargs: dict[str, Any]) -> type[BaseAlgorithm]:
     if lean is not None and not isinstance(lean, bool):
         raise InvalidParameterError(f"{LEAN_FLAG} must be true or false, got {lean!r}")
     if algo != "dqn" or lean is False:
+        from sadrl.training.fast_dqn import EPISODE_POLICY_FLAG
+
+        if EPISODE_POLICY_FLAG in kwargs:
+            raise InvalidParameterError(
+                f"{EPISODE_POLICY_FLAG} is an option of dqn's lean update, not of "
+                f"{algo}{' with ' + LEAN_FLAG + ' false' if algo == 'dqn' else ''}"
+            )
         return ALGORITHMS[algo][0]
     from sadrl.training.fast_dqn import LeanDQN
 

@@ -19,11 +19,18 @@ SB3's default Adam, :meth:`LeanDQN.train`
 
 Anything else (another network, optimizer or buffer, a ``VecNormalize``) falls back
 to SB3's ``train()``. ``predict`` takes the same shortcut for a batch of observations.
+
+``act_per_episode=True`` is a diagnostic, not SB3's algorithm: each env acts, for a whole
+episode, with the Q-network as it was at that episode's first step, while the updates go
+on as before. It isolates within-episode policy drift: with N envs stepped together an
+episode sees N times the updates it sees with one env at the same updates per
+transition (BENCHMARKS.md, "The fast path at the reproduction's scale").
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch as th
@@ -34,7 +41,12 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
-__all__ = ["LeanDQN", "lean_supported"]
+from sadrl.errors import InvalidParameterError
+
+__all__ = ["EPISODE_POLICY_FLAG", "LeanDQN", "lean_supported"]
+
+#: ``algo_kwargs`` key of :class:`LeanDQN`'s ``act_per_episode`` option.
+EPISODE_POLICY_FLAG = "act_per_episode"
 
 _ADAM_DEFAULTS = {
     "amsgrad": False,
@@ -167,15 +179,94 @@ def _forward(h: th.Tensor, layers: list[tuple[th.Tensor, th.Tensor]]) -> list[th
     return outs
 
 
+def _batched_forward(h: th.Tensor, layers: list[tuple[th.Tensor, th.Tensor]]) -> th.Tensor:
+    """The MLP's output for row i of ``h`` under weights ``[i]`` of each stacked layer."""
+    last = len(layers) - 1
+    h = h.unsqueeze(2)
+    for i, (w, b) in enumerate(layers):
+        h = th.baddbmm(b.unsqueeze(2), w, h)
+        if i < last:
+            h = th.relu(h)
+    return h.squeeze(2)
+
+
 class LeanDQN(DQN):
     """:class:`~stable_baselines3.DQN` with the lean update step of this module; saves
-    and loads as SB3's DQN (``DQN.load`` reads its files)."""
+    and loads as SB3's DQN (``DQN.load`` reads its files).
+
+    ``act_per_episode``: each env acts with the Q-network of its episode's start (the
+    module docstring); training only, evaluation (``deterministic``) uses the current one.
+    """
 
     _flat: _Flat | None = None
     _lean: bool | None = None
+    #: per env, the Q-network's layers at its episode's start (stacked), and which envs
+    #: have begun a new episode since
+    _episode_layers: list[tuple[th.Tensor, th.Tensor]] | None = None
+    _episode_fresh: np.ndarray | None = None
+
+    def __init__(self, *args: Any, act_per_episode: bool = False, **kwargs: Any) -> None:
+        if not isinstance(act_per_episode, bool):
+            raise InvalidParameterError(
+                f"{EPISODE_POLICY_FLAG} must be true or false, got {act_per_episode!r}"
+            )
+        self.act_per_episode = act_per_episode
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.act_per_episode and not lean_supported(self):
+            raise InvalidParameterError(
+                f"{EPISODE_POLICY_FLAG} needs the lean path's MLP Q-network on flat Box "
+                "observations (sadrl.training.fast_dqn.lean_supported)"
+            )
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "_flat", "_lean"]
+        return [
+            *super()._excluded_save_params(),
+            "_flat",
+            "_lean",
+            "_episode_layers",
+            "_episode_fresh",
+        ]
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
+        """SB3's setup; a reset env starts every episode afresh."""
+        result = super()._setup_learn(*args, **kwargs)
+        self._episode_fresh = None
+        return result
+
+    def _store_transition(
+        self,
+        replay_buffer: ReplayBuffer,
+        buffer_action: np.ndarray,
+        new_obs: Any,
+        reward: np.ndarray,
+        dones: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """SB3's; notes which envs begin a new episode at their next action."""
+        super()._store_transition(replay_buffer, buffer_action, new_obs, reward, dones, infos)
+        if self.act_per_episode and self._episode_fresh is not None:
+            self._episode_fresh |= np.asarray(dones, dtype=bool)
+
+    def _episode_policy(self, n: int) -> list[tuple[th.Tensor, th.Tensor]]:
+        """The stacked per-env layers, with the current network copied into the envs
+        whose episode has just begun (all of them on the first call)."""
+        layers = [(m.weight, m.bias) for m in _mlp_layers(self.q_net) or []]
+        fresh = self._episode_fresh
+        if self._episode_layers is None or fresh is None or fresh.shape != (n,):
+            self._episode_layers = [
+                (w.detach().expand(n, *w.shape).clone(), b.detach().expand(n, *b.shape).clone())
+                for w, b in layers
+            ]
+        elif fresh.any():
+            idx = th.from_numpy(np.flatnonzero(fresh))
+            for (ws, bs), (w, b) in zip(self._episode_layers, layers, strict=True):
+                ws[idx] = w.detach()
+                bs[idx] = b.detach()
+        self._episode_fresh = np.zeros(n, dtype=bool)
+        return self._episode_layers
 
     def _lean_state(self) -> _Flat | None:
         """The flat buffers, (re)built when missing or stale; None off the lean path
@@ -280,10 +371,15 @@ class LeanDQN(DQN):
         if not batch:
             return super().predict(observation, state, episode_start, deterministic)
         assert isinstance(observation, np.ndarray)
-        if not deterministic and np.random.rand() < self.exploration_rate:
-            n = observation.shape[0]
-            return np.array([self.action_space.sample() for _ in range(n)]), state
-        layers = [(m.weight, m.bias) for m in _mlp_layers(self.q_net) or []]
+        n = observation.shape[0]
+        per_episode = self.act_per_episode and not deterministic
         with th.no_grad():
-            q = _forward(th.as_tensor(observation), layers)[-1]
+            episode_layers = self._episode_policy(n) if per_episode else None
+            if not deterministic and np.random.rand() < self.exploration_rate:
+                return np.array([self.action_space.sample() for _ in range(n)]), state
+            obs = th.as_tensor(observation)
+            if episode_layers is not None:
+                q = _batched_forward(obs, episode_layers)
+            else:
+                q = _forward(obs, [(m.weight, m.bias) for m in _mlp_layers(self.q_net) or []])[-1]
         return q.argmax(dim=1).numpy(), state

@@ -139,3 +139,60 @@ def test_an_unsupported_network_falls_back_to_sb3s_train():
     model.learn(400)  # SB3's train(): its own update, no flat buffers
     assert model._n_updates > 0
     assert any(not th.equal(v, before[k]) for k, v in _params(model).items())
+
+
+def _greedy(model: DQN, obs: np.ndarray) -> np.ndarray:
+    with th.no_grad():
+        return model.q_net(th.as_tensor(obs)).argmax(dim=1).numpy()
+
+
+def test_act_per_episode_acts_with_each_episodes_first_network():
+    model = _fast(steps=300, act_per_episode=True)  # past learning_starts: predict acts
+    model.exploration_rate = 0.0
+    n = model.n_envs
+    obs = np.random.default_rng(0).random((n, *model.observation_space.shape), dtype=np.float32)
+    model._episode_fresh[:] = True  # every env begins an episode at its next action
+    first = model.predict(obs)[0]
+    assert np.array_equal(first, _greedy(model, obs))
+    with th.no_grad():  # the network moves on (an update), within everyone's episode
+        for p in model.q_net.parameters():
+            p.add_(th.randn(p.shape, generator=th.Generator().manual_seed(1)))
+    moved = _greedy(model, obs)
+    assert not np.array_equal(moved, first)
+    assert np.array_equal(model.predict(obs)[0], first)  # still the episodes' network
+    assert np.array_equal(model.predict(obs, deterministic=True)[0], moved)  # evaluation
+    # env 3's episode ends: its next episode acts with the moved network, the rest not
+    dones = np.zeros(n, dtype=bool)
+    dones[3] = True
+    actions = np.zeros((n, 1), dtype=np.int64)
+    model._store_transition(
+        model.replay_buffer, actions, obs, np.zeros(n), dones, [{} for _ in range(n)]
+    )
+    expected = first.copy()
+    expected[3] = moved[3]
+    assert np.array_equal(model.predict(obs)[0], expected)
+
+
+def test_act_per_episode_trains_reproducibly_and_differs_from_the_default():
+    a = _fast(seed=2, steps=1_200, act_per_episode=True)
+    b = _fast(seed=2, steps=1_200, act_per_episode=True)
+    for key, value in _params(a).items():
+        assert th.equal(value, _params(b)[key])
+    default = _fast(seed=2, steps=1_200)
+    assert a._n_updates == default._n_updates  # the same updates, other episodes
+    assert not np.array_equal(a.replay_buffer.actions, default.replay_buffer.actions)
+
+
+@pytest.mark.parametrize(
+    ("algo", "kwargs"),
+    [
+        ("dqn", {"act_per_episode": True, LEAN_FLAG: False}),
+        ("dqn", {"act_per_episode": "yes"}),
+        ("dqn", {"act_per_episode": True, "policy_kwargs": {"activation_fn": th.nn.Tanh}}),
+        ("ppo", {"act_per_episode": True}),
+    ],
+)
+def test_act_per_episode_needs_the_lean_path(algo, kwargs):
+    config = fast_config(seed=0, lam=0.5, episodes=10)
+    with pytest.raises(InvalidParameterError, match="act_per_episode"):
+        make_model(algo, make_vec_env(config), seed=0, algo_kwargs={**SMALL, **kwargs})
