@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -56,7 +56,7 @@ GOAL_FEATURES: tuple[int, ...] = (2, 3, 4, 5, 11)
 _D = np.array(DELTAS, dtype=np.int64)  # (4, 2) as (dx, dy)
 _RING = np.array([(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)])
 _NEIGHBOURS = np.concatenate([_D, _RING])  # (12, 2)
-_BYTE_SUM, _U56 = np.uint64(0x0101010101010101), np.uint64(56)
+_MOVE_IN_RING = [_RING.tolist().index(list(d)) for d in DELTAS]  # each move's ring cell
 
 
 def _as_int(name: str, value: Any, minimum: int) -> int:
@@ -204,84 +204,63 @@ def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window:
     the same unique winner as count-then-most-recent. The scores are exact in float64
     up to a window of 47 (a longer one takes the one-hot form).
     """
-    idx = lengths[:, None] - window + np.arange(window)[None, :]
+    # laid out (window, k), so that each numpy loop runs along the rows
+    idx = np.arange(-window, 0)[:, None] + lengths
     valid = idx >= 0
-    acts = history[rows[:, None], np.maximum(idx, 0)].astype(np.int64)
+    rows_at = rows * history.shape[1]  # each row's flat start (a flat take is faster)
+    acts = history.reshape(-1).take(rows_at + np.maximum(idx, 0)).astype(np.int64)
     if window > 47:
-        onehot = (acts[:, :, None] == np.arange(4)) & valid[:, :, None]  # (n, window, 4)
-        counts = onehot.sum(axis=1)
-        position = np.where(onehot, np.arange(window)[None, :, None], -1).max(axis=1)
+        onehot = (acts[:, :, None] == np.arange(4)) & valid[:, :, None]  # (window, k, 4)
+        counts = onehot.sum(axis=0)
+        position = np.where(onehot, np.arange(window)[:, None, None], -1).max(axis=0)
         return np.argmax(counts * (window + 1) + position, axis=1)
-    weights = np.where(valid, 2.0**window + 2.0 ** np.arange(window), 0.0)
-    acts += np.arange(0, 4 * len(rows), 4)[:, None]  # each row's own 4 bins
+    weights = np.where(valid, 2.0**window + 2.0 ** np.arange(window)[:, None], 0.0)
+    acts += np.arange(0, 4 * len(rows), 4)  # each row's own 4 bins
     scores = np.bincount(acts.reshape(-1), weights.reshape(-1), minlength=4 * len(rows))
     return np.argmax(scores.reshape(len(rows), 4), axis=1)
 
 
-def _pick(mask: np.ndarray, rows: np.ndarray, draws: Draws) -> tuple[np.ndarray, np.ndarray]:
-    """A uniformly random True column per row of ``mask`` (k, m), drawn as
-    ``cells[integers(len(cells))]`` over the row's True columns in order (no draw for a
-    row with none); and whether the row had one."""
-    running = np.cumsum(mask, axis=1, dtype=np.int32)  # True columns so far
-    counts = running[:, -1]
+def _pick(
+    groups: Sequence[tuple[np.ndarray, np.ndarray]], draws: Draws
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """For each group (arenas ``rows``, a ``mask`` (k, m)): a uniformly random True column
+    per row, drawn as ``cells[integers(len(cells))]`` over the row's True columns in
+    order (no draw for a row with none), and whether the row had one.
+
+    The groups' arenas are distinct, so one ``integers`` call draws for them all: an
+    arena's draw is the same whichever call makes it, and a call costs about the same
+    for few arenas as for many.
+    """
+    running = [np.cumsum(mask, axis=1, dtype=np.int32) for _, mask in groups]  # True so far
+    counts = np.concatenate([r[:, -1] for r in running])
+    rows = np.concatenate([g[0] for g in groups])
     ok = counts > 0
     if ok.all():
         k = draws.integers(rows, counts)
     else:
-        k = np.full(len(mask), -1, dtype=np.int64)  # a row with none gives column 0
+        k = np.full(len(rows), -1, dtype=np.int64)  # a row with none gives column 0
         k[ok] = draws.integers(rows[ok], counts[ok])
-    return np.argmax(running > k[:, None], axis=1), ok
+    picks, start = [], 0
+    for r in running:
+        end = start + len(r)
+        picks.append((np.argmax(r > k[start:end, None], axis=1), ok[start:end]))
+        start = end
+    return picks
 
 
-def _block_cells(
-    batch: GridBatch,
-    rows: np.ndarray,
-    at: np.ndarray,
-    predicted: np.ndarray,
-    params: GridParams,
-    draws: Draws,
+def _free_cells(
+    batch: GridBatch, rows: np.ndarray, at: np.ndarray, goals: np.ndarray | None, t: _Tables
 ) -> np.ndarray:
-    """The blocking cell for each arena's predicted move, as a flat index into
-    ``batch.blocked`` (``at``: the navigators' flat cells): the cell it would enter when
-    that is empty and not the avoided goal, else a random free neighbour (in action
-    order); -1 where there is none."""
-    t = _tables(params)
-    blocked = batch.blocked.reshape(-1)
-    target = t.moves.take(predicted)
-    target += at
-    good = ~blocked.take(target)
-    goal = _flat_goals(batch, rows, t) if params.observer_avoids_goal else None
-    if goal is not None:
-        good &= target != goal
-    bad = np.flatnonzero(~good)
-    if len(bad):
-        around = at[bad][:, None] + t.moves  # (k, 4): the 4 moves' cells
-        free = ~blocked.take(around)
-        if goal is not None:
-            free &= around != goal[bad][:, None]
-        col, ok = _pick(free, rows[bad], draws)
-        target[bad] = np.where(ok, around[np.arange(len(bad)), col], -1)
-    return target
-
-
-def _random_cells(
-    batch: GridBatch, rows: np.ndarray, at: np.ndarray, params: GridParams, draws: Draws
-) -> np.ndarray:
-    """A uniformly random free cell per arena, row-major among the cells without an
-    obstacle, the navigator or the avoided goal, as a flat index into ``batch.blocked``
-    (``at``: the navigators' flat cells); -1 where there is none."""
-    t = _tables(params)
+    """Which cells of the blocked maps of arenas ``rows`` are free (k, map size): no wall,
+    obstacle, navigator (``at``) or avoided goal (``goals``; all flat indices). The inside
+    cells keep their row-major order, so the k-th free cell is the random rule's k-th."""
     k = len(rows)
-    # The whole blocked map, walls included: walls are never free, and the inside cells
-    # keep their row-major order, so the k-th free cell is the same.
     free = ~batch.blocked[rows].reshape(k * t.size)
-    base = rows * t.size
-    mine = np.arange(0, k * t.size, t.size)  # each row's start in ``free``
-    free[at - base + mine] = False
-    if params.observer_avoids_goal:
-        free[_flat_goals(batch, rows, t) - base + mine] = False
-    col, ok = _pick(free.reshape(k, t.size), rows, draws)
-    return np.where(ok, col + base, -1)
+    mine = np.arange(0, k * t.size, t.size) - rows * t.size
+    free[at + mine] = False  # ``mine`` maps an arena's flat index to its row in ``free``
+    if goals is not None:
+        free[goals + mine] = False
+    return free.reshape(k, t.size)
 
 
 #: A learning observer's model: predicted moves for (k, 13) observations.
@@ -292,49 +271,68 @@ def _observer_cells(
     batch: GridBatch,
     rows: np.ndarray,
     at: np.ndarray,
+    goals: np.ndarray | None,
     params: GridParams,
     draws: Draws,
     predictor: Predictor | None,
 ) -> np.ndarray:
     """Where the observer of each arena of ``rows`` puts its next obstacle, as a flat
-    index into ``batch.blocked`` (-1: nowhere; ``at``: the navigators' flat cells).
+    index into ``batch.blocked`` (-1: nowhere; ``at``: the navigators' flat cells,
+    ``goals``: the goals' when the observer avoids them).
 
     With a ``predictor`` (a fitted learning observer) every arena blocks the move it
     predicts from the current observation. Otherwise the static rule: a random free cell
     under the ``"random"`` rule or while the history is shorter than ``observer_warmup``,
-    then the block of the most common recent move.
+    then the block of the most common recent move. A block takes the cell the move
+    enters when that is empty and not the avoided goal, else a random free neighbour (in
+    action order). All the random choices of one call are drawn together (see _pick).
     """
+    t = _tables(params)
+    blocked = batch.blocked.reshape(-1)
     if predictor is not None:
         obs = batch_observation(batch, params, rows)
         predicted = np.asarray(predictor(obs), dtype=np.int64).reshape(len(rows))
-        return _block_cells(batch, rows, at, predicted, params, draws)
-    steps = batch.steps[rows]
-    if params.observer_rule == "random":
-        random_rule = np.ones(len(rows), dtype=bool)
+        rand, block = np.empty(0, dtype=np.int64), np.arange(len(rows))
     else:
-        random_rule = steps < params.observer_warmup
-    if random_rule.all():
-        return _random_cells(batch, rows, at, params, draws)
-    predictive = np.flatnonzero(~random_rule)
-    if len(predictive) == len(rows):
-        predicted = _predict(batch.history, rows, steps, params.observer_window)
-        return _block_cells(batch, rows, at, predicted, params, draws)
-    cells = np.empty(len(rows), dtype=np.int64)
-    rand = np.flatnonzero(random_rule)
-    cells[rand] = _random_cells(batch, rows[rand], at[rand], params, draws)
-    r = rows[predictive]
-    predicted = _predict(batch.history, r, steps[predictive], params.observer_window)
-    cells[predictive] = _block_cells(batch, r, at[predictive], predicted, params, draws)
-    return cells
+        steps = batch.steps[rows]
+        if params.observer_rule == "random":
+            rand, block = np.arange(len(rows)), np.empty(0, dtype=np.int64)
+        else:
+            warm = steps < params.observer_warmup
+            rand, block = np.flatnonzero(warm), np.flatnonzero(~warm)
+        predicted = _predict(batch.history, rows[block], steps[block], params.observer_window)
+    cells = t.moves.take(predicted)  # the predicted moves' cells, for rows ``block``
+    cells += at[block]
+    good = ~blocked.take(cells)
+    if goals is not None:
+        good &= cells != goals[block]
+    bad = block[~good]
+    around = at[bad][:, None] + t.moves  # (k, 4): the 4 moves' cells
+    free = ~blocked.take(around)
+    if goals is not None:
+        free &= around != goals[bad][:, None]
+    out = np.empty(len(rows), dtype=np.int64)
+    out[block] = cells
+    if len(rand) or len(bad):
+        ours = None if goals is None else goals[rand]
+        (col, ok), (side, side_ok) = _pick(
+            [(rows[rand], _free_cells(batch, rows[rand], at[rand], ours, t)), (rows[bad], free)],
+            draws,
+        )
+        out[rand] = np.where(ok, col + rows[rand] * t.size, -1)
+        out[bad] = np.where(side_ok, around[np.arange(len(bad)), side], -1)
+    return out
 
 
 class _Tables:
-    """Per-params lookups for the array code: flat offsets into a blocked map and each
-    observation feature tabulated over the small integer it depends on.
+    """Per-params lookups for the array code: flat offsets into a blocked map and the
+    observation as a sum of rows of small tables.
 
     Every feature is a function of one integer (a coordinate, an offset, a count, the
     step); its table holds that function evaluated by the same float64 expression as
     the rules state, rounded to float32, so a lookup gives the same bits as computing it.
+    Each of the five row tables (13 columns) holds its own features and zeros elsewhere,
+    so their sum is exact: no feature is -0.0, and x + 0.0 is x for any other float.
     """
 
     def __init__(self, params: GridParams) -> None:
@@ -345,18 +343,44 @@ class _Tables:
         self.origin = self.pitch + 1  # the flat index of cell (0, 0)
         flat = _NEIGHBOURS[:, 1] * self.pitch + _NEIGHBOURS[:, 0]
         self.moves = flat[:4].copy()  # up, down, left, right
-        self.ring = flat[4:].copy()
-        self.x = (2 * np.arange(w) / w1 - 1).astype(np.float32)
-        self.y = (2 * np.arange(h) / h1 - 1).astype(np.float32)
-        self.dx = (np.arange(-w1, w) / w1).astype(np.float32)  # index dx + w1
-        self.dy = (np.arange(-h1, h) / h1).astype(np.float32)  # index dy + h1
-        self.dist = (2 * np.arange(w1 + h1 + 1) / (w1 + h1) - 1).astype(np.float32)
-        self.flag = (2.0 * np.array([False, True]) - 1).astype(np.float32)
-        self.crowd = (2 * np.arange(9) / 8 - 1).astype(np.float32)
+        self.moves_col = self.moves[:, None]  # (4, 1): gathers laid out (4, n)
+        self.ring_col = flat[4:, None].copy()  # (8, 1), the ring's offsets
+        self.ring_bits = (np.uint8(1) << np.arange(8, dtype=np.uint8))[:, None]
+        idx = np.arange(h * self.pitch)  # a cell's flat index from (0, 0) -> (x, y)
+        self.cell_xy = np.stack([idx % self.pitch, idx // self.pitch], axis=1)
+        # Feature keys: cell (x, y) is y * wide + x, an offset (dx, dy) is dy * wide + dx
+        # (unique as |dx| < w), shifted by ``offset_origin`` to index its table.
+        self.wide = 2 * w
+        self.offset_origin = h1 * self.wide + w1
+        x = (2 * np.arange(w) / w1 - 1).astype(np.float32)
+        y = (2 * np.arange(h) / h1 - 1).astype(np.float32)
+        xs, ys = np.arange(h * self.wide) % self.wide, np.arange(h * self.wide) // self.wide
+        on = xs < w
+        self.nav_rows = np.zeros((h * self.wide, N_FEATURES), dtype=np.float32)
+        self.nav_rows[on, 0], self.nav_rows[on, 1] = x[xs[on]], y[ys[on]]
+        self.goal_rows = np.zeros_like(self.nav_rows)
+        self.goal_rows[:, 2:4] = self.nav_rows[:, 0:2]
+        dx_t = (np.arange(-w1, w) / w1).astype(np.float32)  # index dx + w1
+        dy_t = (np.arange(-h1, h) / h1).astype(np.float32)  # index dy + h1
+        dist = (2 * np.arange(w1 + h1 + 1) / (w1 + h1) - 1).astype(np.float32)
+        dxs = np.arange((2 * h - 1) * self.wide) % self.wide
+        dys = np.arange((2 * h - 1) * self.wide) // self.wide
+        on = dxs < 2 * w - 1
+        dx, dy = dxs[on] - w1, dys[on] - h1
+        self.offset_rows = np.zeros(((2 * h - 1) * self.wide, N_FEATURES), dtype=np.float32)
+        self.offset_rows[on, 4], self.offset_rows[on, 5] = dx_t[dx + w1], dy_t[dy + h1]
+        self.offset_rows[on, 11] = dist[np.abs(dx) + np.abs(dy)]
+        flag = (2.0 * np.array([False, True]) - 1).astype(np.float32)
+        crowd = (2 * np.arange(9) / 8 - 1).astype(np.float32)
+        bits = (np.arange(256)[:, None] >> np.arange(8)) & 1  # (256, 8): the ring's flags
+        self.ring_rows = np.zeros((256, N_FEATURES), dtype=np.float32)
+        self.ring_rows[:, 6:10] = flag[bits[:, _MOVE_IN_RING]]
+        self.ring_rows[:, 10] = crowd[bits.sum(axis=1)]
         m = params.max_steps
-        self.time = (2 * np.arange(m + 1) / m - 1).astype(np.float32)
+        self.time_rows = np.zeros((m + 1, N_FEATURES), dtype=np.float32)
+        self.time_rows[:, 12] = (2 * np.arange(m + 1) / m - 1).astype(np.float32)
         if not params.observe_time:
-            self.time[:] = -1.0
+            self.time_rows[:, 12] = -1.0
 
 
 @functools.lru_cache(maxsize=64)
@@ -364,25 +388,22 @@ def _tables(params: GridParams) -> _Tables:
     return _Tables(params)
 
 
-def _flat_cells(batch: GridBatch, rows: np.ndarray | None, tables: _Tables) -> np.ndarray:
-    """The flat index into ``batch.blocked`` of each arena's navigator cell."""
-    nav = batch.nav if rows is None else batch.nav[rows]
-    arena = np.arange(len(nav)) if rows is None else rows
-    flat = arena * tables.size
-    flat += nav[:, 1] * tables.pitch
-    flat += nav[:, 0]
-    flat += tables.origin
+def _flat(cells: np.ndarray, base: np.ndarray, tables: _Tables) -> np.ndarray:
+    """The flat index into a :class:`GridBatch` map of each cell (k, 2), ``base`` being
+    its arena's flat index of (0, 0)."""
+    flat = cells[:, 1] * tables.pitch
+    flat += cells[:, 0]
+    flat += base
     return flat
 
 
-def _flat_goals(batch: GridBatch, rows: np.ndarray, tables: _Tables) -> np.ndarray:
-    """The flat index into ``batch.blocked`` of the goal cell of arenas ``rows``."""
-    goal = batch.goal[rows]
-    flat = rows * tables.size
-    flat += goal[:, 1] * tables.pitch
-    flat += goal[:, 0]
-    flat += tables.origin
-    return flat
+def _bases(rows: np.ndarray | int, tables: _Tables) -> np.ndarray:
+    """Each arena's flat index of cell (0, 0): of arenas ``rows``, or of all ``rows``."""
+    if isinstance(rows, int):
+        return np.arange(tables.origin, tables.origin + rows * tables.size, tables.size)
+    base = rows * tables.size
+    base += tables.origin
+    return base
 
 
 def batch_observation(
@@ -393,28 +414,26 @@ def batch_observation(
     t = _tables(params)
     if rows is None:
         nav, goal, steps = batch.nav, batch.goal, batch.steps
+        base = _bases(len(steps), t)
     else:
         nav, goal, steps = batch.nav[rows], batch.goal[rows], batch.steps[rows]
-    w1, h1 = params.width - 1, params.height - 1
-    blocked = batch.blocked.reshape(-1)
-    at = _flat_cells(batch, rows, t)[:, None]
-    moves = blocked.take(at + t.moves).view(np.uint8)  # (n, 4): the 4 moves' cells
-    # How many of the 8 around are blocked: the 8 one-byte flags as one word, whose
-    # bytes a multiply by 0x0101010101010101 sums into its top byte.
-    ring = blocked.take(at + t.ring).view(np.uint64)[:, 0]
-    crowd = (ring * _BYTE_SUM) >> _U56
-    dx, dy = goal[:, 0] - nav[:, 0], goal[:, 1] - nav[:, 1]
-    obs = np.empty((len(steps), N_FEATURES), dtype=np.float32)
-    obs[:, 0] = t.x.take(nav[:, 0])
-    obs[:, 1] = t.y.take(nav[:, 1])
-    obs[:, 2] = t.x.take(goal[:, 0])
-    obs[:, 3] = t.y.take(goal[:, 1])
-    obs[:, 4] = t.dx.take(dx + w1)
-    obs[:, 5] = t.dy.take(dy + h1)
-    obs[:, 6:10] = t.flag.take(moves)
-    obs[:, 10] = t.crowd.take(crowd)
-    obs[:, 11] = t.dist.take(np.abs(dx) + np.abs(dy))
-    obs[:, 12] = t.time.take(np.minimum(steps, params.max_steps))
+        base = _bases(rows, t)
+    # The 8 cells around as the bits of a byte (bit j: ring cell j is blocked), gathered
+    # (8, n) so that each numpy loop runs along the arenas.
+    ring = batch.blocked.reshape(-1).take(t.ring_col + _flat(nav, base, t)).view(np.uint8)
+    ring *= t.ring_bits
+    pattern = np.bitwise_or.reduce(ring, axis=0)
+    nav_key = nav[:, 1] * t.wide
+    nav_key += nav[:, 0]
+    goal_key = goal[:, 1] * t.wide
+    goal_key += goal[:, 0]
+    obs = t.nav_rows.take(nav_key, axis=0)
+    obs += t.goal_rows.take(goal_key, axis=0)
+    goal_key -= nav_key  # the offset's key
+    goal_key += t.offset_origin
+    obs += t.offset_rows.take(goal_key, axis=0)
+    obs += t.ring_rows.take(pattern, axis=0)
+    obs += t.time_rows.take(np.minimum(steps, params.max_steps), axis=0)
     return obs
 
 
@@ -423,7 +442,7 @@ def reset_arenas(batch: GridBatch, rows: np.ndarray, candidates: np.ndarray, dra
     drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array)."""
     batch.nav[rows] = START
     highs = np.full(len(rows), len(candidates), dtype=np.int64)
-    batch.goal[rows] = candidates[draws.integers(rows, highs)]
+    batch.goal[rows] = candidates.take(draws.integers(rows, highs), axis=0)
     batch.blocked[rows] = batch.empty
     batch.steps[rows] = 0
 
@@ -460,28 +479,31 @@ def step_arenas(
     batch.history[np.arange(n), batch.steps] = actions
     batch.steps += 1
     blocked = batch.blocked.reshape(-1)
-    at = _flat_cells(batch, None, t)
+    base = _bases(n, t)
+    at = _flat(batch.nav, base, t)
     moved = t.moves.take(actions)
     moved += at
-    stay = blocked.take(moved)  # a wall or an obstacle: the navigator stays
-    step = _D.take(actions, axis=0)
-    step[stay] = 0
-    batch.nav = batch.nav + step
-    at[~stay] = moved[~stay]  # the navigator's flat cell from here on
-    reached = (batch.nav[:, 0] == batch.goal[:, 0]) & (batch.nav[:, 1] == batch.goal[:, 1])
+    at = np.where(blocked.take(moved), at, moved)  # a wall or an obstacle: it stays
+    batch.nav = t.cell_xy.take(at - base, axis=0)
+    goals = _flat(batch.goal, base, t)
+    reached = at == goals
     model = np.zeros(n, dtype=np.int64)
     fallback = np.zeros(n, dtype=np.int64)
     active = np.flatnonzero(~reached)
     placing = active[draws.uniform(active) < params.observer_p] if len(active) else active
     if len(placing):
+        at_p = at[placing]
+        goals_p = goals[placing] if params.observer_avoids_goal else None
         for _ in range(params.observer_obstacles):
             if learning:
                 (model if predictor is not None else fallback)[placing] += 1
-            cells = _observer_cells(batch, placing, at[placing], params, draws, predictor)
+            cells = _observer_cells(batch, placing, at_p, goals_p, params, draws, predictor)
             blocked[cells[cells >= 0]] = True
-    around = blocked.take(at[:, None] + t.moves)  # (n, 4) bool, contiguous
-    walled = around.view(np.uint32)[:, 0] == 0x01010101  # all four blocked
+    walled = np.logical_and.reduce(blocked.take(t.moves_col + at), axis=0)  # all 4 blocked
     walled &= ~reached
-    truncated = ~reached & ~walled & (batch.steps >= params.max_steps)
-    outcome = np.where(reached, 1.0, np.where(walled | truncated, -1.0, 0.0))
-    return GridStep(outcome, reached | walled, truncated, model, fallback)
+    terminated = reached | walled
+    truncated = batch.steps >= params.max_steps
+    truncated &= ~terminated
+    outcome = reached.astype(np.float64)
+    outcome -= walled | truncated
+    return GridStep(outcome, terminated, truncated, model, fallback)

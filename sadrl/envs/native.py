@@ -8,6 +8,7 @@ and no arena is wrapped.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from itertools import repeat
 from typing import Any
 
 import gymnasium as gym
@@ -20,19 +21,29 @@ from sadrl.errors import InvalidParameterError
 
 __all__ = ["NativeVecEnv", "final_infos"]
 
+_EMPTY: dict[str, Any] = {}  # copied (never handed out): the fastest way to n new dicts
+
 
 def final_infos(
     n: int, done_rows: np.ndarray, obs: np.ndarray, outcome: np.ndarray, truncated: np.ndarray
 ) -> list[dict[str, Any]]:
     """SB3 step infos: empty, but for each finished arena its ``terminal_observation``,
     ``task_outcome``, ``is_success`` and ``TimeLimit.truncated``."""
-    infos: list[dict[str, Any]] = [{} for _ in range(n)]
-    for i in done_rows.tolist():
+    infos: list[dict[str, Any]] = list(map(dict.copy, repeat(_EMPTY, n)))  # distinct dicts
+    ended = outcome[done_rows]
+    finished = zip(
+        done_rows.tolist(),
+        ended.tolist(),
+        (ended > 0).tolist(),
+        truncated[done_rows].tolist(),
+        strict=True,
+    )
+    for i, value, success, cut in finished:
         infos[i] = {
             "terminal_observation": obs[i].copy(),
-            "task_outcome": float(outcome[i]),
-            "is_success": bool(outcome[i] > 0),
-            "TimeLimit.truncated": bool(truncated[i]),
+            "task_outcome": value,
+            "is_success": success,
+            "TimeLimit.truncated": cut,
         }
     return infos
 

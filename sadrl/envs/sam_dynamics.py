@@ -451,7 +451,9 @@ def observe(state: SamState, params: SamParams) -> np.ndarray:
     where it hit the wall, while dx = dy = 0 and distance = +1 (as far as possible).
     """
     w, h = params.arena_width, params.arena_height
-    obs = np.empty((len(state.steps), OBS_SIZE))
+    # Each column is computed in float64 and rounded once as it is stored; rounding is
+    # monotonic and keeps +-1, so clipping after it gives what clipping before would.
+    obs = np.empty((len(state.steps), OBS_SIZE), dtype=np.float32)
     obs[:, 0] = state.minnow_xy[:, 0] * (2.0 / w) - 1.0
     obs[:, 1] = state.minnow_xy[:, 1] * (2.0 / h) - 1.0
     np.cos(state.minnow_heading, out=obs[:, 2])
@@ -464,10 +466,9 @@ def observe(state: SamState, params: SamParams) -> np.ndarray:
     obs[:, 8] = gap[:, 0] * (1.0 / w)
     obs[:, 9] = gap[:, 1] * (1.0 / h)
     obs[:, 10] = np.hypot(gap[:, 0], gap[:, 1]) * (2.0 / math.hypot(w, h)) - 1.0
-    obs[:, 11] = -obs[:, 0]  # 2 (W - x) / W - 1
+    np.negative(obs[:, 0], out=obs[:, 11])  # 2 (W - x) / W - 1
     dead = ~state.shark_alive
     if dead.any():
         obs[dead, 8:10] = 0.0
         obs[dead, 10] = 1.0
-    np.clip(obs, -1.0, 1.0, out=obs)
-    return obs.astype(np.float32)
+    return np.clip(obs, -1.0, 1.0, out=obs)

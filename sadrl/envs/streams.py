@@ -60,18 +60,26 @@ def _pcg_step(
     hi: np.ndarray, lo: np.ndarray, inc_hi: np.ndarray, inc_lo: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """One PCG64 state step, ``state * MULT + inc`` mod 2**128, on (high, low) uint64 words
-    (the high word of ``low * MULT_LO`` from 32-bit halves, as numpy has no 128-bit type)."""
+    (the high word of ``low * MULT_LO`` from 32-bit halves, as numpy has no 128-bit type);
+    in place on temporaries, as allocations cost as much as the arithmetic."""
     a0 = lo & _MASK32
     a1 = lo >> _U32
-    u = a1 * _MULT_LO0
-    u += (a0 * _MULT_LO0) >> _U32
-    v = a0 * _MULT_LO1
-    v += u & _MASK32
-    new_hi = a1 * _MULT_LO1
-    new_hi += u >> _U32
-    new_hi += v >> _U32
-    new_hi += hi * _MULT_LO
-    new_hi += lo * _MULT_HI
+    u = a0 * _MULT_LO0
+    u >>= _U32
+    tmp = a1 * _MULT_LO0
+    u += tmp  # a1 * LO0 + (a0 * LO0 >> 32), below 2**64
+    v = a0
+    v *= _MULT_LO1
+    np.bitwise_and(u, _MASK32, out=tmp)
+    v += tmp  # a0 * LO1 + (u & MASK32), below 2**64
+    new_hi = a1
+    new_hi *= _MULT_LO1
+    u >>= _U32
+    new_hi += u
+    v >>= _U32
+    new_hi += v  # the high word of lo * MULT_LO
+    new_hi += np.multiply(hi, _MULT_LO, out=tmp)
+    new_hi += np.multiply(lo, _MULT_HI, out=tmp)
     new_hi += inc_hi
     new_lo = lo * _MULT_LO
     new_lo += inc_lo
@@ -84,7 +92,10 @@ def _xsl_rr(hi: np.ndarray, lo: np.ndarray) -> np.ndarray:
     x = hi ^ lo
     rot = hi >> _U58
     out = x >> rot
-    out |= x << ((_U64 - rot) & _U63)
+    np.subtract(_U64, rot, out=rot)
+    rot &= _U63
+    x <<= rot
+    out |= x
     return out
 
 
