@@ -55,6 +55,7 @@ __all__ = [
     "configs",
     "effective_lam",
     "fast_config",
+    "final_episodes",
     "finish",
     "write_report",
 ]
@@ -224,9 +225,10 @@ def random_episodes(preset: Preset) -> pd.DataFrame:
     return evaluate_model(policy, config, preset.eval_episodes)
 
 
-def _final(frame: pd.DataFrame) -> pd.DataFrame:
+def final_episodes(frame: pd.DataFrame, fraction: float = FINAL_FRACTION) -> pd.DataFrame:
+    """Each run's last ``fraction`` of training episodes (the report's "final")."""
     last = frame.groupby("run_id")["episode"].transform("max")
-    return frame[frame["episode"] >= (1 - FINAL_FRACTION) * (last + 1)]
+    return frame[frame["episode"] >= (1 - fraction) * (last + 1)]
 
 
 def _rate_summary(frame: pd.DataFrame) -> pd.DataFrame:
@@ -270,7 +272,7 @@ def paired_lams(per_run: pd.DataFrame, column: str, a: float, b: float) -> dict[
 def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     """Summary table, category shares and the three claims from the episode tables."""
     threshold = float(train["deception"].median())
-    final = _final(train)
+    final = final_episodes(train)
     fin = _rate_summary(final)
     ev = _rate_summary(evals)
     shares = category_shares(train, threshold)

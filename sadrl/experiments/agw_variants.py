@@ -28,7 +28,7 @@ from sadrl.envs.grid_world import goal_blind
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
-from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config
+from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config, final_episodes
 from sadrl.experiments.base import Experiment
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
@@ -350,11 +350,6 @@ def run(out: Path, preset: VariantsPreset, *, executor: Executor, progress: bool
 # --- analysis: tables in, tables out -------------------------------------------------
 
 
-def _final(train: pd.DataFrame, fraction: float = 0.1) -> pd.DataFrame:
-    last = train.groupby("run_id")["episode"].transform("max")
-    return train[train["episode"] >= (1 - fraction) * (last + 1)]
-
-
 def reward_of(variant: str) -> str:
     """The reward kind the agents of ``variant`` were trained with."""
     return _BY_NAME[variant].config.get("reward", "paper")
@@ -409,7 +404,7 @@ def per_model(
         )
     table = pd.DataFrame(rows)
     fin = (
-        _final(train)
+        final_episodes(train)
         .groupby(["variant", "lam", "seed"], as_index=False)["deception"]
         .mean()
         .rename(columns={"deception": "deception_final_train"})
