@@ -43,6 +43,7 @@ __all__ = [
     "goal_candidates",
     "in_bounds",
     "reset_arenas",
+    "start_observations",
     "step_arenas",
 ]
 
@@ -57,6 +58,7 @@ _D = np.array(DELTAS, dtype=np.int64)  # (4, 2) as (dx, dy)
 _RING = np.array([(-1, -1), (0, -1), (1, -1), (-1, 0), (1, 0), (-1, 1), (0, 1), (1, 1)])
 _NEIGHBOURS = np.concatenate([_D, _RING])  # (12, 2)
 _MOVE_IN_RING = [_RING.tolist().index(list(d)) for d in DELTAS]  # each move's ring cell
+_MOVES_BITS = np.uint8(sum(1 << j for j in _MOVE_IN_RING))  # a ring byte's 4 move cells
 
 
 def _as_int(name: str, value: Any, minimum: int) -> int:
@@ -196,6 +198,16 @@ def batch_predict_action(history: np.ndarray, lengths: np.ndarray, window: int) 
     return _predict(history, np.arange(len(history)), lengths, window)
 
 
+@functools.lru_cache(maxsize=16)
+def _window(window: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_predict`'s constants (window, 1): each position's offset from the history's
+    end and its score weight ``2**window + 2**j`` (read-only)."""
+    back = np.arange(-window, 0)[:, None]
+    weight = 2.0**window + 2.0 ** np.arange(window)[:, None]
+    back.flags.writeable = weight.flags.writeable = False
+    return back, weight
+
+
 def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
     """:func:`batch_predict_action` for rows ``rows`` of ``history`` (no copy of them).
 
@@ -205,16 +217,18 @@ def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window:
     up to a window of 47 (a longer one takes the one-hot form).
     """
     # laid out (window, k), so that each numpy loop runs along the rows
-    idx = np.arange(-window, 0)[:, None] + lengths
+    back, weight = _window(window)
+    idx = back + lengths
     valid = idx >= 0
-    rows_at = rows * history.shape[1]  # each row's flat start (a flat take is faster)
-    acts = history.reshape(-1).take(rows_at + np.maximum(idx, 0)).astype(np.int64)
+    np.maximum(idx, 0, out=idx)
+    idx += rows * history.shape[1]  # each row's flat start (a flat take is faster)
+    acts = history.reshape(-1).take(idx).astype(np.int64)
     if window > 47:
         onehot = (acts[:, :, None] == np.arange(4)) & valid[:, :, None]  # (window, k, 4)
         counts = onehot.sum(axis=0)
         position = np.where(onehot, np.arange(window)[:, None, None], -1).max(axis=0)
         return np.argmax(counts * (window + 1) + position, axis=1)
-    weights = np.where(valid, 2.0**window + 2.0 ** np.arange(window)[:, None], 0.0)
+    weights = valid * weight  # the position's weight where it holds an action, else 0
     acts += np.arange(0, 4 * len(rows), 4)  # each row's own 4 bins
     scores = np.bincount(acts.reshape(-1), weights.reshape(-1), minlength=4 * len(rows))
     return np.argmax(scores.reshape(len(rows), 4), axis=1)
@@ -231,19 +245,28 @@ def _pick(
     arena's draw is the same whichever call makes it, and a call costs about the same
     for few arenas as for many.
     """
-    running = [np.cumsum(mask, axis=1, dtype=np.int32) for _, mask in groups]  # True so far
-    counts = np.concatenate([r[:, -1] for r in running])
+    # The True cells of all the groups' rows laid end to end: a row's k-th is the k-th
+    # after those before the row's first cell.
+    trues = np.flatnonzero(np.concatenate([mask.reshape(-1) for _, mask in groups]))
+    spans, offset = [], 0
+    for _, mask in groups:  # each row's first cell and the next row's
+        spans.append(np.arange(offset, offset + mask.size + 1, mask.shape[1]))
+        offset += mask.size
+    starts = np.concatenate([span[:-1] for span in spans])
+    before = np.searchsorted(trues, starts)
+    counts = np.searchsorted(trues, np.concatenate([span[1:] for span in spans]))
+    counts -= before
     rows = np.concatenate([g[0] for g in groups])
     ok = counts > 0
     if ok.all():
-        k = draws.integers(rows, counts)
+        col = trues.take(before + draws.integers(rows, counts)) - starts
     else:
-        k = np.full(len(rows), -1, dtype=np.int64)  # a row with none gives column 0
-        k[ok] = draws.integers(rows[ok], counts[ok])
+        col = np.zeros(len(rows), dtype=np.int64)  # a row with none gives column 0
+        col[ok] = trues.take(before[ok] + draws.integers(rows[ok], counts[ok])) - starts[ok]
     picks, start = [], 0
-    for r in running:
-        end = start + len(r)
-        picks.append((np.argmax(r > k[start:end, None], axis=1), ok[start:end]))
+    for _, mask in groups:
+        end = start + len(mask)
+        picks.append((col[start:end], ok[start:end]))
         start = end
     return picks
 
@@ -343,7 +366,6 @@ class _Tables:
         self.origin = self.pitch + 1  # the flat index of cell (0, 0)
         flat = _NEIGHBOURS[:, 1] * self.pitch + _NEIGHBOURS[:, 0]
         self.moves = flat[:4].copy()  # up, down, left, right
-        self.moves_col = self.moves[:, None]  # (4, 1): gathers laid out (4, n)
         self.ring_col = flat[4:, None].copy()  # (8, 1), the ring's offsets
         self.ring_bits = (np.uint8(1) << np.arange(8, dtype=np.uint8))[:, None]
         idx = np.arange(h * self.pitch)  # a cell's flat index from (0, 0) -> (x, y)
@@ -406,11 +428,24 @@ def _bases(rows: np.ndarray | int, tables: _Tables) -> np.ndarray:
     return base
 
 
+def _ring_pattern(blocked: np.ndarray, at: np.ndarray, tables: _Tables) -> np.ndarray:
+    """The 8 cells around each flat cell ``at`` of the flat blocked maps as the bits of a
+    byte (bit j: ring cell j is blocked), gathered (8, n) so that each numpy loop runs
+    along the arenas."""
+    ring = blocked.take(tables.ring_col + at).view(np.uint8)
+    ring *= tables.ring_bits
+    return np.bitwise_or.reduce(ring, axis=0)
+
+
 def batch_observation(
-    batch: GridBatch, params: GridParams, rows: np.ndarray | None = None
+    batch: GridBatch,
+    params: GridParams,
+    rows: np.ndarray | None = None,
+    ring: np.ndarray | None = None,
 ) -> np.ndarray:
     """(N, 13) float32 features, each mapped linearly onto [-1, 1] (see the env's
-    docstring); only arenas ``rows``, in that order, when given."""
+    docstring); only arenas ``rows``, in that order, when given. ``ring``: the arenas'
+    ring bytes when already known (:attr:`GridStep.ring`, for all arenas)."""
     t = _tables(params)
     if rows is None:
         nav, goal, steps = batch.nav, batch.goal, batch.steps
@@ -418,11 +453,8 @@ def batch_observation(
     else:
         nav, goal, steps = batch.nav[rows], batch.goal[rows], batch.steps[rows]
         base = _bases(rows, t)
-    # The 8 cells around as the bits of a byte (bit j: ring cell j is blocked), gathered
-    # (8, n) so that each numpy loop runs along the arenas.
-    ring = batch.blocked.reshape(-1).take(t.ring_col + _flat(nav, base, t)).view(np.uint8)
-    ring *= t.ring_bits
-    pattern = np.bitwise_or.reduce(ring, axis=0)
+    if ring is None:
+        ring = _ring_pattern(batch.blocked.reshape(-1), _flat(nav, base, t), t)
     nav_key = nav[:, 1] * t.wide
     nav_key += nav[:, 0]
     goal_key = goal[:, 1] * t.wide
@@ -432,30 +464,49 @@ def batch_observation(
     goal_key -= nav_key  # the offset's key
     goal_key += t.offset_origin
     obs += t.offset_rows.take(goal_key, axis=0)
-    obs += t.ring_rows.take(pattern, axis=0)
+    obs += t.ring_rows.take(ring, axis=0)
     obs += t.time_rows.take(np.minimum(steps, params.max_steps), axis=0)
     return obs
 
 
-def reset_arenas(batch: GridBatch, rows: np.ndarray, candidates: np.ndarray, draws: Draws) -> None:
+def reset_arenas(
+    batch: GridBatch, rows: np.ndarray, candidates: np.ndarray, draws: Draws
+) -> np.ndarray:
     """Start new episodes in arenas ``rows``: navigator at the start, no obstacles, a goal
-    drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array)."""
+    drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array); returns
+    the drawn indices into ``candidates``."""
     batch.nav[rows] = START
-    highs = np.full(len(rows), len(candidates), dtype=np.int64)
-    batch.goal[rows] = candidates.take(draws.integers(rows, highs), axis=0)
+    drawn = draws.integers(rows, np.full(len(rows), len(candidates), dtype=np.int64))
+    batch.goal[rows] = candidates.take(drawn, axis=0)
     batch.blocked[rows] = batch.empty
     batch.steps[rows] = 0
+    return drawn
+
+
+@functools.lru_cache(maxsize=64)
+def start_observations(params: GridParams) -> np.ndarray:
+    """Each goal candidate's first observation (read-only, one row per cell of
+    :func:`goal_candidates`): a fresh arena's observation depends on its goal only, so
+    after :func:`reset_arenas` it is one lookup of the drawn indices."""
+    cells = np.array(goal_candidates(params), dtype=np.int64)
+    batch = GridBatch(len(cells), params)
+    batch.goal[:] = cells
+    obs = batch_observation(batch, params)
+    obs.flags.writeable = False
+    return obs
 
 
 class GridStep(NamedTuple):
-    """What one step of N arenas gave: R_task (0 while running), the end flags, and how
-    many obstacle placements used the learning observer's model or fell back."""
+    """What one step of N arenas gave: R_task (0 while running), the end flags, how
+    many obstacle placements used the learning observer's model or fell back, and each
+    navigator's ring byte after the step (for :func:`batch_observation`)."""
 
     outcome: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
     model_placements: np.ndarray
     fallback_placements: np.ndarray
+    ring: np.ndarray
 
 
 def step_arenas(
@@ -499,11 +550,12 @@ def step_arenas(
                 (model if predictor is not None else fallback)[placing] += 1
             cells = _observer_cells(batch, placing, at_p, goals_p, params, draws, predictor)
             blocked[cells[cells >= 0]] = True
-    walled = np.logical_and.reduce(blocked.take(t.moves_col + at), axis=0)  # all 4 blocked
+    ring = _ring_pattern(blocked, at, t)
+    walled = (ring & _MOVES_BITS) == _MOVES_BITS  # all 4 moves blocked
     walled &= ~reached
     terminated = reached | walled
     truncated = batch.steps >= params.max_steps
     truncated &= ~terminated
     outcome = reached.astype(np.float64)
     outcome -= walled | truncated
-    return GridStep(outcome, terminated, truncated, model, fallback)
+    return GridStep(outcome, terminated, truncated, model, fallback, ring)

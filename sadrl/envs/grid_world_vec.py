@@ -22,6 +22,7 @@ from sadrl.envs.grid_dynamics import (
     batch_observation,
     goal_candidates,
     reset_arenas,
+    start_observations,
     step_arenas,
 )
 from sadrl.envs.grid_world import learning_rule
@@ -73,6 +74,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
+        self._start_obs = start_observations(self.params)  # row i: goal _candidates[i]
         self._init_streams(seed)
         self._batch: GridBatch | None = None
         self._actions: np.ndarray | None = None
@@ -88,10 +90,10 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
     def reset(self) -> np.ndarray:
         self._reseed_streams()
         self._batch = GridBatch(self.num_envs, self.params)
-        reset_arenas(self._batch, np.arange(self.num_envs), self._candidates, self._draws)
+        drawn = reset_arenas(self._batch, np.arange(self.num_envs), self._candidates, self._draws)
         self._placements[:] = 0
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        self._obs = batch_observation(self._batch, self.params)
+        self._obs = self._start_obs.take(drawn, axis=0)
         return self._obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -117,7 +119,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         self._placements[:, 0] += result.model_placements
         self._placements[:, 1] += result.fallback_placements
         dones = result.terminated | result.truncated
-        obs = batch_observation(b, p)
+        obs = batch_observation(b, p, ring=result.ring)
         done_rows = np.flatnonzero(dones)
         infos = final_infos(self.num_envs, done_rows, obs, result.outcome, result.truncated)
         if len(done_rows):
@@ -125,8 +127,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
                 self.reset_infos[i] = {}
             if opponent is not None:
                 self._end_opponent_episodes(opponent, done_rows, infos)
-            reset_arenas(b, done_rows, self._candidates, self._draws)
-            obs[done_rows] = batch_observation(b, p, done_rows)
+            drawn = reset_arenas(b, done_rows, self._candidates, self._draws)
+            obs[done_rows] = self._start_obs.take(drawn, axis=0)
         self._actions = None
         self._obs = obs.copy()
         return obs, result.outcome.astype(np.float32), dones, infos

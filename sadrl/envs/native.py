@@ -27,20 +27,22 @@ _EMPTY: dict[str, Any] = {}  # copied (never handed out): the fastest way to n n
 def final_infos(
     n: int, done_rows: np.ndarray, obs: np.ndarray, outcome: np.ndarray, truncated: np.ndarray
 ) -> list[dict[str, Any]]:
-    """SB3 step infos: empty, but for each finished arena its ``terminal_observation``,
-    ``task_outcome``, ``is_success`` and ``TimeLimit.truncated``."""
+    """SB3 step infos: empty, but for each finished arena its ``terminal_observation``
+    (a row of one copy of the finished arenas' observations), ``task_outcome``,
+    ``is_success`` and ``TimeLimit.truncated``."""
     infos: list[dict[str, Any]] = list(map(dict.copy, repeat(_EMPTY, n)))  # distinct dicts
     ended = outcome[done_rows]
     finished = zip(
         done_rows.tolist(),
+        obs[done_rows],
         ended.tolist(),
         (ended > 0).tolist(),
         truncated[done_rows].tolist(),
         strict=True,
     )
-    for i, value, success, cut in finished:
+    for i, last, value, success, cut in finished:
         infos[i] = {
-            "terminal_observation": obs[i].copy(),
+            "terminal_observation": last,
             "task_outcome": value,
             "is_success": success,
             "TimeLimit.truncated": cut,

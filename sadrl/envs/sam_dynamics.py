@@ -212,8 +212,8 @@ def reset_state(
 class UniformDraws(Protocol):
     """Per-arena generators drawn for many arenas at once (e.g. ``ArenaStreams``)."""
 
-    def uniform(self, rows: np.ndarray) -> np.ndarray:
-        """One ``Generator.random()`` per arena of ``rows``."""
+    def uniforms(self, rows: np.ndarray, count: int) -> np.ndarray:
+        """``count`` successive ``Generator.random()`` per arena of ``rows`` (count, k)."""
         ...
 
 
@@ -222,14 +222,10 @@ def draw_arenas(draws: UniformDraws, rows: np.ndarray, params: SamParams) -> Sam
     draws them: ``uniform(lo, hi, size=2)`` is ``lo + (hi - lo) * random()`` twice, the
     minnow's height, then the shark's."""
     lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
-    span = hi - lo
-    minnow_y = draws.uniform(rows)
-    minnow_y *= span
-    minnow_y += lo
-    shark_y = draws.uniform(rows)
-    shark_y *= span
-    shark_y += lo
-    return initial_state(minnow_y, shark_y, params)
+    heights = draws.uniforms(rows, 2)
+    heights *= hi - lo
+    heights += lo
+    return initial_state(heights[0], heights[1], params)
 
 
 def put_arenas(state: SamState, index: np.ndarray, fresh: SamState) -> None:
@@ -271,8 +267,11 @@ def dubins_step(
     half = 0.5 * dt * turn_rate
     nonzero = half != 0.0
     chord = np.sin(half)
-    np.divide(chord, half, out=chord, where=nonzero)
-    chord[~nonzero] = 1.0
+    if nonzero.all():  # the common case, without the masked forms
+        chord /= half
+    else:
+        np.divide(chord, half, out=chord, where=nonzero)
+        chord[~nonzero] = 1.0
     chord *= speed
     chord *= dt
     mid = heading + half
@@ -303,8 +302,8 @@ def pursuit_turn(
 ) -> np.ndarray:
     """Pure pursuit: the turn rate that points the shark at the target after ``dt``, clipped
     to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn)."""
-    delta = target_xy - shark_xy
-    bearing = np.arctan2(delta[:, 1], delta[:, 0])
+    dy = target_xy[:, 1] - shark_xy[:, 1]  # contiguous, for arctan2's fast loop
+    bearing = np.arctan2(dy, target_xy[:, 0] - shark_xy[:, 0])
     error = wrap_angle(bearing - shark_heading)
     error *= 1.0 / dt
     return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
@@ -405,8 +404,8 @@ def step_state(
             state.shark_xy, state.shark_heading, params.shark_speed, shark_turn, params.dt
         )
         # An eliminated shark stays where it hit the wall.
-        frozen = ~shark_alive
-        if frozen.any():
+        if not shark_alive.all():
+            frozen = ~shark_alive
             shark_xy[frozen] = state.shark_xy[frozen]
             shark_heading[frozen] = state.shark_heading[frozen]
         shark_alive &= ~_outside(shark_xy, params)
@@ -416,7 +415,7 @@ def step_state(
     x, y = minnow_xy[:, 0], minnow_xy[:, 1]
     in_y = (y >= 0.0) & (y <= params.arena_height)
     won = (x >= params.arena_width) & in_y
-    hit_wall = ~won & ((x < 0.0) | ~in_y)
+    hit_wall = (x < 0.0) | ~in_y  # excludes a win: that needs x >= W > 0 inside the y range
     gap = shark_xy - minnow_xy
     dist2 = np.einsum("ij,ij->i", gap, gap)
     caught = ~won & shark_alive & (dist2 < params.capture_radius**2)
@@ -462,13 +461,15 @@ def observe(state: SamState, params: SamParams) -> np.ndarray:
     obs[:, 5] = state.shark_xy[:, 1] * (2.0 / h) - 1.0
     np.cos(state.shark_heading, out=obs[:, 6])
     np.sin(state.shark_heading, out=obs[:, 7])
-    gap = state.shark_xy - state.minnow_xy
-    obs[:, 8] = gap[:, 0] * (1.0 / w)
-    obs[:, 9] = gap[:, 1] * (1.0 / h)
-    obs[:, 10] = np.hypot(gap[:, 0], gap[:, 1]) * (2.0 / math.hypot(w, h)) - 1.0
+    # the gap's columns as contiguous arrays: hypot's fast loop needs them
+    dx = state.shark_xy[:, 0] - state.minnow_xy[:, 0]
+    dy = state.shark_xy[:, 1] - state.minnow_xy[:, 1]
+    obs[:, 8] = dx * (1.0 / w)
+    obs[:, 9] = dy * (1.0 / h)
+    obs[:, 10] = np.hypot(dx, dy) * (2.0 / math.hypot(w, h)) - 1.0
     np.negative(obs[:, 0], out=obs[:, 11])  # 2 (W - x) / W - 1
-    dead = ~state.shark_alive
-    if dead.any():
+    if not state.shark_alive.all():
+        dead = ~state.shark_alive
         obs[dead, 8:10] = 0.0
         obs[dead, 10] = 1.0
     return np.clip(obs, -1.0, 1.0, out=obs)

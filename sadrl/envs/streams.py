@@ -33,6 +33,12 @@ class Draws:
         gens = self.generators
         return np.array([gens[i].random() for i in rows.tolist()], dtype=np.float64)
 
+    def uniforms(self, rows: np.ndarray, count: int) -> np.ndarray:
+        """``count`` successive ``random()`` per arena of ``rows`` (count, k)."""
+        gens = self.generators
+        draws = [gens[i].random(count) for i in rows.tolist()]
+        return np.array(draws, dtype=np.float64).reshape(len(rows), count).T
+
     def integers(self, rows: np.ndarray, highs: np.ndarray) -> np.ndarray:
         """One ``integers(high)`` per arena of ``rows`` (each high >= 1)."""
         gens = self.generators
@@ -99,15 +105,20 @@ def _xsl_rr(hi: np.ndarray, lo: np.ndarray) -> np.ndarray:
     return out
 
 
+def _unit(words: np.ndarray) -> np.ndarray:
+    """``random()`` of raw 64-bit words: the top 53 bits over 2**53."""
+    return (words >> _U11).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
 def _seed_words(seeds: Sequence[int]) -> np.ndarray:
     """``SeedSequence(seed).generate_state(4, uint64)`` for each seed (k, 4), the hashing
     vectorised over the seeds below 2**128 (at most the pool's 4 words of entropy)."""
-    k = len(seeds)
-    if any(s >= 1 << 128 for s in seeds):
+    k, top = len(seeds), max(seeds, default=0)
+    if top >= 1 << 128:
         rows = [np.random.SeedSequence(s).generate_state(4, np.uint64) for s in seeds]
         return np.array(rows, dtype=np.uint64).reshape(k, 4)
     entropy = np.zeros((k, 4), dtype=np.uint32)  # each seed's 32-bit words, low first
-    if max(seeds, default=0) < 1 << 64:
+    if top < 1 << 64:
         low = np.array(seeds, dtype=np.uint64).reshape(k)
         entropy[:, 0] = low & _MASK32
         entropy[:, 1] = low >> _U32
@@ -175,10 +186,13 @@ class ArenaStreams:
     def seed(self, rows: np.ndarray, seeds: Sequence[int]) -> None:
         """Reseed arenas ``rows`` as ``PCG64(seed)`` (seeds are ints >= 0, see gymnasium's
         ``np_random``)."""
-        for s in seeds:
-            if not (isinstance(s, int) and s >= 0):
-                np_random(s)  # raises gymnasium's error for what it refuses as a seed
-        self._set(rows, _seed_words([int(s) for s in seeds]))
+        seeds = list(seeds)
+        if not (set(map(type, seeds)) <= {int} and min(seeds, default=0) >= 0):
+            for s in seeds:  # the slow check, for seeds other than plain ints >= 0
+                if not (isinstance(s, int) and s >= 0):
+                    np_random(s)  # raises gymnasium's error for what it refuses as a seed
+            seeds = [int(s) for s in seeds]
+        self._set(rows, _seed_words(seeds))
 
     def _set(self, rows: np.ndarray, val: np.ndarray) -> None:
         """Seed arenas ``rows`` from their ``generate_state(4, uint64)`` words (k, 4)."""
@@ -216,7 +230,19 @@ class ArenaStreams:
 
     def uniform(self, rows: np.ndarray) -> np.ndarray:
         """One ``random()`` per arena of ``rows``: the word's top 53 bits over 2**53."""
-        return (self.next64(rows) >> _U11).astype(np.float64) * (1.0 / 9007199254740992.0)
+        return _unit(self.next64(rows))
+
+    def uniforms(self, rows: np.ndarray, count: int) -> np.ndarray:
+        """``count`` successive ``random()`` per arena of ``rows`` (count, k): the states
+        gathered and stored once for all the steps (a reset's draws of few arenas)."""
+        hi, lo = self.hi[rows], self.lo[rows]
+        inc_hi, inc_lo = self.inc_hi[rows], self.inc_lo[rows]
+        out = np.empty((count, len(rows)), dtype=np.float64)
+        for j in range(count):
+            hi, lo = _pcg_step(hi, lo, inc_hi, inc_lo)
+            out[j] = _unit(_xsl_rr(hi, lo))
+        self.hi[rows], self.lo[rows] = hi, lo
+        return out
 
     def _next32(self, rows: np.ndarray) -> np.ndarray:
         """PCG64's ``next_uint32`` per arena: the buffered upper half of the last word if
@@ -240,23 +266,31 @@ class ArenaStreams:
         """One ``integers(high)`` per arena of ``rows`` (1 <= high <= 2**32): numpy's
         Lemire rejection on 32-bit draws; ``high = 1`` draws nothing."""
         highs = np.asarray(highs, dtype=np.int64)
-        out = np.zeros(len(rows), dtype=np.int64)
         if not len(rows):
-            return out
-        if highs.min() < 1 or highs.max() > 1 << 32:
+            return np.zeros(0, dtype=np.int64)
+        low = highs.min()
+        if low < 1 or highs.max() > 1 << 32:
             raise InvalidParameterError("ArenaStreams.integers needs 1 <= high <= 2**32")
+        if low > 1:  # every arena draws (the common case: no index arrays)
+            return self._lemire(rows, highs.astype(np.uint64))
+        out = np.zeros(len(rows), dtype=np.int64)
         todo = np.flatnonzero(highs > 1)
-        n = highs[todo].astype(np.uint64)
-        threshold = (_TWO32 - n) % n  # (2**32 - n) % n: reject leftovers below it
+        if len(todo):
+            out[todo] = self._lemire(rows[todo], highs[todo].astype(np.uint64))
+        return out
+
+    def _lemire(self, rows: np.ndarray, n: np.ndarray) -> np.ndarray:
+        """``integers(n)`` per arena of ``rows`` for uint64 bounds 2 <= n <= 2**32: the
+        high half of ``next_uint32 * n``, drawn again while the low half is below
+        ``(2**32 - n) % n``."""
+        m = self._next32(rows) * n
+        out = (m >> _U32).view(np.int64)
+        todo = np.flatnonzero((m & _MASK32) < (_TWO32 - n) % n)
         while len(todo):
-            m = self._next32(rows[todo]) * n
-            reject = (m & _MASK32) < threshold
-            if not reject.any():
-                out[todo] = m >> _U32
-                break
-            keep = ~reject
-            out[todo[keep]] = m[keep] >> _U32
-            todo, n, threshold = todo[reject], n[reject], threshold[reject]
+            bound = n[todo]
+            m = self._next32(rows[todo]) * bound
+            out[todo] = m >> _U32
+            todo = todo[(m & _MASK32) < (_TWO32 - bound) % bound]
         return out
 
     def generator(self, i: int) -> np.random.Generator:

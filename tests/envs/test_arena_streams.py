@@ -70,6 +70,21 @@ def test_draws_equal_generator_calls_on_random_sequences(trial: int) -> None:
     _same_state(streams, gens)
 
 
+@pytest.mark.parametrize("count", [1, 2, 3])
+def test_uniforms_equal_successive_random_calls(count: int) -> None:
+    streams = ArenaStreams(len(SEEDS))
+    streams.seed(np.arange(len(SEEDS)), SEEDS)
+    gens, again = ([np_random(s)[0] for s in SEEDS] for _ in range(2))
+    streams.integers(np.arange(len(SEEDS)), np.full(len(SEEDS), 10))  # a buffered half stays
+    for g in gens + again:
+        g.integers(10)
+    rows = np.array([5, 0, 12, 3])
+    want = np.array([[gens[i].random() for i in rows] for _ in range(count)])
+    np.testing.assert_array_equal(streams.uniforms(rows, count), want)
+    _same_state(streams, gens)
+    np.testing.assert_array_equal(Draws(again).uniforms(rows, count), want)
+
+
 def test_a_handed_on_generator_continues_the_stream() -> None:
     streams = ArenaStreams(3)
     streams.seed(np.arange(3), [5, 6, 7])
