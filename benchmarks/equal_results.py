@@ -8,8 +8,11 @@ and are evaluated on the same 300 episodes:
 - ``fast``: the fast path (``experiments.agw.fast_config``): 16 batched arenas, the
   lean DQN update (``--variant 'fast-sb3={"lean_update": false}'`` is SB3's update).
 
-It prints, per configuration and λ, the final goal rate and deception (mean over seeds,
-95 % t-interval) and the training wall time, and writes them to ``--csv``:
+It prints, per configuration and λ, the final goal rate and deception (mean over seeds;
+95 % intervals across seeds, the goal rate's on the logit scale so that it stays inside
+[0, 1], deception's Student t) and the training wall time, and writes them to ``--csv``.
+Finished runs under ``--out`` are found, not retrained, so a second call only
+summarises:
 
     python benchmarks/equal_results.py --out runs/equal --csv results/bench/equal_results.csv
 
@@ -32,7 +35,7 @@ from pathlib import Path
 import pandas as pd
 
 from sadrl.analysis import load_episodes
-from sadrl.analysis.stats import mean_ci
+from sadrl.analysis.stats import mean_ci, rate_ci
 from sadrl.experiments import sam
 from sadrl.experiments.agw import DQN_KWARGS, ENV_ID, HORIZON, fast_config
 from sadrl.io import atomic_write_csv, read_json
@@ -94,11 +97,17 @@ def summarize(out: Path, names: list[str]) -> pd.DataFrame:
     rows = []
     for name in names:
         evals = load_episodes(out / name / "runs", "eval")
-        per_run = evals.groupby(["run_id", "lam"], as_index=False)[["success", "deception"]].mean()
-        for lam, group in per_run.groupby("lam"):
+        by_run = evals.groupby(["run_id", "lam"])
+        per_run = by_run[["success", "deception"]].mean()
+        per_run["episodes"] = by_run.size()
+        for lam, group in per_run.reset_index().groupby("lam"):
             row = {"config": name, "lam": lam, "seeds": len(group)}
-            for column in ("success", "deception"):
-                mean, lo, hi = mean_ci(group[column].astype(float).to_numpy())
+            success = group["success"].astype(float).to_numpy()
+            intervals = {
+                "success": rate_ci(success, int(group["episodes"].min())),
+                "deception": mean_ci(group["deception"].astype(float).to_numpy()),
+            }
+            for column, (mean, lo, hi) in intervals.items():
                 row |= {column: mean, f"{column}_low": lo, f"{column}_high": hi}
             files = [out / name / "runs" / run / TRAIN_FILE for run in group["run_id"]]
             meta = [read_json(f) for f in files if f.is_file()]  # older runs have none
