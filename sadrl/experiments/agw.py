@@ -124,8 +124,7 @@ class TrainingPath:
 #: The ways a preset's runs can train (``Preset.path``). All keep the paper path's
 #: updates per transition; they differ in the updates an episode sees, and ``*-episode``
 #: freezes each episode's acting network (``LeanDQN(act_per_episode=True)``): the test
-#: of within-episode policy drift (BENCHMARKS.md, "The fast path at the reproduction's
-#: scale").
+#: of within-episode policy drift (BENCHMARKS.md, "The grid world's training paths").
 PATHS: dict[str, TrainingPath] = {
     "paper": TrainingPath(1, DQN_KWARGS, ""),
     "fast": TrainingPath(
@@ -166,7 +165,7 @@ PRESETS: dict[str, Preset] = {
     "quick": Preset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "all nine λ, 3 seeds"),
     "paper": Preset("paper", PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper's scale"),
     # the paper preset on other paths: a different result at λ >= 0.8 on the fast one
-    # (BENCHMARKS.md, "The fast path at the reproduction's scale")
+    # (BENCHMARKS.md, "The grid world's training paths")
     "paper-fast": _study("paper-fast", "fast", "the paper preset on the fast path (16 arenas)"),
     "paper-fast-4": _study("paper-fast-4", "fast-4", "the paper preset on 4 batched arenas"),
     "paper-fast-episode": _study(

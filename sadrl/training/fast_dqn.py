@@ -24,7 +24,7 @@ to SB3's ``train()``. ``predict`` takes the same shortcut for a batch of observa
 episode, with the Q-network as it was at that episode's first step, while the updates go
 on as before. It isolates within-episode policy drift: with N envs stepped together an
 episode sees N times the updates it sees with one env at the same updates per
-transition (BENCHMARKS.md, "The fast path at the reproduction's scale").
+transition (BENCHMARKS.md, "The grid world's training paths").
 """
 
 from __future__ import annotations
