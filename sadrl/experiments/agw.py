@@ -542,7 +542,7 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
 - Env: `{ENV_ID}` defaults (10 × 10, observer p = 0.15, 100-step limit).
   Reward: equation 1; surrogate: depth-3 entropy decision tree, 30 % of each episode held out.
 - DQN (§3.4.4 plus our choices): MLP 64-64 ReLU, Adam lr 1e-3, ε-greedy 1 → 0.05 over the
-  first 10 % of the step cap, buffer 50k, batch 64, γ 0.99, train every 4 steps, target
+  first 10 % of the step cap, buffer 50k, batch 64, γ 0.99, one update per 4 transitions, target
   update every 1000 steps, learning starts after 1000 steps.{_path_note(preset)}
 - Evaluation: greedy policy on the same {preset.eval_episodes} episode seeds for every model.
 - "Final" = the last {FINAL_FRACTION:.0%} of each run's training episodes. Intervals are 95 %
