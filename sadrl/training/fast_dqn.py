@@ -231,9 +231,11 @@ class LeanDQN(DQN):
         ]
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
-        """SB3's setup; a reset env starts every episode afresh."""
+        """SB3's setup; if it reset the env, every env starts an episode afresh."""
+        before = self._last_obs
         result = super()._setup_learn(*args, **kwargs)
-        self._episode_fresh = None
+        if self._last_obs is not before:
+            self._episode_fresh = None
         return result
 
     def _store_transition(
@@ -369,6 +371,12 @@ class LeanDQN(DQN):
             and self._lean_state() is not None
         )
         if not batch:
+            if self.act_per_episode and not deterministic:
+                raise InvalidParameterError(
+                    f"{EPISODE_POLICY_FLAG} acts on a batch of flat float32 observations "
+                    "(one row per env); got another form, so it cannot keep each "
+                    "episode's network"
+                )
             return super().predict(observation, state, episode_start, deterministic)
         assert isinstance(observation, np.ndarray)
         n = observation.shape[0]

@@ -171,6 +171,10 @@ def test_act_per_episode_acts_with_each_episodes_first_network():
     expected = first.copy()
     expected[3] = moved[3]
     assert np.array_equal(model.predict(obs)[0], expected)
+    # an observation it cannot act on per env is an error, not the current network
+    with pytest.raises(InvalidParameterError, match="act_per_episode"):
+        model.predict(obs.astype(np.float64))
+    assert np.array_equal(model.predict(obs[0], deterministic=True)[0], moved[0])
 
 
 def test_act_per_episode_trains_reproducibly_and_differs_from_the_default():
