@@ -44,6 +44,14 @@ def per_run(folder: Path) -> pd.DataFrame:
     if train.empty or evals.empty:
         raise FileNotFoundError(f"{folder} holds no training or no evaluation episodes")
     parts = []
+    for frame, phase in ((train, "train"), (evals, "eval")):
+        runs_per_key = frame.groupby(["lam", "seed"])["run_id"].nunique()
+        if (runs_per_key > 1).any():
+            lam, seed = runs_per_key[runs_per_key > 1].index[0]
+            raise ValueError(
+                f"{folder} holds more than one {phase} run for λ = {lam:g}, seed {seed} "
+                "(runs of another config?): one run per (λ, seed) is compared"
+            )
     for frame, phase in ((final_episodes(train), "final"), (evals, "eval")):
         g = frame.groupby(["lam", "seed"])
         part = g[["success", "deception"]].mean().add_suffix(f"_{phase}")
@@ -106,6 +114,8 @@ def markdown(table: pd.DataFrame, measure: str, title: str) -> str:
             cell = f"{r['mean']:.2f} [{r['lo']:.2f}, {r['hi']:.2f}]"
             if "diff" in r and pd.notna(r["diff"]):
                 cell += f"<br>{r['diff']:+.2f} [{r['diff_lo']:+.2f}, {r['diff_hi']:+.2f}]"
+                if r["n_pairs"] < r["n_seeds"]:  # the difference is over fewer seeds
+                    cell += f" ({int(r['n_pairs'])} paired seeds)"
             cells.append(cell)
         lines.append(f"| {lam:g} | " + " | ".join(cells) + " |")
     return "\n".join(lines)

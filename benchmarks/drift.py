@@ -5,8 +5,10 @@ Trains the paper preset's DQN runs on the named training paths
 every action it also asks the Q-network of the episode's start (as
 ``act_per_episode`` keeps it) for its greedy action. An episode's *drift* is the share of
 its steps, from learning's start on, at which the current network's greedy action
-differs from that one; ε-random steps count too (the greedy action there is what the
-policy would have done). Also reported: gradient updates per episode.
+differs from that one (both computed with the same batched kernel, so that rounding
+cannot count as drift); ε-random steps count too (the greedy action there is what the
+policy would have done). Also reported: the gradient updates between an episode's first
+and last action.
 
     python -m benchmarks.drift --paths paper fast --lams 0 0.8 --seeds 0 1 \\
         --csv results/bench/drift.csv
@@ -30,7 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from sadrl.experiments.agw import PATHS, PRESETS, configs
 from sadrl.io import atomic_write_text
 from sadrl.training.factory import make_vec_env
-from sadrl.training.fast_dqn import LeanDQN, _batched_forward, _forward, _mlp_layers
+from sadrl.training.fast_dqn import LeanDQN, _batched_forward, _mlp_layers
 
 __all__ = ["DriftProbe", "drift_run", "main"]
 
@@ -62,7 +64,6 @@ class DriftProbe(LeanDQN):
                 updates = self._n_updates - int(self._updates_at_start[i])
                 self.episode_drift.append((self._differ[i] / self._steps[i], updates))
             self._differ[done], self._steps[done] = 0, 0
-            self._updates_at_start[done] = self._n_updates
         if self._episode_fresh is not None:
             self._episode_fresh |= done
 
@@ -80,11 +81,16 @@ class DriftProbe(LeanDQN):
                 self._updates_at_start = np.full(n, self._n_updates)
             if self._episode_fresh is None:
                 self._episode_fresh = np.ones(n, dtype=bool)
+            # an episode's updates count from the network its first action used
+            self._updates_at_start[self._episode_fresh] = self._n_updates
             with th.no_grad():
                 obs = th.as_tensor(observation)
                 start = _batched_forward(obs, self._episode_policy(n)).argmax(dim=1)
-                layers = [(m.weight, m.bias) for m in _mlp_layers(self.q_net) or []]
-                now = _forward(obs, layers)[-1].argmax(dim=1)
+                layers = [
+                    (w.expand(n, *w.shape), b.expand(n, *b.shape))
+                    for w, b in ((m.weight, m.bias) for m in _mlp_layers(self.q_net) or [])
+                ]
+                now = _batched_forward(obs, layers).argmax(dim=1)  # the same kernel
             self._differ += (start != now).numpy()
             self._steps += 1
         return super().predict(observation, state, episode_start, deterministic)

@@ -64,6 +64,31 @@ def test_markdown_has_a_row_per_lambda_and_a_column_per_path():
     assert "+0.40" in text
 
 
+def test_a_difference_over_fewer_seeds_says_so():
+    ref = _per_run([0.1, 0.2], [0.3, 0.3])  # seeds 0, 1
+    other = _per_run([0.5, 0.6, 0.7], [0.4, 0.5, 0.6])  # seeds 0, 1, 2
+    text = markdown(compare({"paper": ref, "fast": other}), "success_final", "goal")
+    assert "(2 paired seeds)" in text
+
+
+def test_two_runs_of_one_seed_are_refused(tmp_path, monkeypatch):
+    import benchmarks.compare_paths as cp
+
+    frame = pd.DataFrame(
+        {
+            "run_id": ["a", "b"],
+            "lam": [0.8, 0.8],
+            "seed": [0, 0],
+            "episode": [0, 0],
+            "success": [True, False],
+            "deception": [0.3, 0.4],
+        }
+    )
+    monkeypatch.setattr(cp, "load_episodes", lambda root, phase: frame)
+    with pytest.raises(ValueError, match="more than one"):
+        cp.per_run(tmp_path)
+
+
 def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["no-equals-sign"]) == 2
     assert main([f"a={tmp_path}"]) == 2

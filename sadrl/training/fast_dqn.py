@@ -194,8 +194,9 @@ class LeanDQN(DQN):
     """:class:`~stable_baselines3.DQN` with the lean update step of this module; saves
     and loads as SB3's DQN (``DQN.load`` reads its files).
 
-    ``act_per_episode``: each env acts with the Q-network of its episode's start (the
-    module docstring); training only, evaluation (``deterministic``) uses the current one.
+    ``act_per_episode``: during training each env acts with the Q-network as it was at
+    its episode's first action (the module docstring); any other ``predict`` call
+    (evaluation, sampled or greedy) uses the current one.
     """
 
     _flat: _Flat | None = None
@@ -204,6 +205,8 @@ class LeanDQN(DQN):
     #: have begun a new episode since
     _episode_layers: list[tuple[th.Tensor, th.Tensor]] | None = None
     _episode_fresh: np.ndarray | None = None
+    #: set while SB3's rollout picks the envs' actions: only then act per episode
+    _in_rollout: bool = False
 
     def __init__(self, *args: Any, act_per_episode: bool = False, **kwargs: Any) -> None:
         if not isinstance(act_per_episode, bool):
@@ -228,7 +231,16 @@ class LeanDQN(DQN):
             "_lean",
             "_episode_layers",
             "_episode_fresh",
+            "_in_rollout",
         ]
+
+    def _sample_action(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
+        """SB3's; its ``predict`` call is the rollout's, which acts per episode."""
+        self._in_rollout = True
+        try:
+            return super()._sample_action(*args, **kwargs)
+        finally:
+            self._in_rollout = False
 
     def _setup_learn(self, *args: Any, **kwargs: Any) -> Any:
         """SB3's setup; if it reset the env, every env starts an episode afresh."""
@@ -370,8 +382,9 @@ class LeanDQN(DQN):
             and state is None
             and self._lean_state() is not None
         )
+        per_episode = self.act_per_episode and self._in_rollout and not deterministic
         if not batch:
-            if self.act_per_episode and not deterministic:
+            if per_episode:
                 raise InvalidParameterError(
                     f"{EPISODE_POLICY_FLAG} acts on a batch of flat float32 observations "
                     "(one row per env); got another form, so it cannot keep each "
@@ -380,7 +393,6 @@ class LeanDQN(DQN):
             return super().predict(observation, state, episode_start, deterministic)
         assert isinstance(observation, np.ndarray)
         n = observation.shape[0]
-        per_episode = self.act_per_episode and not deterministic
         with th.no_grad():
             episode_layers = self._episode_policy(n) if per_episode else None
             if not deterministic and np.random.rand() < self.exploration_rate:

@@ -149,6 +149,7 @@ def _greedy(model: DQN, obs: np.ndarray) -> np.ndarray:
 def test_act_per_episode_acts_with_each_episodes_first_network():
     model = _fast(steps=300, act_per_episode=True)  # past learning_starts: predict acts
     model.exploration_rate = 0.0
+    model._in_rollout = True  # as SB3's _sample_action calls predict
     n = model.n_envs
     obs = np.random.default_rng(0).random((n, *model.observation_space.shape), dtype=np.float32)
     model._episode_fresh[:] = True  # every env begins an episode at its next action
@@ -174,7 +175,24 @@ def test_act_per_episode_acts_with_each_episodes_first_network():
     # an observation it cannot act on per env is an error, not the current network
     with pytest.raises(InvalidParameterError, match="act_per_episode"):
         model.predict(obs.astype(np.float64))
-    assert np.array_equal(model.predict(obs[0], deterministic=True)[0], moved[0])
+    # outside the rollout (evaluation, sampled or greedy) it acts with the current network
+    model._in_rollout = False
+    assert np.array_equal(model.predict(obs)[0], moved)
+    assert np.array_equal(model.predict(obs[0])[0], moved[0])
+
+
+def test_act_per_episode_acts_per_episode_only_in_the_rollout():
+    model = _fast(act_per_episode=True)
+    calls = []
+    original = model.predict
+
+    def spy(*args, **kwargs):
+        calls.append(model._in_rollout)
+        return original(*args, **kwargs)
+
+    model.predict = spy
+    model.learn(400)  # past learning_starts: SB3's rollout asks predict for the actions
+    assert calls and all(calls) and model._in_rollout is False
 
 
 def test_act_per_episode_trains_reproducibly_and_differs_from_the_default():
