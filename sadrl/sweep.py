@@ -16,6 +16,7 @@ Every path handed to a worker is absolute, so a worker with another working dire
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -26,11 +27,19 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError, RunFailedError
 from sadrl.evaluation import EVAL_FILE, evaluate_run
 from sadrl.executors import Executor, make_executor
-from sadrl.io import claimed
+from sadrl.io import claim_owner, claimed
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import check_same_config, is_finished_run, run_name, train
 
-__all__ = ["ELSEWHERE", "RunTask", "SweepResult", "grid", "run_sweep", "run_task"]
+__all__ = [
+    "ELSEWHERE",
+    "RunTask",
+    "SweepResult",
+    "clear_dead_claim",
+    "grid",
+    "run_sweep",
+    "run_task",
+]
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,16 @@ ELSEWHERE = "elsewhere"
 FOUND = "found"
 
 
+def clear_dead_claim(path: Path) -> None:
+    """Remove the claim that a builder killed after finishing ``path`` (between moving it
+    into place and releasing its claim) left behind: take it over and release it. A live
+    holder is left alone; it is releasing the claim itself."""
+    if claim_owner(path) is None:
+        return
+    with contextlib.suppress(RunClaimedError), claimed(path):
+        pass
+
+
 def run_task(task: RunTask) -> str:
     """Train the run if its folder is missing, then evaluate it if asked.
 
@@ -105,6 +124,7 @@ def run_task(task: RunTask) -> str:
     did = False
     if is_finished_run(task.run_dir):
         check_same_config(task.run_dir, task.config)
+        clear_dead_claim(task.run_dir)
     else:
         did = True
         try:
@@ -116,7 +136,9 @@ def run_task(task: RunTask) -> str:
             if isinstance(err, RunClaimedError):
                 return ELSEWHERE  # a live process holds the claim: it builds the run
             raise
-    if task.eval_episodes and not (task.run_dir / EVAL_FILE).is_file():
+    if (task.run_dir / EVAL_FILE).is_file():
+        clear_dead_claim(task.run_dir / EVAL_FILE)
+    elif task.eval_episodes:
         # claimed, so that a run finished by one sweep is evaluated by one sweep only
         try:
             with claimed(task.run_dir / EVAL_FILE):
@@ -173,6 +195,8 @@ def run_sweep(
     done = [t for t in tasks if t.is_done()]
     for t in done:  # resuming: a finished run must have been made with the same settings
         check_same_config(t.run_dir, t.config)
+        clear_dead_claim(t.run_dir)
+        clear_dead_claim(t.run_dir / EVAL_FILE)
     result = SweepResult(skipped=[t.run_dir.name for t in done])
     todo = [t for t in tasks if not t.is_done()]
     start = time.perf_counter()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -47,6 +48,27 @@ def test_finished_runs_are_skipped_and_stale_temporaries_ignored(tmp_path):
     )
     assert second.skipped == [runs[0].name] and second.completed == [runs[1].name]
     assert (runs[1] / EVAL_FILE).is_file()
+
+
+def _dead_claim(path: Path) -> Path:
+    """A claim on ``path`` as a builder killed before releasing it leaves one."""
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    owner = {"host": socket.gethostname(), "pid": dead.pid, "token": "d" * 16, "started": 0.0}
+    claim = path.parent / f".{path.name}.claim"
+    claim.write_text(json.dumps(owner), encoding="utf-8")
+    return claim
+
+
+def test_a_resumed_sweep_removes_the_claims_of_builders_killed_after_finishing(tmp_path):
+    configs = grid(TINY, [0.0], [0])
+    run_sweep(configs, tmp_path, eval_episodes=3, executor=SerialExecutor(), progress=False)
+    (run,) = (tmp_path / "runs").iterdir()
+    claims = [_dead_claim(run), _dead_claim(run / EVAL_FILE)]
+    again = run_sweep(configs, tmp_path, eval_episodes=3, executor=SerialExecutor(), progress=False)
+    assert again.skipped == [run.name]
+    assert not any(c.exists() for c in claims)
+    assert not [p for p in (tmp_path / "runs").iterdir() if p.name.startswith(".")]
 
 
 def _sweep_cmd(out) -> list[str]:
