@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import pandas as pd
 
+from benchmarks.compare_paths import named_folders
 from sadrl.analysis import load_episodes
 from sadrl.experiments.agw import final_episodes
 
@@ -49,13 +49,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--lams", nargs="+", type=float, default=[0.7, 0.8, 0.9])
     parser.add_argument("--window", nargs=2, type=int, action="append", metavar=("FROM", "TO"))
     args = parser.parse_args(argv)
+    try:
+        folders = named_folders(args.folders)
+    except ValueError as err:
+        print(f"collapse_threshold: {err}", file=sys.stderr)
+        return 2
     frames = []
-    for spec in args.folders:
-        name, sep, folder = spec.partition("=")
-        if not sep:
-            print(f"collapse_threshold: {spec!r} is not NAME=FOLDER", file=sys.stderr)
-            return 2
-        train = load_episodes(Path(folder) / "runs", "train")
+    for name, folder in folders.items():
+        train = load_episodes(folder / "runs", "train")
         frames.append(train[train["lam"].isin(args.lams)].assign(path=name))
     train = pd.concat(frames, ignore_index=True)
     for window in args.window or [(200, 600)]:

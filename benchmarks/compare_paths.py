@@ -26,7 +26,7 @@ from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
 from sadrl.experiments.agw import final_episodes
 from sadrl.io import atomic_write_text
 
-__all__ = ["MEASURES", "compare", "main", "per_run"]
+__all__ = ["MEASURES", "compare", "main", "named_folders", "per_run"]
 
 #: (column of :func:`per_run`, what it is, whether it is a rate)
 MEASURES = (
@@ -121,6 +121,19 @@ def markdown(table: pd.DataFrame, measure: str, title: str) -> str:
     return "\n".join(lines)
 
 
+def named_folders(specs: list[str]) -> dict[str, Path]:
+    """``NAME=FOLDER`` arguments as {name: folder}; a ValueError for a bad or repeated one."""
+    folders: dict[str, Path] = {}
+    for spec in specs:
+        name, sep, folder = spec.partition("=")
+        if not sep or not name or not folder:
+            raise ValueError(f"{spec!r} is not NAME=FOLDER")
+        if name in folders:
+            raise ValueError(f"path name {name!r} given twice")
+        folders[name] = Path(folder)
+    return folders
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folders", nargs="+", metavar="NAME=FOLDER")
@@ -128,13 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     paths: dict[str, pd.DataFrame] = {}
     try:
-        for spec in args.folders:
-            name, sep, folder = spec.partition("=")
-            if not sep or not name or not folder:
-                raise ValueError(f"{spec!r} is not NAME=FOLDER")
-            if name in paths:
-                raise ValueError(f"path name {name!r} given twice")
-            paths[name] = per_run(Path(folder))
+        for name, folder in named_folders(args.folders).items():
+            paths[name] = per_run(folder)
     except (ValueError, FileNotFoundError) as err:
         print(f"compare_paths: {err}", file=sys.stderr)
         return 2

@@ -27,10 +27,10 @@ from typing import Any
 import numpy as np
 import pandas as pd
 import torch as th
-from stable_baselines3.common.callbacks import BaseCallback
 
 from sadrl.experiments.agw import PATHS, PRESETS, configs
 from sadrl.io import atomic_write_text
+from sadrl.training.callbacks import SadrlCallback
 from sadrl.training.factory import make_vec_env
 from sadrl.training.fast_dqn import LeanDQN, _batched_forward, _mlp_layers
 
@@ -96,18 +96,6 @@ class DriftProbe(LeanDQN):
         return super().predict(observation, state, episode_start, deterministic)
 
 
-class _EpisodeLimit(BaseCallback):
-    """Stops training after ``episodes`` finished episodes over all envs."""
-
-    def __init__(self, episodes: int) -> None:
-        super().__init__()
-        self.left = episodes
-
-    def _on_step(self) -> bool:
-        self.left -= int(np.sum(self.locals["dones"]))
-        return self.left > 0
-
-
 def drift_run(path: str, lam: float, seed: int, episodes: int) -> dict[str, float]:
     """Train one run of the paper preset on ``path`` with the probe; its drift figures."""
     preset = replace(PRESETS["paper"], path=path, lams=(lam,), seeds=(seed,), episodes=episodes)
@@ -116,7 +104,7 @@ def drift_run(path: str, lam: float, seed: int, episodes: int) -> dict[str, floa
     venv = make_vec_env(config)
     kwargs = dict(config.algo_kwargs)
     model = DriftProbe("MlpPolicy", venv, seed=seed, device="cpu", verbose=0, **kwargs)
-    model.learn(config.timesteps, callback=_EpisodeLimit(episodes))
+    model.learn(config.timesteps, callback=SadrlCallback(max_episodes=episodes))
     rows = np.array(model.episode_drift, dtype=float).reshape(-1, 2)
     final = rows[int(0.9 * len(rows)) :]
     return {
