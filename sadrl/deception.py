@@ -82,7 +82,7 @@ def surrogate_accuracy(
     else:
         diff = np.abs(predicted.reshape(len(actual), -1) - actual.reshape(len(actual), -1))
         hits = diff.max(axis=1) <= epsilon
-    return float(np.mean(hits))
+    return np.count_nonzero(hits) / len(actual)
 
 
 def paper_reward(
@@ -133,6 +133,10 @@ def terminal_reward(
     return fn(task_outcome, accuracy, lam, horizon, length)
 
 
+#: Up to this many joint bins, :func:`action_entropy` counts with ``np.bincount``.
+_BINCOUNT_CELLS = 1 << 16
+
+
 def action_entropy(
     actions: np.ndarray,
     *,
@@ -156,12 +160,19 @@ def action_entropy(
         if low is None or high is None:
             raise InvalidParameterError("continuous action entropy needs low and high bounds")
         flat = actions.reshape(len(actions), -1).astype(np.float64)
-        lo = np.broadcast_to(np.asarray(low, dtype=np.float64).reshape(-1), flat.shape[1:])
-        hi = np.broadcast_to(np.asarray(high, dtype=np.float64).reshape(-1), flat.shape[1:])
-        scaled = (flat - lo) / np.where(hi > lo, hi - lo, 1.0)
-        cells = np.clip((scaled * bins).astype(np.int64), 0, bins - 1)
-        codes = np.ravel_multi_index(cells.T, (bins,) * flat.shape[1])
-        counts = np.unique(codes, return_counts=True)[1]
+        dims = flat.shape[1]
+        lo = np.asarray(low, dtype=np.float64).reshape(-1)
+        hi = np.asarray(high, dtype=np.float64).reshape(-1)
+        if lo.shape != (dims,) or hi.shape != (dims,):
+            lo, hi = np.broadcast_to(lo, (dims,)), np.broadcast_to(hi, (dims,))
+        cells = ((flat - lo) / np.where(hi > lo, hi - lo, 1.0) * bins).astype(np.int64)
+        np.minimum(np.maximum(cells, 0, out=cells), bins - 1, out=cells)
+        # counts of the joint cells in lexicographic order (cells[:, 0] most significant)
+        if bins**dims <= _BINCOUNT_CELLS:
+            codes = cells[:, 0] if dims == 1 else cells @ bins ** np.arange(dims - 1, -1, -1)
+            counts = np.bincount(codes)
+        else:
+            counts = np.unique(cells, axis=0, return_counts=True)[1]
     p = counts[counts > 0] / counts.sum()
     return float(-(p * np.log(p)).sum())
 

@@ -111,6 +111,22 @@ def test_continuous_entropy_uses_joint_bins():
     assert action_entropy(np.array([[5.0, 5.0], [1.0, 1.0]]), low=low, high=high) == 0.0
 
 
+def test_continuous_entropy_of_many_dimensions_counts_joint_cells():
+    """Past 2**16 joint bins the cells are counted row by row: same answer, no overflow
+    (25 dimensions of 10 bins is 10**25 cells, more than an int64 code can hold)."""
+    low, high = -np.ones(25), np.ones(25)
+    rows = np.random.default_rng(0).uniform(-1, 1, (6, 25))
+    three_pairs = np.repeat(rows[:3], 2, axis=0)
+    assert action_entropy(three_pairs, low=low, high=high) == pytest.approx(math.log(3))
+    assert action_entropy(rows, low=low, high=high) == pytest.approx(math.log(6))
+    few = np.array([[0.0, 0.95, -0.95], [0.05, 0.99, -0.99], [0.95, 0.0, 0.0]])
+    # 3 dimensions (10**3 cells, counted by code) and the same rows padded to 25
+    padded = np.hstack([few, np.zeros((3, 22))])
+    three = action_entropy(few, low=low[:3], high=high[:3])
+    assert three == pytest.approx(-(2 / 3) * math.log(2 / 3) - (1 / 3) * math.log(1 / 3))
+    assert action_entropy(padded, low=low, high=high) == three
+
+
 def test_config_validation():
     with pytest.raises(InvalidParameterError, match="lam"):
         DeceptionConfig(lam=1.5, horizon=10)
