@@ -5,7 +5,9 @@
 
 ``surrogate``: the share of training time spent scoring episodes (as ``sadrl bench``'s
 ``surrogate_overhead``) for tuned PPO on Sharks and Minnows and the fast DQN path on the
-grid world, with ``sadrl.fast_tree`` off and on, alternating. ``dqn``: training env
+grid world, alternating three tree paths: the estimator (``sadrl.fast_tree`` off),
+scikit-learn's builder driven directly (``builder``), and the compiled port
+(``compiled``, the default). ``dqn``: training env
 steps/s of naive SB3 DQN (1 env), the fast path with SB3's own update, and the fast path
 with LeanDQN; same steps and seed. Run from the repository root.
 """
@@ -25,14 +27,22 @@ from sadrl.experiments.sam import PPO_KWARGS, base_config
 from sadrl.training.algorithms import LEAN_FLAG, make_model
 from sadrl.training.factory import make_vec_env
 
+#: Tree path -> (fast_tree.set_enabled, fast_tree.set_compiled) arguments.
+TREE_PATHS: dict[str, tuple[bool, bool | None]] = {
+    "sklearn": (False, None),
+    "builder": (True, False),
+    "compiled": (True, None),
+}
+
 
 def surrogate(ppo_steps: int, dqn_steps: int, rounds: int) -> None:
-    """Scoring's share of training time, the fast tree path off then on, ``rounds`` times."""
-    shares: dict[tuple[str, bool], list[float]] = {}
+    """Scoring's share of training time on each tree path, ``rounds`` times."""
+    shares: dict[tuple[str, str], list[float]] = {}
     fast = fast_config(seed=0, lam=0.5, episodes=10**6)
     for _ in range(rounds):
-        for on in (False, True):
+        for path, (on, compiled) in TREE_PATHS.items():
             fast_tree.set_enabled(on)
+            fast_tree.set_compiled(compiled)
             for name, steps in (("ppo", ppo_steps), ("dqn", dqn_steps)):
                 venv = make_vec_env(base_config(seed=0, lam=0.5) if name == "ppo" else fast)
                 timer = _FitTimer(venv)
@@ -42,12 +52,13 @@ def surrogate(ppo_steps: int, dqn_steps: int, rounds: int) -> None:
                     model = make_model("dqn", venv, seed=0, algo_kwargs=fast.algo_kwargs)
                 start = time.perf_counter()
                 model.learn(steps)
-                shares.setdefault((name, on), []).append(
+                shares.setdefault((name, path), []).append(
                     timer.seconds / (time.perf_counter() - start)
                 )
     fast_tree.set_enabled(None)
-    for (name, on), values in shares.items():
-        print(name, "fast" if on else "sklearn", " ".join(f"{v:.4f}" for v in values))
+    fast_tree.set_compiled(None)
+    for (name, path), values in sorted(shares.items()):
+        print(name, path, " ".join(f"{v:.4f}" for v in values))
 
 
 def dqn(steps: int, rounds: int) -> None:

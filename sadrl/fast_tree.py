@@ -10,14 +10,18 @@ would pass them, and a reseeded ``RandomState`` that yields the same splitter se
 ``RandomState(random_state)``, so the tree, and every prediction, is the one the
 estimator grows for the same ``random_state``, bit for bit.
 
-(A tree builder in numpy was considered and measured first: one level of a vectorised
-split search on a Sharks-and-Minnows episode costs several times what the compiled
-builder spends on a whole level, so it could not beat it on the depth-7 regressor.)
+Where it is built, :mod:`sadrl.compiled_tree` (a port of that builder to C for the
+squared-error, entropy and Gini criteria) grows the same tree faster still:
+:func:`tree_fit_predict` takes it for every case it ports and scikit-learn's pieces for
+the rest. (A tree builder in numpy was considered and measured first: one level of a
+vectorised split search on a Sharks-and-Minnows episode costs several times what the
+compiled builder spends on a whole level, so it could not beat it on the depth-7
+regressor.)
 
-Those pieces are private to scikit-learn, so this path is used only for the scikit-learn
-versions it was checked against (:data:`VERIFIED_SKLEARN`) and only for the
-configurations it mirrors (:func:`plan`); anything else returns ``None`` and the caller
-fits the estimator itself.
+Those pieces are private to scikit-learn, and the port follows this version's code, so
+both paths are used only for the scikit-learn versions they were checked against
+(:data:`VERIFIED_SKLEARN`) and only for the configurations they mirror (:func:`plan`);
+anything else returns ``None`` and the caller fits the estimator itself.
 """
 
 from __future__ import annotations
@@ -32,13 +36,18 @@ import numpy as np
 import sklearn
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
+from sadrl import compiled_tree
+
 __all__ = [
     "VERIFIED_SKLEARN",
     "GrownTree",
     "TreePlan",
+    "compiled_enabled",
+    "compiled_fit_predict",
     "enabled",
     "grow",
     "plan",
+    "set_compiled",
     "set_enabled",
     "supported",
     "tree_fit_predict",
@@ -75,6 +84,17 @@ _LOCAL = threading.local()
 #: Where set (tests, measurements), overrides :data:`_AVAILABLE`.
 _FORCED: bool | None = None
 
+#: Where set, chooses between the compiled builder and scikit-learn's.
+_COMPILED: bool | None = None
+
+#: ``sklearn.tree._utils.RAND_R_MAX``, the bound of the splitter's seed draw.
+_RAND_R_MAX = 0x7FFFFFFF
+
+
+def _splitter_seed(seed: int) -> int:
+    """The seed ``Splitter.init`` draws: ``RandomState(seed).randint(0, RAND_R_MAX)``."""
+    return int(_random_state(seed).randint(0, _RAND_R_MAX))
+
 
 def enabled() -> bool:
     """Whether the fast path is in use (a verified scikit-learn, not switched off)."""
@@ -85,6 +105,20 @@ def set_enabled(value: bool | None) -> None:
     """Switch the fast path off (False), back on (True) or to its default (None)."""
     global _FORCED
     _FORCED = value
+
+
+def compiled_enabled() -> bool:
+    """Whether the fast path grows its trees with :mod:`sadrl.compiled_tree` (built, the
+    fast path on, not switched off) rather than scikit-learn's builder."""
+    on = compiled_tree.available() if _COMPILED is None else _COMPILED
+    return enabled() and on and compiled_tree.available()
+
+
+def set_compiled(value: bool | None) -> None:
+    """Use the compiled builder (True, where built), scikit-learn's (False) or the default
+    (None): for the tests and benchmarks that compare the two."""
+    global _COMPILED
+    _COMPILED = value
 
 
 @dataclass(frozen=True)
@@ -188,14 +222,23 @@ class GrownTree:
         return proba[:, 0] if self.n_outputs == 1 else proba[:, :, 0]
 
 
-def grow(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> GrownTree | None:
-    """Grow ``template``'s tree with ``random_state=seed``, as
-    ``clone(template).set_params(random_state=seed).fit(x_train, y_train)`` would (its
-    ``tree_``); None where this case is not mirrored (the caller then fits the estimator).
+@dataclass(frozen=True)
+class _Fit:
+    """One fit's arguments as ``BaseDecisionTree._fit`` resolves them for the builder."""
 
-    ``x_train`` must be float32, C-ordered and finite (what the estimator's own checks
-    produce).
-    """
+    plan: TreePlan
+    y64: np.ndarray
+    classes: np.ndarray | None
+    n_classes: np.ndarray
+    n_outputs: int
+    max_features: int
+    min_samples_leaf: int
+    min_samples_split: int
+    min_weight_leaf: float
+
+
+def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> _Fit | None:
+    """The builder's arguments for this fit, or None where the case is not mirrored."""
     p = plan(template)
     if p is None or not enabled():
         return None
@@ -234,35 +277,124 @@ def grow(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> 
     else:
         min_samples_split = max(2, math.ceil(split * n_samples))
     min_samples_split = max(min_samples_split, 2 * min_samples_leaf)
-    min_weight_leaf = p.min_weight_fraction_leaf * n_samples
-    if p.classifier:
-        criterion = CRITERIA_CLF[p.criterion](n_outputs, n_classes)
-    else:
-        criterion = CRITERIA_REG[p.criterion](n_outputs, n_samples)
-    splitter = DENSE_SPLITTERS["best"](
-        criterion, max_features, min_samples_leaf, min_weight_leaf, _random_state(seed), None
+    return _Fit(
+        plan=p,
+        y64=y64,
+        classes=classes,
+        n_classes=n_classes,
+        n_outputs=n_outputs,
+        max_features=max_features,
+        min_samples_leaf=int(min_samples_leaf),
+        min_samples_split=int(min_samples_split),
+        min_weight_leaf=p.min_weight_fraction_leaf * n_samples,
     )
-    tree = Tree(n_features, n_classes, n_outputs)
+
+
+def grow(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> GrownTree | None:
+    """Grow ``template``'s tree with ``random_state=seed``, as
+    ``clone(template).set_params(random_state=seed).fit(x_train, y_train)`` would (its
+    ``tree_``), with scikit-learn's compiled pieces; None where this case is not mirrored
+    (the caller then fits the estimator).
+
+    ``x_train`` must be float32, C-ordered and finite (what the estimator's own checks
+    produce).
+    """
+    fit = _resolve(template, x_train, y_train, seed)
+    return None if fit is None else _grow(fit, x_train, seed)
+
+
+def _grow(fit: _Fit, x_train: np.ndarray, seed: int) -> GrownTree:
+    p = fit.plan
+    n_samples, n_features = x_train.shape
+    if p.classifier:
+        criterion = CRITERIA_CLF[p.criterion](fit.n_outputs, fit.n_classes)
+    else:
+        criterion = CRITERIA_REG[p.criterion](fit.n_outputs, n_samples)
+    splitter = DENSE_SPLITTERS["best"](
+        criterion,
+        fit.max_features,
+        fit.min_samples_leaf,
+        fit.min_weight_leaf,
+        _random_state(seed),
+        None,
+    )
+    tree = Tree(n_features, fit.n_classes, fit.n_outputs)
     builder = DepthFirstTreeBuilder(
         splitter,
-        min_samples_split,
-        min_samples_leaf,
-        min_weight_leaf,
+        fit.min_samples_split,
+        fit.min_samples_leaf,
+        fit.min_weight_leaf,
         p.max_depth,
         p.min_impurity_decrease,
     )
-    builder.build(tree, x_train, y64, None, None)
-    return GrownTree(tree, classes, n_outputs)
+    builder.build(tree, x_train, fit.y64, None, None)
+    return GrownTree(tree, fit.classes, fit.n_outputs)
+
+
+def _compiled_applies(fit: _Fit) -> bool:
+    """Whether :mod:`sadrl.compiled_tree` grows this fit (built, switched on, a criterion
+    it ports, no minimum leaf weight)."""
+    return (
+        compiled_enabled()
+        and fit.plan.criterion in compiled_tree.CRITERIA
+        and fit.min_weight_leaf == 0.0
+    )
+
+
+def compiled_fit_predict(
+    template: Any,
+    x_train: np.ndarray,
+    y_train: np.ndarray,
+    x_val: np.ndarray,
+    seed: int,
+    *,
+    nodes: bool = False,
+) -> tuple[np.ndarray, compiled_tree.Nodes | None] | None:
+    """The estimator's predictions of ``x_val`` from the compiled builder (and, with
+    ``nodes``, its node arrays); None where the compiled builder does not grow the case."""
+    fit = _resolve(template, x_train, y_train, seed)
+    if fit is None or not _compiled_applies(fit):
+        return None
+    return _compiled(fit, x_train, x_val, seed, nodes)
+
+
+def _compiled(
+    fit: _Fit, x_train: np.ndarray, x_val: np.ndarray, seed: int, nodes: bool = False
+) -> tuple[np.ndarray, compiled_tree.Nodes | None]:
+    p = fit.plan
+    n_classes = int(fit.n_classes[0]) if p.classifier else 0
+    out, arrays = compiled_tree.fit_predict(
+        x_train,
+        fit.y64,
+        n_classes,
+        p.criterion,
+        max_depth=p.max_depth,
+        min_samples_split=fit.min_samples_split,
+        min_samples_leaf=fit.min_samples_leaf,
+        max_features=fit.max_features,
+        min_impurity_decrease=p.min_impurity_decrease,
+        rand_r_state=_splitter_seed(seed),
+        x_val=x_val,
+        nodes=nodes,
+    )
+    if fit.classes is not None:
+        out = fit.classes.take(out.astype(np.intp), axis=0)
+    elif fit.n_outputs == 1:
+        out = out[:, 0]
+    return out, arrays
 
 
 def tree_fit_predict(
     template: Any, x_train: np.ndarray, y_train: np.ndarray, x_val: np.ndarray, seed: int
 ) -> np.ndarray | None:
-    """:func:`grow`, then predict ``x_val`` (float32, C-ordered, finite) as the estimator
-    would; None where :func:`grow` does not mirror the case."""
+    """Fit and predict ``x_val`` (float32, C-ordered, finite) as the estimator would: with
+    the compiled builder where it applies, else :func:`grow`; None where neither mirrors
+    the case."""
     if x_val.ndim != 2 or x_val.dtype != np.float32 or not x_val.flags.c_contiguous:
         return None
-    grown = grow(template, x_train, y_train, seed)
-    if grown is None or x_val.shape[1] != x_train.shape[1]:
+    fit = _resolve(template, x_train, y_train, seed)
+    if fit is None or x_val.shape[1] != x_train.shape[1]:
         return None
-    return grown.predict(x_val)
+    if _compiled_applies(fit):
+        return _compiled(fit, x_train, x_val, seed)[0]
+    return _grow(fit, x_train, seed).predict(x_val)

@@ -1,4 +1,9 @@
-"""The fast tree path grows scikit-learn's tree exactly: same nodes, same predictions."""
+"""The fast tree paths grow scikit-learn's tree exactly: same nodes, same predictions.
+
+Both paths are checked in every case: scikit-learn's builder driven directly
+(:func:`fast_tree.grow`) and the compiled port (:mod:`sadrl.compiled_tree`), wherever it
+grows the case.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +16,7 @@ from sklearn.base import clone
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 import sadrl  # noqa: F401  (registers the envs)
-from sadrl import fast_tree
+from sadrl import compiled_tree, fast_tree
 from sadrl.surrogates import PRESETS, fit_predict
 from sadrl.wrappers import SurrogateDeception
 
@@ -27,6 +32,7 @@ REGRESSION_TREE = PRESETS["regression-tree"][1](False)
 def _default_switch():
     yield
     fast_tree.set_enabled(None)
+    fast_tree.set_compiled(None)
 
 
 def _reference(template, x, y, seed):
@@ -63,6 +69,28 @@ def assert_exact(template, x, y, seed: int, rng: np.random.Generator) -> None:
     assert _same_bits(grown.predict(probes), ref.predict(probes))
     fast = fast_tree.tree_fit_predict(template, x32, y, probes, seed)
     assert fast is not None and _same_bits(fast, ref.predict(probes))
+    assert_compiled_exact(template, x32, y, seed, probes, ref)
+
+
+def _ported(template) -> bool:
+    return template.criterion in compiled_tree.CRITERIA and template.min_weight_fraction_leaf == 0
+
+
+def assert_compiled_exact(template, x32, y, seed: int, probes, ref) -> None:
+    """The compiled builder's nodes and predictions are the estimator's, where it applies."""
+    got = fast_tree.compiled_fit_predict(template, x32, y, probes, seed, nodes=True)
+    if not _ported(template):
+        assert got is None
+        return
+    assert got is not None
+    predicted, nodes = got
+    assert _same_bits(predicted, ref.predict(probes))
+    theirs = ref.tree_
+    assert len(nodes.feature) == theirs.node_count
+    for name in ("children_left", "children_right", "feature"):
+        assert np.array_equal(getattr(nodes, name), getattr(theirs, name)), name
+    for name in ("threshold", "value"):
+        assert _same_bits(getattr(nodes, name), getattr(theirs, name)), name
 
 
 def _templates(classifier: bool):
@@ -189,6 +217,20 @@ def test_the_presets_take_the_fast_path():
     assert not fast_tree.supported(TREE)
 
 
+def test_the_compiled_builder_is_built_and_grows_the_presets():
+    """The install builds it (``setup.py``); without it every fit would fall back, slower."""
+    assert compiled_tree.available() and fast_tree.compiled_enabled()
+    x = np.ascontiguousarray(np.random.default_rng(0).normal(size=(30, 4)), dtype=np.float32)
+    assert fast_tree.compiled_fit_predict(TREE, x, np.arange(30) % 3, x, 0) is not None
+    y = np.clip(x[:, :2], -1, 1).astype(np.float64)
+    assert fast_tree.compiled_fit_predict(REGRESSION_TREE, x, y, x, 0) is not None
+    fast_tree.set_compiled(False)
+    assert fast_tree.compiled_fit_predict(TREE, x, np.arange(30) % 3, x, 0) is None
+    fast_tree.set_compiled(None)
+    fast_tree.set_enabled(False)
+    assert not fast_tree.compiled_enabled()
+
+
 def test_threads_do_not_share_a_seed():
     rng = np.random.default_rng(4)
     x = np.ascontiguousarray(rng.integers(0, 3, (200, 8)), dtype=np.float32)
@@ -205,15 +247,17 @@ def test_switch_and_fit_predict_agree():
     x, y = rng.normal(size=(80, 12)), rng.integers(0, 5, 80)
     y2 = np.clip(rng.normal(size=(80, 2)), -1, 1)
     out = {}
-    for on in (True, False):
+    for on, compiled in ((True, True), (True, False), (False, None)):
         fast_tree.set_enabled(on)
+        fast_tree.set_compiled(compiled)
         assert fast_tree.enabled() is on
-        out[on] = (
+        out[on, compiled] = (
             fit_predict(TREE, x[:60], y[:60], x[60:], seed=11),
             fit_predict(REGRESSION_TREE, x[:60], y2[:60], x[60:], seed=11),
         )
-    for a, b in zip(out[True], out[False], strict=True):
-        assert _same_bits(a, b)
+    for key in ((True, True), (True, False)):
+        for a, b in zip(out[key], out[False, None], strict=True):
+            assert _same_bits(a, b)
 
 
 def _episodes(env_id: str, n_episodes: int, seed: int) -> list[dict]:
@@ -234,8 +278,9 @@ def _episodes(env_id: str, n_episodes: int, seed: int) -> list[dict]:
 def test_wrapper_episode_results_unchanged(env_id):
     n = 3 if "Sharks" in env_id else 6
     results = {}
-    for on in (True, False):
+    for on, compiled in ((True, True), (True, False), (False, None)):
         fast_tree.set_enabled(on)
-        results[on] = [_episodes(env_id, n, seed) for seed in (0, 1)]
-    assert results[True] == results[False]
-    assert all(not f["degenerate"] for run in results[True] for f in run)
+        fast_tree.set_compiled(compiled)
+        results[on, compiled] = [_episodes(env_id, n, seed) for seed in (0, 1)]
+    assert results[True, True] == results[False, None] == results[True, False]
+    assert all(not f["degenerate"] for run in results[True, True] for f in run)
