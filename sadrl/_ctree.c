@@ -1538,3 +1538,35 @@ int64_t sadrl_tree_fit_predict(
     free(arena.base);
     return rc;
 }
+
+/* ---- the splitter's seed ----
+ * Splitter.init draws its rand_r seed as RandomState(random_state).randint(0, RAND_R_MAX):
+ * numpy's legacy MT19937 seeded with init_genrand(seed), and one masked rejection draw
+ * (mask 0x7FFFFFFF; a value above RAND_R_MAX - 1 is redrawn) from its tempered 32-bit
+ * outputs. Reseeding a RandomState and drawing costs ~5 us of Python per fit; this is
+ * the same number. Outputs i < N - M of the first block depend only on the seeded state
+ * (key[i], key[i + 1], key[i + M]), so they are twisted one at a time; a run of more
+ * than N - M rejections (probability 2**-31 each) returns -1 and the caller asks numpy. */
+#define MT_N 624
+#define MT_M 397
+
+int64_t sadrl_splitter_seed(uint32_t seed)
+{
+    uint32_t key[MT_N];
+    int i;
+    key[0] = seed;
+    for (i = 1; i < MT_N; i++)
+        key[i] = 1812433253u * (key[i - 1] ^ (key[i - 1] >> 30)) + (uint32_t)i;
+    for (i = 0; i < MT_N - MT_M; i++) {
+        uint32_t y = (key[i] & 0x80000000u) | (key[i + 1] & 0x7fffffffu);
+        y = key[i + MT_M] ^ (y >> 1) ^ ((uint32_t)(-(int32_t)(y & 1u)) & 0x9908b0dfu);
+        y ^= y >> 11;
+        y ^= (y << 7) & 0x9d2c5680u;
+        y ^= (y << 15) & 0xefc60000u;
+        y ^= y >> 18;
+        y &= 0x7fffffffu;
+        if (y <= RAND_R_MAX - 1u)
+            return (int64_t)y;
+    }
+    return -1;
+}

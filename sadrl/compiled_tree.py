@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CRITERIA", "Nodes", "available", "fit_predict"]
+__all__ = ["CRITERIA", "Nodes", "available", "fit_predict", "splitter_seed"]
 
 #: Criterion name -> the builder's code; ``log_loss`` is scikit-learn's name for entropy.
 CRITERIA: dict[str, int] = {"squared_error": 0, "entropy": 1, "log_loss": 1, "gini": 2}
@@ -41,6 +41,8 @@ def _load() -> ctypes.CDLL | None:
                 _I, _P, _P, _P, _P, _P,  # node capacity and arrays (tests)
             ]  # fmt: skip
             fn.restype = _I
+            lib.sadrl_splitter_seed.argtypes = [ctypes.c_uint32]
+            lib.sadrl_splitter_seed.restype = _I
             return lib
     return None
 
@@ -51,6 +53,16 @@ _LIB = _load()
 def available() -> bool:
     """Whether the compiled builder was built and loaded."""
     return _LIB is not None
+
+
+def splitter_seed(seed: int) -> int | None:
+    """``RandomState(seed).randint(0, 2**31 - 1)``, the seed scikit-learn's splitter
+    draws, for ``0 <= seed < 2**32``; None where the builder is not built (or, with
+    probability below 2**-7000, a run of rejections the C code does not follow)."""
+    if _LIB is None:
+        return None
+    value = _LIB.sadrl_splitter_seed(seed)
+    return None if value < 0 else int(value)
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import math
 import numbers
 import threading
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import sklearn
@@ -92,8 +92,11 @@ _RAND_R_MAX = 0x7FFFFFFF
 
 
 def _splitter_seed(seed: int) -> int:
-    """The seed ``Splitter.init`` draws: ``RandomState(seed).randint(0, RAND_R_MAX)``."""
-    return int(_random_state(seed).randint(0, _RAND_R_MAX))
+    """The seed ``Splitter.init`` draws: ``RandomState(seed).randint(0, RAND_R_MAX)``
+    (computed by the compiled builder where built: the same number, without reseeding
+    a RandomState)."""
+    value = compiled_tree.splitter_seed(seed)
+    return int(_random_state(seed).randint(0, _RAND_R_MAX)) if value is None else value
 
 
 def enabled() -> bool:
@@ -222,9 +225,9 @@ class GrownTree:
         return proba[:, 0] if self.n_outputs == 1 else proba[:, :, 0]
 
 
-@dataclass(frozen=True)
-class _Fit:
-    """One fit's arguments as ``BaseDecisionTree._fit`` resolves them for the builder."""
+class _Fit(NamedTuple):
+    """One fit's arguments as ``BaseDecisionTree._fit`` resolves them for the builder
+    (a tuple: built once per episode, where a frozen dataclass costs microseconds)."""
 
     plan: TreePlan
     y64: np.ndarray

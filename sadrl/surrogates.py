@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+import sklearn
 from gymnasium import spaces
 from sklearn.base import clone, is_classifier, is_regressor
 from sklearn.exceptions import ConvergenceWarning
@@ -169,8 +170,6 @@ def _tree_fit_predict(
     scikit-learn's compiled tree builder itself and skips the estimator as well: the
     same tree again, for a third of the estimator's cost on a grid-world episode.
     """
-    import sklearn
-
     x_train = np.ascontiguousarray(x_train, dtype=np.float32)
     x_val = np.ascontiguousarray(x_val, dtype=np.float32)
     if not (np.isfinite(x_train).all() and np.isfinite(x_val).all()):

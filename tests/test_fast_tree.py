@@ -284,3 +284,14 @@ def test_wrapper_episode_results_unchanged(env_id):
         results[on, compiled] = [_episodes(env_id, n, seed) for seed in (0, 1)]
     assert results[True, True] == results[False, None] == results[True, False]
     assert all(not f["degenerate"] for run in results[True, True] for f in run)
+
+
+def test_the_compiled_splitter_seed_is_numpys():
+    """The splitter's seed, ``RandomState(seed).randint(0, 2**31 - 1)``, computed in C."""
+    rng = np.random.default_rng(9)
+    seeds = [*range(500), 2**31 - 2, 2**31 - 1, 2**31, 2**32 - 1]
+    seeds += rng.integers(0, 2**32, 2000).tolist()
+    for seed in seeds:
+        assert compiled_tree.splitter_seed(seed) == np.random.RandomState(seed).randint(
+            0, 2**31 - 1
+        )
