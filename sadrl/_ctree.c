@@ -1362,7 +1362,9 @@ int64_t sadrl_tree_fit_predict(
     cap = 2 * n_samples - 1;
     if (max_depth < 40 && ((int64_t)2 << max_depth) - 1 < cap)
         cap = ((int64_t)2 << max_depth) - 1;
-    stack_cap = cap + 2;
+    /* depth first, right pushed before left: the stack holds the right siblings of the
+     * popped node's ancestors and its two children, at most max_depth + 1 records */
+    stack_cap = (max_depth < cap ? max_depth + 1 : cap) + 2;
     width = criterion == CRIT_MSE ? n_outputs : n_classes; /* n_outputs * max_n_classes */
     if (width > ((int64_t)1 << 36) / cap)
         return -2; /* node values would not be addressable */
@@ -1569,4 +1571,13 @@ int64_t sadrl_splitter_seed(uint32_t seed)
             return (int64_t)y;
     }
     return -1;
+}
+
+/* The binding's version check: sadrl.compiled_tree refuses a library built from another
+ * version of this file (an editable install not rebuilt after a change of the C API). */
+#define SADRL_CTREE_ABI 2
+
+int64_t sadrl_ctree_abi(void)
+{
+    return SADRL_CTREE_ABI;
 }

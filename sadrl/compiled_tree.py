@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import ctypes
 import importlib.machinery
+import platform
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,24 +27,44 @@ CRITERIA: dict[str, int] = {"squared_error": 0, "entropy": 1, "log_loss": 1, "gi
 _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
-def _load() -> ctypes.CDLL | None:
+#: The C file's ``SADRL_CTREE_ABI``: a library built from another version is not used.
+ABI = 2
+
+#: Machines on which the builder was checked bit for bit against scikit-learn's wheel
+#: (elsewhere scikit-learn's own arithmetic may be fused, e.g. FMA on arm64).
+VERIFIED_MACHINES = frozenset({"x86_64", "AMD64"})
+
+#: The C code refuses inputs with more cells than this (``n * n_features``, ``n * n_outputs``).
+MAX_CELLS = 1 << 30
+
+
+def _load(directory: Path | None = None) -> ctypes.CDLL | None:
+    """The library built into ``directory`` (this package's by default), or None where
+    it is missing, stale (another :data:`ABI`) or unloadable."""
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        path = Path(__file__).with_name("_ctree" + suffix)
-        if path.is_file():
+        path = (directory or Path(__file__).parent) / ("_ctree" + suffix)
+        if not path.is_file():
+            continue
+        try:
             lib = ctypes.CDLL(str(path))
+            lib.sadrl_ctree_abi.restype = _I
+            if lib.sadrl_ctree_abi() != ABI:
+                return None
             fn = lib.sadrl_tree_fit_predict
-            fn.argtypes = [
-                _P, _I, _I,  # X, n_samples, n_features
-                _P, _I, _I,  # y, n_outputs, n_classes
-                ctypes.c_int, _I, _I, _I,  # criterion, max_depth, min_samples_split/leaf
-                _I, _D, ctypes.c_uint32,  # max_features, min_impurity_decrease, rand_r seed
-                _P, _I, _P,  # X_val, n_val, out
-                _I, _P, _P, _P, _P, _P,  # node capacity and arrays (tests)
-            ]  # fmt: skip
-            fn.restype = _I
             lib.sadrl_splitter_seed.argtypes = [ctypes.c_uint32]
             lib.sadrl_splitter_seed.restype = _I
-            return lib
+        except (OSError, AttributeError):
+            return None
+        fn.argtypes = [
+            _P, _I, _I,  # X, n_samples, n_features
+            _P, _I, _I,  # y, n_outputs, n_classes
+            ctypes.c_int, _I, _I, _I,  # criterion, max_depth, min_samples_split/leaf
+            _I, _D, ctypes.c_uint32,  # max_features, min_impurity_decrease, rand_r seed
+            _P, _I, _P,  # X_val, n_val, out
+            _I, _P, _P, _P, _P, _P,  # node capacity and arrays (tests)
+        ]  # fmt: skip
+        fn.restype = _I
+        return lib
     return None
 
 
@@ -51,15 +72,15 @@ _LIB = _load()
 
 
 def available() -> bool:
-    """Whether the compiled builder was built and loaded."""
-    return _LIB is not None
+    """Whether the compiled builder was built, loaded, and is verified on this machine."""
+    return _LIB is not None and platform.machine() in VERIFIED_MACHINES
 
 
 def splitter_seed(seed: int) -> int | None:
     """``RandomState(seed).randint(0, 2**31 - 1)``, the seed scikit-learn's splitter
     draws, for ``0 <= seed < 2**32``; None where the builder is not built (or, with
     probability below 2**-7000, a run of rejections the C code does not follow)."""
-    if _LIB is None:
+    if _LIB is None or not 0 <= seed < 2**32:
         return None
     value = _LIB.sadrl_splitter_seed(seed)
     return None if value < 0 else int(value)
@@ -78,6 +99,14 @@ class Nodes:
 
 def _ptr(a: np.ndarray) -> int:
     return a.ctypes.data
+
+
+def _check(a: np.ndarray, dtype: type, name: str) -> None:
+    """The C code reads ``a`` as a C-ordered 2-D ``dtype`` buffer: anything else is an error."""
+    if not (
+        isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == dtype and a.flags.c_contiguous
+    ):
+        raise ValueError(f"{name} must be a C-ordered 2-D {np.dtype(dtype).name} array")
 
 
 def fit_predict(
@@ -106,9 +135,14 @@ def fit_predict(
     """
     if _LIB is None:
         raise RuntimeError("the compiled tree builder is not built")
+    _check(x, np.float32, "x")
+    _check(y64, np.float64, "y64")
+    _check(x_val, np.float32, "x_val")
     n, n_features = x.shape
     n_outputs = y64.shape[1]
     n_val = x_val.shape[0]
+    if len(y64) != n or x_val.shape[1] != n_features:
+        raise ValueError(f"shapes do not fit: x {x.shape}, y64 {y64.shape}, x_val {x_val.shape}")
     out = np.empty((n_val, n_outputs) if n_classes == 0 else n_val, dtype=np.float64)
     if nodes:
         cap = max(2 * n - 1, 1)

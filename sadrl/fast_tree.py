@@ -234,6 +234,7 @@ class _Fit(NamedTuple):
     classes: np.ndarray | None
     n_classes: np.ndarray
     n_outputs: int
+    n_features: int
     max_features: int
     min_samples_leaf: int
     min_samples_split: int
@@ -253,6 +254,8 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
     y = np.asarray(y_train)
     if n_samples == 0 or n_features == 0 or len(y) != n_samples:
         return None
+    if not np.isfinite(x_train).all():
+        return None  # the estimator handles NaN (missing values) and refuses inf
     classes = None
     if p.classifier:
         # one output of integer (or boolean) labels: what check_classification_targets
@@ -267,6 +270,8 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
         if y.ndim not in (1, 2) or y.dtype.kind not in "biuf":
             return None
         y64 = np.ascontiguousarray(y.reshape(-1, 1) if y.ndim == 1 else y, dtype=np.float64)
+        if not np.isfinite(y64).all():
+            return None  # the estimator refuses these
         n_outputs = y64.shape[1]
         n_classes = np.ones(n_outputs, dtype=np.intp)
     max_features = _max_features(p.max_features, n_features)
@@ -286,6 +291,7 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
         classes=classes,
         n_classes=n_classes,
         n_outputs=n_outputs,
+        n_features=n_features,
         max_features=max_features,
         min_samples_leaf=int(min_samples_leaf),
         min_samples_split=int(min_samples_split),
@@ -337,10 +343,14 @@ def _grow(fit: _Fit, x_train: np.ndarray, seed: int) -> GrownTree:
 def _compiled_applies(fit: _Fit) -> bool:
     """Whether :mod:`sadrl.compiled_tree` grows this fit (built, switched on, a criterion
     it ports, no minimum leaf weight)."""
+    n = len(fit.y64)
+    width = fit.n_outputs if not fit.plan.classifier else int(fit.n_classes[0])
     return (
         compiled_enabled()
         and fit.plan.criterion in compiled_tree.CRITERIA
         and fit.min_weight_leaf == 0.0
+        and n * max(fit.n_features, fit.n_outputs) <= compiled_tree.MAX_CELLS
+        and width * 2 * n <= compiled_tree.MAX_CELLS
     )
 
 
@@ -355,8 +365,10 @@ def compiled_fit_predict(
 ) -> tuple[np.ndarray, compiled_tree.Nodes | None] | None:
     """The estimator's predictions of ``x_val`` from the compiled builder (and, with
     ``nodes``, its node arrays); None where the compiled builder does not grow the case."""
+    if x_val.ndim != 2 or x_val.dtype != np.float32 or not x_val.flags.c_contiguous:
+        return None
     fit = _resolve(template, x_train, y_train, seed)
-    if fit is None or not _compiled_applies(fit):
+    if fit is None or x_val.shape[1] != x_train.shape[1] or not _compiled_applies(fit):
         return None
     return _compiled(fit, x_train, x_val, seed, nodes)
 

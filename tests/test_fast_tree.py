@@ -295,3 +295,58 @@ def test_the_compiled_splitter_seed_is_numpys():
         assert compiled_tree.splitter_seed(seed) == np.random.RandomState(seed).randint(
             0, 2**31 - 1
         )
+
+
+def test_the_compiled_path_declines_what_it_cannot_read():
+    """Wrong validation arrays and non-finite data go elsewhere, never into the C code."""
+    rng = np.random.default_rng(3)
+    x = np.ascontiguousarray(rng.normal(size=(50, 3)), dtype=np.float32)
+    y = x[:, 0].astype(np.float64)
+    good = fast_tree.compiled_fit_predict(REGRESSION_TREE, x, y, x, 0)
+    assert good is not None
+    for x_val in (x.astype(np.float64), np.asfortranarray(x), np.zeros((10, 1), np.float32)):
+        assert fast_tree.compiled_fit_predict(REGRESSION_TREE, x, y, x_val, 0) is None
+        assert fast_tree.tree_fit_predict(REGRESSION_TREE, x, y, x_val, 0) is None
+    for bad_x, bad_y in ((np.where(x > 1, np.nan, x), y), (x, np.where(y > 1, np.inf, y))):
+        bad_x = np.ascontiguousarray(bad_x, dtype=np.float32)
+        assert fast_tree.compiled_fit_predict(REGRESSION_TREE, bad_x, bad_y, x, 0) is None
+        assert fast_tree.grow(REGRESSION_TREE, bad_x, bad_y, 0) is None
+    # the estimator itself handles NaN in X (missing values): fit_predict gives its answer
+    nan_x = np.ascontiguousarray(np.where(x > 1, np.nan, x), dtype=np.float32)
+    assert fast_tree.tree_fit_predict(REGRESSION_TREE, nan_x, y, x, 0) is None
+    # the binding refuses what the C code would misread
+    fit = dict(max_depth=3, min_samples_split=2, min_samples_leaf=1, max_features=3)
+    fit.update(min_impurity_decrease=0.0, rand_r_state=1)
+    with pytest.raises(ValueError, match="x_val"):
+        compiled_tree.fit_predict(x, y.reshape(-1, 1), 0, "squared_error", x_val=x.T, **fit)
+    with pytest.raises(ValueError, match="shapes"):
+        compiled_tree.fit_predict(
+            x, y.reshape(-1, 1), 0, "squared_error", x_val=x[:, :2].copy(), **fit
+        )
+    assert compiled_tree.splitter_seed(2**32) is None and compiled_tree.splitter_seed(-1) is None
+
+
+@pytest.mark.parametrize(
+    "source",
+    [
+        "long long sadrl_tree_fit_predict(void) { return 1; }",  # built before the ABI check
+        "long long sadrl_ctree_abi(void) { return 1; }",  # another version of the C API
+    ],
+)
+def test_a_stale_library_is_not_used(tmp_path, source):
+    """An editable install not rebuilt after a change of the C file falls back to
+    scikit-learn's builder instead of calling a library of another version."""
+    import shutil
+    import subprocess
+    import sysconfig
+
+    if shutil.which("gcc") is None:
+        pytest.skip("no C compiler")
+    (tmp_path / "stub.c").write_text(source + "\n")
+    suffix = sysconfig.get_config_var("EXT_SUFFIX")
+    out = tmp_path / f"_ctree{suffix}"
+    subprocess.run(
+        ["gcc", "-shared", "-fPIC", "-o", str(out), str(tmp_path / "stub.c")], check=True
+    )
+    assert compiled_tree._load(tmp_path) is None
+    assert compiled_tree._load(tmp_path / "missing") is None
