@@ -7,7 +7,7 @@ and no arena is wrapped.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from itertools import repeat
 from typing import Any
 
@@ -21,7 +21,25 @@ from sadrl.errors import InvalidParameterError
 
 __all__ = ["NativeVecEnv", "final_infos"]
 
-_EMPTY: dict[str, Any] = {}  # copied (never handed out): the fastest way to n new dicts
+#: n -> a function returning n new empty dicts (see :func:`_empty_infos`).
+_EMPTY_LISTS: dict[int, Callable[[], list[dict[str, Any]]]] = {}
+
+
+def _empty_infos(n: int) -> list[dict[str, Any]]:
+    """n distinct empty dicts, from one list display of n ``{}`` compiled once per n:
+    CPython's quickest way to build them (about 20 % quicker than copying one dict n
+    times, a few per cent of a 2048-arena step)."""
+    make = _EMPTY_LISTS.get(n)
+    if make is None:
+        if n <= 1 << 16:
+            make = eval(compile(f"lambda: [{'{},' * n}]", "<infos>", "eval"))
+        else:
+
+            def make() -> list[dict[str, Any]]:
+                return [{} for _ in repeat(None, n)]
+
+        _EMPTY_LISTS[n] = make
+    return make()
 
 
 def final_infos(
@@ -30,7 +48,9 @@ def final_infos(
     """SB3 step infos: empty, but for each finished arena its ``terminal_observation``
     (a row of one copy of the finished arenas' observations), ``task_outcome``,
     ``is_success`` and ``TimeLimit.truncated``."""
-    infos: list[dict[str, Any]] = list(map(dict.copy, repeat(_EMPTY, n)))  # distinct dicts
+    infos = _empty_infos(n)
+    if not len(done_rows):
+        return infos
     ended = outcome[done_rows]
     finished = zip(
         done_rows.tolist(),

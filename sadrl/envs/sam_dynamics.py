@@ -26,10 +26,12 @@ __all__ = [
     "LEARNING_SHARKS",
     "OBS_SIZE",
     "SHARK_POLICIES",
+    "Gap",
     "SamParams",
     "SamState",
     "UniformDraws",
     "action_to_controls",
+    "advance",
     "draw_arenas",
     "dubins_step",
     "initial_state",
@@ -37,8 +39,10 @@ __all__ = [
     "predicted_position",
     "pursuit_turn",
     "put_arenas",
+    "redraw_arenas",
     "reset_state",
     "rolled_position",
+    "start_observation",
     "step_state",
     "wrap_angle",
 ]
@@ -245,7 +249,33 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
     ``b`` when that is negative, and ``fmod`` is ``a`` on [-b, b) and exactly ``a - b``
     on [b, 2 b) (Sterbenz). Other values (far off, inf, NaN) take ``np.remainder``.
     """
-    a = np.add(angle, math.pi)
+    return _wrap_shifted(np.add(angle, math.pi))
+
+
+def _wrap_shifted(a: np.ndarray) -> np.ndarray:
+    """:func:`wrap_angle` of the angles whose ``angle + pi`` is ``a`` (float64 arrays are
+    overwritten with the result).
+
+    Float64 arrays take one of two shortcuts with the general form's bits: all of ``a``
+    in [0, 2 pi) is ``a - pi`` (the general form adds +-0.0 first, which changes no bit
+    that survives subtracting pi); all in [-2 pi, 4 pi) adds one correction of -2 pi, 0
+    or +2 pi (``a + -b`` is ``a - b`` exactly) where the general form subtracts one and
+    adds another, at most one of them nonzero.
+    """
+    if type(a) is np.ndarray and a.dtype == np.float64 and a.size:
+        lo = np.minimum.reduce(a, axis=None)
+        hi = np.maximum.reduce(a, axis=None)
+        if lo >= 0.0 and hi < _TWO_PI:
+            a -= math.pi
+            return a
+        if lo >= -_TWO_PI and hi < 2 * _TWO_PI:
+            # +1, 0 or -1 (bools as int8, cheaper to subtract and convert than as floats)
+            shift = np.subtract((a < 0.0).view(np.int8), (a >= _TWO_PI).view(np.int8))
+            turns = shift.astype(np.float64)
+            turns *= _TWO_PI
+            a += turns
+            a -= math.pi
+            return a
     out = a - (a >= _TWO_PI) * _TWO_PI
     out += (a < 0.0) * _TWO_PI
     if not (a.min(initial=0.0) >= -_TWO_PI and a.max(initial=0.0) < 2 * _TWO_PI):
@@ -264,31 +294,35 @@ def dubins_step(
     ``speed * dt * sinc(w dt / 2)`` along the mid-step heading ``heading + w dt / 2``
     (a straight line when w = 0). Exact, so the turning radius is speed / w for any dt.
     """
-    half = 0.5 * dt * turn_rate
-    nonzero = half != 0.0
+    half = np.multiply(turn_rate, 0.5 * dt)
     chord = np.sin(half)
-    if nonzero.all():  # the common case, without the masked forms
+    if half.all():  # no zero turn (the common case), without the masked forms
         chord /= half
     else:
+        nonzero = half != 0.0
         np.divide(chord, half, out=chord, where=nonzero)
         chord[~nonzero] = 1.0
     chord *= speed
     chord *= dt
-    mid = heading + half
+    mid = np.add(heading, half)
     new_xy = np.empty_like(xy)
-    np.multiply(np.cos(mid), chord, out=new_xy[:, 0])
-    np.multiply(np.sin(mid), chord, out=new_xy[:, 1])
+    arm = np.cos(mid)
+    np.multiply(arm, chord, out=new_xy[:, 0])
+    np.sin(mid, out=arm)
+    np.multiply(arm, chord, out=new_xy[:, 1])
     new_xy += xy
-    return new_xy, wrap_angle(mid + half)
+    mid += half
+    mid += math.pi
+    return new_xy, _wrap_shifted(mid)
 
 
 def action_to_controls(actions: np.ndarray, params: SamParams) -> tuple[np.ndarray, np.ndarray]:
     """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left)."""
     a = np.clip(actions, -1.0, 1.0)
-    speed = params.minnow_v_min + (a[:, 0] + 1.0) * (
-        0.5 * (params.minnow_v_max - params.minnow_v_min)
-    )
-    turn_rate = a[:, 1] * speed
+    speed = np.add(a[:, 0], 1.0)
+    speed *= 0.5 * (params.minnow_v_max - params.minnow_v_min)
+    speed += params.minnow_v_min
+    turn_rate = np.multiply(a[:, 1], speed)
     turn_rate *= 1.0 / params.minnow_turn_radius
     return speed, turn_rate
 
@@ -302,9 +336,12 @@ def pursuit_turn(
 ) -> np.ndarray:
     """Pure pursuit: the turn rate that points the shark at the target after ``dt``, clipped
     to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn)."""
-    dy = target_xy[:, 1] - shark_xy[:, 1]  # contiguous, for arctan2's fast loop
-    bearing = np.arctan2(dy, target_xy[:, 0] - shark_xy[:, 0])
-    error = wrap_angle(bearing - shark_heading)
+    dy = np.subtract(target_xy[:, 1], shark_xy[:, 1])  # contiguous, for arctan2's fast loop
+    dx = np.subtract(target_xy[:, 0], shark_xy[:, 0])
+    bearing = np.arctan2(dy, dx)
+    bearing -= shark_heading
+    bearing += math.pi
+    error = _wrap_shifted(bearing)
     error *= 1.0 / dt
     return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
 
@@ -364,6 +401,15 @@ def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:
     return (x < 0.0) | (x > params.arena_width) | (y < 0.0) | (y > params.arena_height)
 
 
+def _all_inside(xy: np.ndarray, params: SamParams) -> bool:
+    """True only when no point of ``xy`` is :func:`_outside` (two reductions instead of
+    the per-point test; False says nothing, e.g. NaN or a point between H and W)."""
+    if not xy.size:
+        return True
+    lo, hi = np.minimum.reduce(xy, axis=None), np.maximum.reduce(xy, axis=None)
+    return bool(lo >= 0.0 and hi <= min(params.arena_width, params.arena_height))
+
+
 def step_state(
     state: SamState,
     actions: np.ndarray,
@@ -384,6 +430,17 @@ def step_state(
     of the minnow's position (the learning shark's prediction); the ``"lead"`` shark
     computes its own (a straight, full-speed minnow ``shark_lead_steps`` ahead).
     """
+    return advance(state, actions, params, shark_target)[:5]
+
+
+def advance(
+    state: SamState,
+    actions: np.ndarray,
+    params: SamParams,
+    shark_target: np.ndarray | None = None,
+) -> tuple[SamState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Gap | None]:
+    """:func:`step_state`, and the new state's shark - minnow gap for :func:`observe`
+    (None when arenas already done were put back, whose gap it does not hold)."""
     if shark_target is None and params.shark_policy == "lead":
         straight = np.broadcast_to(np.array([1.0, 0.0]), state.minnow_xy.shape)
         shark_target = predicted_position(state, straight, params, params.shark_lead_steps)
@@ -408,23 +465,34 @@ def step_state(
             frozen = ~shark_alive
             shark_xy[frozen] = state.shark_xy[frozen]
             shark_heading[frozen] = state.shark_heading[frozen]
-        shark_alive &= ~_outside(shark_xy, params)
+            shark_alive &= ~_outside(shark_xy, params)
+        elif not _all_inside(shark_xy, params):
+            shark_alive &= ~_outside(shark_xy, params)
     else:
         shark_xy, shark_heading = state.shark_xy.copy(), state.shark_heading.copy()
 
     x, y = minnow_xy[:, 0], minnow_xy[:, 1]
-    in_y = (y >= 0.0) & (y <= params.arena_height)
-    won = (x >= params.arena_width) & in_y
-    hit_wall = (x < 0.0) | ~in_y  # excludes a win: that needs x >= W > 0 inside the y range
-    gap = shark_xy - minnow_xy
-    dist2 = np.einsum("ij,ij->i", gap, gap)
-    caught = ~won & shark_alive & (dist2 < params.capture_radius**2)
-    lost = hit_wall | caught
+    in_y = y >= 0.0
+    in_y &= y <= params.arena_height
+    won = x >= params.arena_width
+    won &= in_y
+    lost = x < 0.0  # hitting a wall excludes a win: that needs x >= W > 0 inside the y range
+    lost |= np.logical_not(in_y, out=in_y)
+    # the gap's columns as contiguous arrays (hypot's fast loop needs them); its squared
+    # length as the sum of the two squares, what einsum("ij,ij->i") gives
+    gap = Gap(np.subtract(shark_xy[:, 0], x), np.subtract(shark_xy[:, 1], y))
+    dist2 = np.multiply(gap.dx, gap.dx)
+    dist2 += np.multiply(gap.dy, gap.dy)
+    caught = dist2 < params.capture_radius**2
+    caught &= shark_alive
+    caught &= ~won
+    lost |= caught
     terminated = won | lost
     steps = state.steps + 1
-    truncated = ~terminated & (steps >= params.max_steps)
-    outcome = won.astype(np.float64)
-    outcome -= lost
+    truncated = steps >= params.max_steps
+    if truncated.any():
+        truncated &= ~terminated
+    outcome = np.subtract(won.view(np.int8), lost.view(np.int8)).astype(np.float64)
 
     reward = np.clip(x, 0.0, params.arena_width)
     reward *= params.dense_reward_scale / params.arena_width
@@ -436,10 +504,18 @@ def step_state(
         put_arenas(new, old, SamState(*(field[old] for field in state)))
         for arr, value in ((reward, 0.0), (terminated, False), (truncated, False), (outcome, 0.0)):
             arr[old] = value
-    return new, reward, terminated, truncated, outcome
+        return new, reward, terminated, truncated, outcome, None
+    return new, reward, terminated, truncated, outcome, gap
 
 
-def observe(state: SamState, params: SamParams) -> np.ndarray:
+class Gap(NamedTuple):
+    """The shark - minnow gap of N arenas, as contiguous columns."""
+
+    dx: np.ndarray
+    dy: np.ndarray
+
+
+def observe(state: SamState, params: SamParams, gap: Gap | None = None) -> np.ndarray:
     """(N, 12) float32 features, each in [-1, 1].
 
     Columns: minnow x, y, cos, sin; shark x, y, cos, sin; shark - minnow dx, dy;
@@ -448,28 +524,100 @@ def observe(state: SamState, params: SamParams) -> np.ndarray:
     goal distance maps W - x in [0, W] to [-1, 1]. All are clipped to [-1, 1] (a body
     can be just past a wall on its last step). An eliminated shark keeps the pose
     where it hit the wall, while dx = dy = 0 and distance = +1 (as far as possible).
+    ``gap``: the state's shark - minnow gap when already computed (see :func:`advance`).
     """
     w, h = params.arena_width, params.arena_height
-    # Each column is computed in float64 and rounded once as it is stored; rounding is
-    # monotonic and keeps +-1, so clipping after it gives what clipping before would.
+    # Each column is computed in float64 and rounded once as it is stored (a ufunc's
+    # float32 ``out``); rounding is monotonic and keeps +-1, so clipping after it gives
+    # what clipping before would.
     obs = np.empty((len(state.steps), OBS_SIZE), dtype=np.float32)
-    obs[:, 0] = state.minnow_xy[:, 0] * (2.0 / w) - 1.0
-    obs[:, 1] = state.minnow_xy[:, 1] * (2.0 / h) - 1.0
-    np.cos(state.minnow_heading, out=obs[:, 2])
-    np.sin(state.minnow_heading, out=obs[:, 3])
-    obs[:, 4] = state.shark_xy[:, 0] * (2.0 / w) - 1.0
-    obs[:, 5] = state.shark_xy[:, 1] * (2.0 / h) - 1.0
-    np.cos(state.shark_heading, out=obs[:, 6])
-    np.sin(state.shark_heading, out=obs[:, 7])
-    # the gap's columns as contiguous arrays: hypot's fast loop needs them
-    dx = state.shark_xy[:, 0] - state.minnow_xy[:, 0]
-    dy = state.shark_xy[:, 1] - state.minnow_xy[:, 1]
-    obs[:, 8] = dx * (1.0 / w)
-    obs[:, 9] = dy * (1.0 / h)
-    obs[:, 10] = np.hypot(dx, dy) * (2.0 / math.hypot(w, h)) - 1.0
+    minnow_xy, shark_xy = state.minnow_xy, state.shark_xy
+    scaled = np.multiply(minnow_xy[:, 0], 2.0 / w)
+    np.subtract(scaled, 1.0, out=obs[:, 0])
+    np.multiply(minnow_xy[:, 1], 2.0 / h, out=scaled)
+    np.subtract(scaled, 1.0, out=obs[:, 1])
+    # cos and sin into a contiguous float64 row, then stored (a float32 column as the
+    # ufunc's ``out`` takes a slower buffered loop)
+    trig = np.cos(state.minnow_heading)
+    obs[:, 2] = trig
+    obs[:, 3] = np.sin(state.minnow_heading, out=trig)
+    scaled = np.multiply(shark_xy[:, 0], 2.0 / w)
+    np.subtract(scaled, 1.0, out=obs[:, 4])
+    np.multiply(shark_xy[:, 1], 2.0 / h, out=scaled)
+    np.subtract(scaled, 1.0, out=obs[:, 5])
+    trig = np.cos(state.shark_heading)
+    obs[:, 6] = trig
+    obs[:, 7] = np.sin(state.shark_heading, out=trig)
+    if gap is None:  # the gap's columns as contiguous arrays: hypot's fast loop needs them
+        gap = Gap(
+            np.subtract(shark_xy[:, 0], minnow_xy[:, 0]),
+            np.subtract(shark_xy[:, 1], minnow_xy[:, 1]),
+        )
+    np.multiply(gap.dx, 1.0 / w, out=obs[:, 8])
+    np.multiply(gap.dy, 1.0 / h, out=obs[:, 9])
+    dist = np.hypot(gap.dx, gap.dy)
+    dist *= 2.0 / math.hypot(w, h)
+    np.subtract(dist, 1.0, out=obs[:, 10])
     np.negative(obs[:, 0], out=obs[:, 11])  # 2 (W - x) / W - 1
     if not state.shark_alive.all():
         dead = ~state.shark_alive
         obs[dead, 8:10] = 0.0
         obs[dead, 10] = 1.0
+    return np.clip(obs, -1.0, 1.0, out=obs)
+
+
+def start_observation(params: SamParams) -> np.ndarray:
+    """:func:`observe` of an arena at its start with both heights 0 (12,): its columns
+    other than 1, 5, 9 and 10 are those of every start (see :func:`redraw_arenas`)."""
+    return observe(initial_state(np.zeros(1), np.zeros(1), params), params)[0]
+
+
+def redraw_arenas(
+    draws: UniformDraws,
+    state: SamState,
+    rows: np.ndarray,
+    params: SamParams,
+    start_obs: np.ndarray | None = None,
+) -> np.ndarray:
+    """Arenas ``rows`` of ``state`` drawn afresh, in place, and their observations (k, 12):
+    ``put_arenas(state, rows, fresh)`` and ``observe(fresh)`` of ``fresh =
+    draw_arenas(draws, rows, params)``, without building ``fresh``.
+
+    The observations start from ``start_obs`` (:func:`start_observation` of ``params``),
+    whose columns do not depend on the heights, and compute the four that do (y of each,
+    dy, distance) as :func:`observe` computes them (clipped again, which keeps the rest).
+    ``rows`` must be distinct.
+    """
+    if start_obs is None:
+        start_obs = start_observation(params)
+    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
+    heights = draws.uniforms(rows, 2)
+    heights *= hi - lo
+    heights += lo
+    minnow_y, shark_y = heights
+    minnow_x, shark_x = params.spawn_margin, params.arena_width - params.spawn_margin
+    state.minnow_xy[rows, 0] = minnow_x
+    state.minnow_xy[rows, 1] = minnow_y
+    state.minnow_heading[rows] = 0.0
+    state.shark_xy[rows, 0] = shark_x
+    state.shark_xy[rows, 1] = shark_y
+    state.shark_heading[rows] = -math.pi
+    state.shark_alive[rows] = True
+    state.steps[rows] = 0
+    state.done[rows] = False
+
+    w, h = params.arena_width, params.arena_height
+    obs = np.empty((len(rows), OBS_SIZE), dtype=np.float32)
+    obs[:] = start_obs
+    scaled = np.multiply(minnow_y, 2.0 / h)
+    np.subtract(scaled, 1.0, out=obs[:, 1])
+    np.multiply(shark_y, 2.0 / h, out=scaled)
+    np.subtract(scaled, 1.0, out=obs[:, 5])
+    dx = np.full(len(rows), shark_x, dtype=np.float64)  # as float64: the state's columns
+    dx -= minnow_x
+    dy = np.subtract(shark_y, minnow_y)
+    np.multiply(dy, 1.0 / h, out=obs[:, 9])
+    dist = np.hypot(dx, dy)
+    dist *= 2.0 / math.hypot(w, h)
+    np.subtract(dist, 1.0, out=obs[:, 10])
     return np.clip(obs, -1.0, 1.0, out=obs)

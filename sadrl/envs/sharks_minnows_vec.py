@@ -15,10 +15,11 @@ from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     SamParams,
     SamState,
+    advance,
     draw_arenas,
     observe,
-    put_arenas,
-    step_state,
+    redraw_arenas,
+    start_observation,
 )
 from sadrl.envs.sharks_minnows import (
     LearningShark,
@@ -80,6 +81,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._obs: np.ndarray | None = None
         self.shark: LearningShark | None = None
         self._watched: np.ndarray | None = None
+        self._start: tuple[SamParams, np.ndarray] | None = None  # start_observation of params
 
     @property
     def state(self) -> SamState | None:
@@ -114,30 +116,32 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         if self._state is None or self._actions is None:
             raise ResetNeededError("call reset() and step_async() before step_wait()")
+        params = self.params
         target = None
-        if self.params.shark_policy in LEARNING_SHARKS:
+        if params.shark_policy in LEARNING_SHARKS:
             if self.shark is None:  # made on first use: set_params may switch the shark
                 self.shark = LearningShark(self._opponent, self.num_envs)
                 self.shark.watched = self._watched
-            target = self.shark.target(self._state, self._obs, self._actions, self.params)
-        state, reward, _, truncated, outcome = step_state(
-            self._state, self._actions, self.params, shark_target=target
+            target = self.shark.target(self._state, self._obs, self._actions, params)
+        state, reward, _, truncated, outcome, gap = advance(
+            self._state, self._actions, params, shark_target=target
         )
         self._actions = None
-        obs = observe(state, self.params)
+        obs = observe(state, params, gap)
         dones = state.done.copy()
-        index = np.flatnonzero(dones)
+        index = dones.nonzero()[0]
         infos = final_infos(self.num_envs, index, obs, outcome, truncated)
         if len(index):
+            reset_infos = self.reset_infos
             for i in index.tolist():
-                self.reset_infos[i] = {}
-            if self.shark is not None and self.params.shark_policy in LEARNING_SHARKS:
+                reset_infos[i] = {}
+            if self.shark is not None and params.shark_policy in LEARNING_SHARKS:
                 reports = self.shark.finish(index, self._opponent_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report
-            fresh = draw_arenas(self._draws, index, self.params)
-            put_arenas(state, index, fresh)
-            obs[index] = observe(fresh, self.params)
+            if self._start is None or self._start[0] is not params:
+                self._start = (params, start_observation(params))
+            obs[index] = redraw_arenas(self._draws, state, index, params, self._start[1])
         self._state = state
         self._obs = obs.copy()
         return obs, reward.astype(np.float32), dones, infos

@@ -171,7 +171,21 @@ class ArenaStreams:
     arena costs a Python call per arena and draw, and seeding 2048 of them dominates a
     reset. The single envs keep :class:`Draws` (their generator is shared with an
     opponent's refits). Rows passed to one call must be distinct.
+
+    :meth:`uniforms` draws ahead: with at least ``AHEAD_MIN_ARENAS`` arenas it steps
+    every arena's stream ``AHEAD_DRAWS`` times at once and hands out those draws (and
+    the states after them) as arenas ask, so a reset of a few arenas gathers its draws
+    instead of running the ~30 small array operations of two PCG64 steps. Any other
+    draw or seeding drops what was drawn ahead; ``hi``/``lo`` always hold each stream's
+    current state (write them only through the methods).
     """
+
+    #: Arenas below which :meth:`uniforms` does not draw ahead (a refill costs about as
+    #: much as the draws it saves would).
+    AHEAD_MIN_ARENAS = 16
+    #: Draws per arena stepped ahead at once (a refill is due when an arena asks for
+    #: more than it has left: every ~200 steps of 2048 Sharks and Minnows arenas).
+    AHEAD_DRAWS = 4
 
     def __init__(self, n: int) -> None:
         self.n = n
@@ -182,6 +196,10 @@ class ArenaStreams:
         # next_uint32's buffer: the unused upper half of the last 64-bit word
         self.has_uint32 = np.zeros(n, dtype=bool)
         self.uinteger = np.zeros(n, dtype=np.uint64)
+        # uniforms' draws ahead: random() values and the states after them (draws, n),
+        # and how many of them each arena has used; None when dropped
+        self._ahead: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._used = np.zeros(n, dtype=np.int64)
 
     def seed(self, rows: np.ndarray, seeds: Sequence[int]) -> None:
         """Reseed arenas ``rows`` as ``PCG64(seed)`` (seeds are ints >= 0, see gymnasium's
@@ -196,6 +214,7 @@ class ArenaStreams:
 
     def _set(self, rows: np.ndarray, val: np.ndarray) -> None:
         """Seed arenas ``rows`` from their ``generate_state(4, uint64)`` words (k, 4)."""
+        self._ahead = None
         # pcg64_set_seed: initstate = (val[0], val[1]), inc = (val[2], val[3]) << 1 | 1
         inc_hi = (val[:, 2] << _U1) | (val[:, 3] >> _U63)
         inc_lo = (val[:, 3] << _U1) | _U1
@@ -216,6 +235,7 @@ class ArenaStreams:
 
     def next64(self, rows: np.ndarray) -> np.ndarray:
         """One raw 64-bit word per arena of ``rows`` (``bit_generator.random_raw()``)."""
+        self._ahead = None
         if len(rows) == self.n:  # every arena, in some order: step all in place
             self.hi, self.lo = _pcg_step(self.hi, self.lo, self.inc_hi, self.inc_lo)
             return _xsl_rr(self.hi, self.lo)[rows]
@@ -233,8 +253,12 @@ class ArenaStreams:
         return _unit(self.next64(rows))
 
     def uniforms(self, rows: np.ndarray, count: int) -> np.ndarray:
-        """``count`` successive ``random()`` per arena of ``rows`` (count, k): the states
-        gathered and stored once for all the steps (a reset's draws of few arenas)."""
+        """``count`` successive ``random()`` per arena of ``rows`` (count, k): from the
+        draws ahead (see the class), or the states gathered and stored once for all the
+        steps."""
+        if self.n >= self.AHEAD_MIN_ARENAS and 0 < count <= self.AHEAD_DRAWS:
+            return self._uniforms_ahead(rows, count)
+        self._ahead = None
         hi, lo = self.hi[rows], self.lo[rows]
         inc_hi, inc_lo = self.inc_hi[rows], self.inc_lo[rows]
         out = np.empty((count, len(rows)), dtype=np.float64)
@@ -243,6 +267,38 @@ class ArenaStreams:
             out[j] = _unit(_xsl_rr(hi, lo))
         self.hi[rows], self.lo[rows] = hi, lo
         return out
+
+    def _uniforms_ahead(self, rows: np.ndarray, count: int) -> np.ndarray:
+        """:meth:`uniforms` from the draws ahead, refilled first when an arena of ``rows``
+        has fewer than ``count`` left (or none are held)."""
+        used = self._used[rows]
+        end = used + count
+        if self._ahead is None or (len(end) and end.max() > self.AHEAD_DRAWS):
+            self._draw_ahead()
+            used = self._used[rows]
+            end = used + count
+        values, his, los = self._ahead  # type: ignore[misc]
+        # flat indices into the (draws, n) tables: draw used + j of arena row
+        at = np.add.outer(np.arange(0, count * self.n, self.n), used * self.n + rows)
+        out = values.take(at)
+        last = at[-1]
+        self.hi[rows], self.lo[rows] = his.take(last), los.take(last)
+        self._used[rows] = end
+        return out
+
+    def _draw_ahead(self) -> None:
+        """Step every arena's stream ``AHEAD_DRAWS`` times from its current state (which
+        stays current), keeping each ``random()`` and the state after it."""
+        shape = (self.AHEAD_DRAWS, self.n)
+        values = np.empty(shape, dtype=np.float64)
+        his, los = np.empty(shape, dtype=np.uint64), np.empty(shape, dtype=np.uint64)
+        hi, lo = self.hi, self.lo
+        for j in range(self.AHEAD_DRAWS):
+            hi, lo = _pcg_step(hi, lo, self.inc_hi, self.inc_lo)
+            his[j], los[j] = hi, lo
+            values[j] = _unit(_xsl_rr(hi, lo))
+        self._ahead = (values, his, los)
+        self._used[:] = 0
 
     def _next32(self, rows: np.ndarray) -> np.ndarray:
         """PCG64's ``next_uint32`` per arena: the buffered upper half of the last word if
