@@ -532,22 +532,19 @@ def observe(state: SamState, params: SamParams, gap: Gap | None = None) -> np.nd
     # what clipping before would.
     obs = np.empty((len(state.steps), OBS_SIZE), dtype=np.float32)
     minnow_xy, shark_xy = state.minnow_xy, state.shark_xy
-    scaled = np.multiply(minnow_xy[:, 0], 2.0 / w)
-    np.subtract(scaled, 1.0, out=obs[:, 0])
-    np.multiply(minnow_xy[:, 1], 2.0 / h, out=scaled)
-    np.subtract(scaled, 1.0, out=obs[:, 1])
-    # cos and sin into a contiguous float64 row, then stored (a float32 column as the
-    # ufunc's ``out`` takes a slower buffered loop)
-    trig = np.cos(state.minnow_heading)
-    obs[:, 2] = trig
-    obs[:, 3] = np.sin(state.minnow_heading, out=trig)
-    scaled = np.multiply(shark_xy[:, 0], 2.0 / w)
-    np.subtract(scaled, 1.0, out=obs[:, 4])
-    np.multiply(shark_xy[:, 1], 2.0 / h, out=scaled)
-    np.subtract(scaled, 1.0, out=obs[:, 5])
-    trig = np.cos(state.shark_heading)
-    obs[:, 6] = trig
-    obs[:, 7] = np.sin(state.shark_heading, out=trig)
+    for col, xy, heading in (
+        (0, minnow_xy, state.minnow_heading),
+        (4, shark_xy, state.shark_heading),
+    ):
+        scaled = np.multiply(xy[:, 0], 2.0 / w)
+        np.subtract(scaled, 1.0, out=obs[:, col])
+        np.multiply(xy[:, 1], 2.0 / h, out=scaled)
+        np.subtract(scaled, 1.0, out=obs[:, col + 1])
+        # cos and sin into a contiguous float64 row, then stored (a float32 column as the
+        # ufunc's ``out`` takes a slower buffered loop)
+        trig = np.cos(heading)
+        obs[:, col + 2] = trig
+        obs[:, col + 3] = np.sin(heading, out=trig)
     if gap is None:  # the gap's columns as contiguous arrays: hypot's fast loop needs them
         gap = Gap(
             np.subtract(shark_xy[:, 0], minnow_xy[:, 0]),
