@@ -3,7 +3,7 @@
 Everything is measured in one process, one after another, so the ratios compare
 like with like on a shared, noisy machine. The last line printed is one JSON
 object (``ppo_speedup``, ``dqn_speedup``, ``surrogate_overhead``,
-``env_steps_per_s``, ...).
+``env_steps_per_s``, ``env_speedup``, ...).
 """
 
 from __future__ import annotations
@@ -88,24 +88,43 @@ def _references() -> dict[str, Any] | None:
     return {"sam": ReferenceSharksAndMinnows, "agw": ReferenceGridWorld}
 
 
-def env_throughput(steps: int) -> dict[str, float | None]:
-    """Env steps/s: pure-Python reference, sadrl's single env, sadrl's batched VecEnv."""
+def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
+    """Env steps/s: pure-Python reference, sadrl's single env, sadrl's batched VecEnv.
+
+    Each of ``rounds`` rounds measures every env once, one after another, and each
+    figure is the median over the rounds. ``sam_ratio``/``agw_ratio`` (batched over
+    reference) are the medians of the rounds' own ratios, so each ratio pairs two
+    measurements made within a second of each other: a single pair varied from 12× to
+    24× on an idle machine here.
+    """
+    per = max(steps // rounds, 1_000)
     rng = np.random.default_rng(0)
-    sam_actions = rng.uniform(-1, 1, (steps, 2)).astype(np.float32)
-    agw_actions = rng.integers(0, 4, steps)
+    sam_actions = rng.uniform(-1, 1, (per, 2)).astype(np.float32)
+    agw_actions = rng.integers(0, 4, per)
+    single = max(per // 4, 500)  # the single envs are slow and only for the record
+    batched = max(steps // 2048, 20)
     refs = _references()
-    return {
-        "sam_reference": None
-        if refs is None
-        else _timed(lambda: _reference(refs["sam"], sam_actions)),
-        "sam_single": _timed(lambda: _single_env(SharksAndMinnowsEnv(), sam_actions)),
-        "sam_batched": _timed(lambda: _batched(2048, max(steps // 2048, 20))),
-        "agw_reference": None
-        if refs is None
-        else _timed(lambda: _reference(refs["agw"], agw_actions.tolist())),
-        "agw_single": _timed(lambda: _single_env(AdversarialGridWorldEnv(), agw_actions)),
-        "agw_batched": _timed(lambda: _batched(2048, max(steps // 2048, 20), grid=True)),
+    measures: dict[str, Callable[[], int]] = {
+        "sam_single": lambda: _single_env(SharksAndMinnowsEnv(), sam_actions[:single]),
+        "sam_batched": lambda: _batched(2048, batched),
+        "agw_single": lambda: _single_env(AdversarialGridWorldEnv(), agw_actions[:single]),
+        "agw_batched": lambda: _batched(2048, batched, grid=True),
     }
+    if refs is not None:
+        measures["sam_reference"] = lambda: _reference(refs["sam"], sam_actions)
+        measures["agw_reference"] = lambda: _reference(refs["agw"], agw_actions.tolist())
+    rates: dict[str, list[float]] = {name: [] for name in measures}
+    for _ in range(rounds):
+        for name, measure in measures.items():
+            rates[name].append(_timed(measure))
+    out: dict[str, float | None] = {name: float(np.median(v)) for name, v in rates.items()}
+    for env in ("sam", "agw"):
+        if refs is None:
+            out[f"{env}_reference"] = out[f"{env}_ratio"] = None
+        else:
+            pairs = zip(rates[f"{env}_batched"], rates[f"{env}_reference"], strict=True)
+            out[f"{env}_ratio"] = float(np.median([b / r for b, r in pairs]))
+    return out
 
 
 def _sad(env_id: str) -> DummyVecEnv:
@@ -215,6 +234,7 @@ def bench(quick: bool = False, scale: float = 1.0) -> dict[str, Any]:
         "surrogate_overhead": train["surrogate_overhead"],
         "env_steps_per_s": {"sam": envs["sam_batched"], "agw": envs["agw_batched"]},
         "env_reference_steps_per_s": {"sam": envs["sam_reference"], "agw": envs["agw_reference"]},
+        "env_speedup": {"sam": envs["sam_ratio"], "agw": envs["agw_ratio"]},
         "env": envs,
         "training_steps_per_s": {k: v for k, v in train.items() if k != "surrogate_overhead"},
         "preset_seconds": walls,

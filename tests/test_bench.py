@@ -12,10 +12,12 @@ def test_bench_prints_a_json_line_with_the_keys():
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout.strip().splitlines()[-1])
     keys = ("ppo_speedup", "dqn_speedup", "surrogate_overhead", "env_steps_per_s")
-    keys += ("env_reference_steps_per_s", "preset_seconds", "preset_measured_alone")
+    keys += ("env_reference_steps_per_s", "env_speedup", "preset_seconds")
+    keys += ("preset_measured_alone",)
     for key in keys:
         assert key in data
     assert set(data["env_steps_per_s"]) == set(data["env_reference_steps_per_s"]) == {"sam", "agw"}
+    assert set(data["env_speedup"]) == {"sam", "agw"}
     assert 0.0 <= data["surrogate_overhead"] < 1.0
 
 
@@ -39,3 +41,29 @@ def test_a_reproduction_records_its_load_and_cores(tmp_path):
         pass
     (entry,) = read_json(tmp_path / "reproduce.json")["invocations"]
     assert entry["cpus"] >= 1 and entry["load_max"] >= 0.0
+
+
+def test_env_ratios_pair_the_measurements_of_each_round(monkeypatch):
+    """Each figure is a median over rounds; a ratio is the median of the rounds' own
+    batched/reference ratios, not a ratio of medians."""
+    import itertools
+
+    from sadrl import bench
+
+    # per round, in measuring order: sam single, sam batched, agw single, agw batched,
+    # sam reference, agw reference
+    rounds = [
+        [1.0, 100.0, 1.0, 300.0, 10.0, 10.0],
+        [1.0, 400.0, 1.0, 300.0, 10.0, 30.0],
+        [1.0, 90.0, 1.0, 300.0, 1.0, 15.0],
+    ]
+    values = itertools.chain.from_iterable(rounds)
+    monkeypatch.setattr(bench, "_timed", lambda fn: next(values))
+    out = bench.env_throughput(3_000, rounds=3)
+    assert out["sam_batched"] == 100.0 and out["sam_reference"] == 10.0
+    assert out["sam_ratio"] == 40.0  # rounds: 10, 40, 90 (a ratio of medians: 10)
+    assert out["agw_ratio"] == 20.0  # rounds: 30, 10, 20
+    monkeypatch.setattr(bench, "_references", lambda: None)
+    values = itertools.chain.from_iterable(rounds)
+    out = bench.env_throughput(3_000, rounds=3)
+    assert out["sam_reference"] is None and out["agw_ratio"] is None
