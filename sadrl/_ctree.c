@@ -690,6 +690,29 @@ SK_INLINE void partition_samples_final(Splitter *s, int64_t start, int64_t end,
     }
 }
 
+/* DensePartitioner.next_p without missing values: the first position after p whose
+ * value exceeds the one before it by more than FEATURE_THRESHOLD (end if none). */
+SK_INLINE int64_t next_p(const float *fv, int64_t p, int64_t end)
+{
+    p++;
+    while (p < end && fv[p] <= fv[p - 1] + FEATURE_THRESHOLD)
+        p++;
+    return p;
+}
+
+/* node_split_best's "current_proxy_improvement > best_proxy_improvement" branch: the
+ * split at p becomes the best (threshold a sum of halves, to avoid an infinite value). */
+SK_INLINE void take_split(double proxy, int64_t p, const float *fv, int64_t n_left,
+                          int64_t n_right, double *best_proxy_improvement,
+                          SplitRecord *current, SplitRecord *best)
+{
+    *best_proxy_improvement = proxy;
+    current->pos = p;
+    current->threshold = (double)fv[p - 1] / 2.0 + (double)fv[p] / 2.0;
+    current->missing_go_to_left = n_left > n_right;
+    *best = *current; /* copy */
+}
+
 /* The split search over one sorted feature, for MSE with a fixed number of outputs
  * (NO = 1 or 2): RegressionCriterion.reset, then for each candidate position p given
  * by DensePartitioner.next_p, RegressionCriterion.update(p) (forward from pos, or
@@ -707,10 +730,7 @@ SK_INLINE void scan_mse_fixed(const int32_t *ord, const float *fv, int64_t start
     const double st0 = st[0], st1 = NO == 2 ? st[1] : 0.0;
     int64_t pos = start, p = start, q, n_left, n_right;
     while (p < end) {
-        /* next_p */
-        p++;
-        while (p < end && fv[p] <= fv[p - 1] + FEATURE_THRESHOLD)
-            p++;
+        p = next_p(fv, p, end);
         if (p == end)
             break;
         n_left = p - start;
@@ -752,14 +772,8 @@ SK_INLINE void scan_mse_fixed(const int32_t *ord, const float *fv, int64_t start
             pr += sr1 * sr1;
         }
         proxy = pl / wl + pr / wr;
-        if (proxy > *best_proxy_improvement) {
-            *best_proxy_improvement = proxy;
-            current->pos = p;
-            /* sum of halves, to avoid an infinite value */
-            current->threshold = (double)fv[p - 1] / 2.0 + (double)fv[p] / 2.0;
-            current->missing_go_to_left = n_left > n_right;
-            *best = *current; /* copy */
-        }
+        if (proxy > *best_proxy_improvement)
+            take_split(proxy, p, fv, n_left, n_right, best_proxy_improvement, current, best);
     }
 }
 
@@ -775,10 +789,7 @@ SK_INLINE void scan_generic(Criterion *crit, int64_t no, const int32_t *ord,
     crit->samples = ord;
     crit_reset(crit, CRIT_MSE, no);
     while (p < end) {
-        /* next_p */
-        p++;
-        while (p < end && fv[p] <= fv[p - 1] + FEATURE_THRESHOLD)
-            p++;
+        p = next_p(fv, p, end);
         if (p == end)
             break;
         n_left = p - start;
@@ -787,13 +798,8 @@ SK_INLINE void scan_generic(Criterion *crit, int64_t no, const int32_t *ord,
             continue;
         crit_update(crit, CRIT_MSE, no, p);
         proxy = crit_proxy_impurity_improvement(crit, no);
-        if (proxy > *best_proxy_improvement) {
-            *best_proxy_improvement = proxy;
-            current->pos = p;
-            current->threshold = (double)fv[p - 1] / 2.0 + (double)fv[p] / 2.0;
-            current->missing_go_to_left = n_left > n_right;
-            *best = *current; /* copy */
-        }
+        if (proxy > *best_proxy_improvement)
+            take_split(proxy, p, fv, n_left, n_right, best_proxy_improvement, current, best);
     }
 }
 
@@ -814,10 +820,7 @@ SK_INLINE void scan_clf(const Criterion *crit, int ck, const int32_t *ord, const
     for (k = 0; k < K; k++)
         cl[k] = 0;
     while (p < end) {
-        /* next_p */
-        p++;
-        while (p < end && fv[p] <= fv[p - 1] + FEATURE_THRESHOLD)
-            p++;
+        p = next_p(fv, p, end);
         if (p == end)
             break;
         n_left = p - start;
@@ -863,13 +866,8 @@ SK_INLINE void scan_clf(const Criterion *crit, int ck, const int32_t *ord, const
             ir = gr / 1.0;
         }
         proxy = (-(wr * ir) - wl * il);
-        if (proxy > *best_proxy_improvement) {
-            *best_proxy_improvement = proxy;
-            current->pos = p;
-            current->threshold = (double)fv[p - 1] / 2.0 + (double)fv[p] / 2.0;
-            current->missing_go_to_left = n_left > n_right;
-            *best = *current; /* copy */
-        }
+        if (proxy > *best_proxy_improvement)
+            take_split(proxy, p, fv, n_left, n_right, best_proxy_improvement, current, best);
     }
 }
 
