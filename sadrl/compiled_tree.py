@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sadrl.errors import InvalidParameterError, SadrlError
+
 __all__ = ["CRITERIA", "Nodes", "available", "fit_predict", "splitter_seed"]
 
 #: Criterion name -> the builder's code; ``log_loss`` is scikit-learn's name for entropy.
@@ -106,7 +108,7 @@ def _check(a: np.ndarray, dtype: type, name: str) -> None:
     if not (
         isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == dtype and a.flags.c_contiguous
     ):
-        raise ValueError(f"{name} must be a C-ordered 2-D {np.dtype(dtype).name} array")
+        raise InvalidParameterError(f"{name} must be a C-ordered 2-D {np.dtype(dtype).name} array")
 
 
 def fit_predict(
@@ -134,7 +136,7 @@ def fit_predict(
     ``RandomState(random_state).randint(0, 2**31 - 1)``.
     """
     if _LIB is None:
-        raise RuntimeError("the compiled tree builder is not built")
+        raise SadrlError("the compiled tree builder is not built")
     _check(x, np.float32, "x")
     _check(y64, np.float64, "y64")
     _check(x_val, np.float32, "x_val")
@@ -142,11 +144,12 @@ def fit_predict(
     n_outputs = y64.shape[1]
     n_val = x_val.shape[0]
     if len(y64) != n or x_val.shape[1] != n_features:
-        raise ValueError(f"shapes do not fit: x {x.shape}, y64 {y64.shape}, x_val {x_val.shape}")
+        raise InvalidParameterError(
+            f"shapes do not fit: x {x.shape}, y64 {y64.shape}, x_val {x_val.shape}"
+        )
     out = np.empty((n_val, n_outputs) if n_classes == 0 else n_val, dtype=np.float64)
     if nodes:
         cap = max(2 * n - 1, 1)
-        width = n_outputs * max(n_classes, 1)
         arrays = Nodes(
             np.empty(cap, np.int64),
             np.empty(cap, np.float64),
@@ -155,7 +158,6 @@ def fit_predict(
             np.empty((cap, n_outputs, max(n_classes, 1)), np.float64),
         )
         node_args = [cap] + [_ptr(getattr(arrays, f)) for f in Nodes.__dataclass_fields__]
-        assert width * cap == arrays.value.size
     else:
         node_args = [0, None, None, None, None, None]
     count = _LIB.sadrl_tree_fit_predict(
@@ -169,7 +171,7 @@ def fit_predict(
     if count == -1:
         raise MemoryError("the compiled tree builder ran out of memory")
     if count < 0:
-        raise ValueError(f"the compiled tree builder refused its arguments ({count})")
+        raise InvalidParameterError(f"the compiled tree builder refused its arguments ({count})")
     if not nodes:
         return out, None
     return out, Nodes(*(np.asarray(getattr(arrays, f))[:count] for f in Nodes.__dataclass_fields__))

@@ -113,8 +113,7 @@ def set_enabled(value: bool | None) -> None:
 def compiled_enabled() -> bool:
     """Whether the fast path grows its trees with :mod:`sadrl.compiled_tree` (built, the
     fast path on, not switched off) rather than scikit-learn's builder."""
-    on = compiled_tree.available() if _COMPILED is None else _COMPILED
-    return enabled() and on and compiled_tree.available()
+    return enabled() and _COMPILED is not False and compiled_tree.available()
 
 
 def set_compiled(value: bool | None) -> None:

@@ -17,6 +17,7 @@ from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 import sadrl  # noqa: F401  (registers the envs)
 from sadrl import compiled_tree, fast_tree
+from sadrl.errors import InvalidParameterError
 from sadrl.surrogates import PRESETS, fit_predict
 from sadrl.wrappers import SurrogateDeception
 
@@ -317,9 +318,9 @@ def test_the_compiled_path_declines_what_it_cannot_read():
     # the binding refuses what the C code would misread
     fit = dict(max_depth=3, min_samples_split=2, min_samples_leaf=1, max_features=3)
     fit.update(min_impurity_decrease=0.0, rand_r_state=1)
-    with pytest.raises(ValueError, match="x_val"):
+    with pytest.raises(InvalidParameterError, match="x_val"):
         compiled_tree.fit_predict(x, y.reshape(-1, 1), 0, "squared_error", x_val=x.T, **fit)
-    with pytest.raises(ValueError, match="shapes"):
+    with pytest.raises(InvalidParameterError, match="shapes"):
         compiled_tree.fit_predict(
             x, y.reshape(-1, 1), 0, "squared_error", x_val=x[:, :2].copy(), **fit
         )
