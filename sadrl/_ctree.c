@@ -19,7 +19,8 @@
  *     sorted permutation is unique, so this is the permutation scikit-learn's
  *     introsort leaves; where they hold an exact tie, scikit-learn's own sort
  *     (ported below, operation for operation) is run on the order its previous sort
- *     left (see the comment at the splitter);
+ *     left (squared error only: a classifier's counts do not depend on that order;
+ *     see the comment at the splitter);
  *   - weights are all 1.0, so weighted counts are exact integers and are used as such
  *     where that changes no bit (stated where it is done); entropy's per-class term,
  *     a function of two such integers, is memoised.
@@ -624,6 +625,12 @@ SK_INLINE void crit_node_value(const Criterion *c, int ck, int64_t no, double *d
  * the order its last sort left them and sorted by simultaneous_sort itself. A feature
  * with all values equal is the one tie case where the sort provably leaves the order
  * as it is (3-way partition and insertion sort move nothing), so nothing is done.
+ *
+ * Classification needs none of this: with unit weights its sums are class counts,
+ * exact integers whatever the order they are added in, and every impurity, split
+ * position, threshold and node value is a function of the counts and the sorted
+ * values alone. The order of tied samples therefore changes no bit of the tree, and
+ * the sorted lists are used for every feature, tied or not.
  * ---------------------------------------------------------------------------------- */
 
 /* _splitter.pxd SplitRecord (less the monotonic bounds) */
@@ -951,7 +958,7 @@ SK_INLINE void node_split_best(Splitter *s, int ck, int64_t no, int64_t start,
         for (q = start; q < end; q++)
             fv[q] = Xf[lf[q]];
         ord = lf;
-        if (s->has_ties[feature]) {
+        if (ck == CRIT_MSE && s->has_ties[feature]) {
             int tie = 0;
             if (fv[start] == fv[end - 1]) {
                 /* all values equal: the sort leaves the order as it is; the
@@ -975,6 +982,8 @@ SK_INLINE void node_split_best(Splitter *s, int ck, int64_t no, int64_t start,
                 cur = feature;
             }
         } else {
+            /* distinct values; or classification, where the order of tied samples
+             * changes no bit (see the comment above the Splitter) */
             cur = feature;
         }
 
