@@ -1548,6 +1548,199 @@ int64_t sadrl_tree_fit_predict(
     return rc;
 }
 
+int64_t sadrl_splitter_seed(uint32_t seed);
+
+/* ---- one episode's scoring in one call ----
+ * sadrl.deception.score_episode's split, fit, predict and equation 2 for the plain tree
+ * surrogates: the held-out pairs are perm[:n_val] and the training pairs the rest, both
+ * in ascending order (np.sort of each part, as split_indices gives them); X (float64,
+ * n x n_features) is cast to float32 as scikit-learn's input checks cast it; a
+ * classifier's labels (int64) are encoded as np.unique encodes them; the tree is grown
+ * with the splitter seed RandomState(random_state) draws; and the held-out pairs whose
+ * action the tree predicts are counted: equal labels, or every output within epsilon
+ * (|predicted - actual| <= epsilon, the infinity norm of equation 2). Where every
+ * training target is the same and `constant_shortcut` is set (one-dimensional targets),
+ * that target is the prediction, as sadrl.surrogates.fit_predict rules.
+ * Returns the count (>= 0); -1 out of memory; -2 arguments refused (the checks of
+ * sadrl_tree_fit_predict, a perm that is not a permutation of 0..n-1, non-finite
+ * held-out inputs); -4 a splitter seed the C code does not follow (the caller then
+ * takes its general path, which raises or computes whatever the case needs). */
+static int cmp_int64(const void *a, const void *b)
+{
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+int64_t sadrl_split_fit_score(
+    const double *X, int64_t n, int64_t n_features,
+    const int64_t *labels, const double *targets, int64_t n_outputs, int constant_shortcut,
+    const int64_t *perm, int64_t n_val,
+    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
+    int64_t max_features, double min_impurity_decrease, uint32_t random_state,
+    double epsilon);
+
+int64_t sadrl_split_fit_score(
+    const double *X, int64_t n, int64_t n_features,
+    const int64_t *labels, const double *targets, int64_t n_outputs, int constant_shortcut,
+    const int64_t *perm, int64_t n_val,
+    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
+    int64_t max_features, double min_impurity_decrease, uint32_t random_state,
+    double epsilon)
+{
+    const int64_t limit = (int64_t)1 << 30;
+    const int classify = labels != NULL;
+    int64_t i, k, n_train, nt, nv, n_classes = 0, hits = 0, seed, rc, width;
+    unsigned char *side;
+    int64_t *train, *val, *classes = NULL;
+    float *xt, *xv;
+    double *yt, *out;
+    char *base;
+    size_t off = 0, bytes;
+
+    if (X == NULL || perm == NULL || n < 2 || n > limit || n_features < 1 ||
+        n_features > limit || n * n_features > limit || n_val < 1 || n_val > n - 1 ||
+        n_outputs < 1 || n_outputs > limit || n * n_outputs > limit ||
+        classify == (targets != NULL) || (classify && n_outputs != 1) ||
+        (classify != (criterion != CRIT_MSE)) || !(epsilon >= 0.0))
+        return -2;
+    n_train = n - n_val;
+    width = classify ? 1 : n_outputs;
+
+    /* one allocation: side, train, val, classes, xt, xv, yt, out */
+#define TAKE(type, count) \
+    (bytes = (sizeof(type) * (size_t)(count) + 15u) & ~(size_t)15u, off += bytes, off - bytes)
+    {
+        size_t o_side = TAKE(unsigned char, n), o_train = TAKE(int64_t, n_train),
+               o_val = TAKE(int64_t, n_val), o_cls = TAKE(int64_t, classify ? n_train : 0),
+               o_xt = TAKE(float, n_train * n_features), o_xv = TAKE(float, n_val * n_features),
+               o_yt = TAKE(double, n_train * width), o_out = TAKE(double, n_val * width);
+        base = (char *)malloc(off);
+        if (base == NULL)
+            return -1;
+        side = (unsigned char *)(base + o_side);
+        train = (int64_t *)(base + o_train);
+        val = (int64_t *)(base + o_val);
+        classes = (int64_t *)(base + o_cls);
+        xt = (float *)(base + o_xt);
+        xv = (float *)(base + o_xv);
+        yt = (double *)(base + o_yt);
+        out = (double *)(base + o_out);
+    }
+#undef TAKE
+
+    /* the split: perm[:n_val] held out, the rest trained on, each in ascending order */
+    memset(side, 0, (size_t)n);
+    for (i = 0; i < n; i++) {
+        int64_t j = perm[i];
+        if (j < 0 || j >= n || side[j] != 0) {
+            free(base);
+            return -2;
+        }
+        side[j] = i < n_val ? 2 : 1;
+    }
+    for (i = 0, nt = 0, nv = 0; i < n; i++) {
+        if (side[i] == 1)
+            train[nt++] = i;
+        else
+            val[nv++] = i;
+    }
+
+    /* fit_predict's rule: training targets all the same -> that target is predicted */
+    if (constant_shortcut && (classify || n_outputs == 1)) {
+        int same = 1;
+        if (classify) {
+            int64_t first = labels[train[0]];
+            for (i = 1; i < n_train && same; i++)
+                same = labels[train[i]] == first;
+            if (same) {
+                for (i = 0; i < n_val; i++)
+                    hits += labels[val[i]] == first;
+            }
+        } else {
+            double first = targets[train[0]];
+            same = first == first; /* np.all(y == y[0]) is False for a NaN */
+            for (i = 1; i < n_train && same; i++)
+                same = targets[train[i]] == first;
+            if (same) {
+                for (i = 0; i < n_val; i++)
+                    hits += fabs(first - targets[val[i]]) <= epsilon;
+            }
+        }
+        if (same) {
+            free(base);
+            return hits;
+        }
+    }
+
+    /* the inputs as the estimator's checks make them: float32, C-ordered; a value
+     * that is not finite as a float32 is refused (the general path raises for it) */
+    for (i = 0; i < n; i++)
+        for (k = 0; k < n_features; k++)
+            if (!(fabs(X[i * n_features + k]) <= FLT_MAX)) {
+                free(base);
+                return -2;
+            }
+    for (i = 0; i < n_train; i++)
+        for (k = 0; k < n_features; k++)
+            xt[i * n_features + k] = (float)X[train[i] * n_features + k];
+    for (i = 0; i < n_val; i++)
+        for (k = 0; k < n_features; k++)
+            xv[i * n_features + k] = (float)X[val[i] * n_features + k];
+    if (classify) {
+        /* np.unique(y_train, return_inverse=True): sorted classes, each label's index */
+        for (i = 0; i < n_train; i++)
+            classes[i] = labels[train[i]];
+        qsort(classes, (size_t)n_train, sizeof(int64_t), cmp_int64);
+        for (i = 1, n_classes = 1; i < n_train; i++)
+            if (classes[i] != classes[n_classes - 1])
+                classes[n_classes++] = classes[i];
+        for (i = 0; i < n_train; i++) {
+            int64_t lo = 0, hi = n_classes - 1, v = labels[train[i]];
+            while (lo < hi) {
+                int64_t mid = lo + (hi - lo) / 2;
+                if (classes[mid] < v)
+                    lo = mid + 1;
+                else
+                    hi = mid;
+            }
+            yt[i] = (double)lo;
+        }
+    } else {
+        for (i = 0; i < n_train; i++)
+            for (k = 0; k < n_outputs; k++)
+                yt[i * n_outputs + k] = targets[train[i] * n_outputs + k];
+    }
+
+    seed = sadrl_splitter_seed(random_state);
+    if (seed < 0) {
+        free(base);
+        return -4;
+    }
+    rc = sadrl_tree_fit_predict(xt, n_train, n_features, yt, width, n_classes, criterion,
+                                max_depth, min_samples_split, min_samples_leaf, max_features,
+                                min_impurity_decrease, (uint32_t)seed, xv, n_val, out, 0,
+                                NULL, NULL, NULL, NULL, NULL);
+    if (rc < 0) {
+        free(base);
+        return rc;
+    }
+
+    /* equation 2's numerator */
+    for (i = 0; i < n_val; i++) {
+        if (classify) {
+            hits += classes[(int64_t)out[i]] == labels[val[i]];
+        } else {
+            int hit = 1;
+            for (k = 0; k < n_outputs; k++)
+                if (!(fabs(out[i * n_outputs + k] - targets[val[i] * n_outputs + k]) <= epsilon))
+                    hit = 0;
+            hits += hit;
+        }
+    }
+    free(base);
+    return hits;
+}
+
 /* ---- the splitter's seed ----
  * Splitter.init draws its rand_r seed as RandomState(random_state).randint(0, RAND_R_MAX):
  * numpy's legacy MT19937 seeded with init_genrand(seed), and one masked rejection draw
@@ -1582,7 +1775,7 @@ int64_t sadrl_splitter_seed(uint32_t seed)
 
 /* The binding's version check: sadrl.compiled_tree refuses a library built from another
  * version of this file (an editable install not rebuilt after a change of the C API). */
-#define SADRL_CTREE_ABI 2
+#define SADRL_CTREE_ABI 3
 
 int64_t sadrl_ctree_abi(void)
 {

@@ -21,7 +21,7 @@ import numpy as np
 
 from sadrl.errors import InvalidParameterError, SadrlError
 
-__all__ = ["CRITERIA", "Nodes", "available", "fit_predict", "splitter_seed"]
+__all__ = ["CRITERIA", "Nodes", "available", "fit_predict", "split_fit_score", "splitter_seed"]
 
 #: Criterion name -> the builder's code; ``log_loss`` is scikit-learn's name for entropy.
 CRITERIA: dict[str, int] = {"squared_error": 0, "entropy": 1, "log_loss": 1, "gini": 2}
@@ -30,7 +30,7 @@ _P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
 
 
 #: The C file's ``SADRL_CTREE_ABI``: a library built from another version is not used.
-ABI = 2
+ABI = 3
 
 #: Machines on which the builder was checked bit for bit against scikit-learn's wheel
 #: (elsewhere scikit-learn's own arithmetic may be fused, e.g. FMA on arm64).
@@ -66,6 +66,14 @@ def _load(directory: Path | None = None) -> ctypes.CDLL | None:
             _I, _P, _P, _P, _P, _P,  # node capacity and arrays (tests)
         ]  # fmt: skip
         fn.restype = _I
+        lib.sadrl_split_fit_score.argtypes = [
+            _P, _I, _I,  # X (float64), n, n_features
+            _P, _P, _I, ctypes.c_int,  # labels or targets, n_outputs, constant shortcut
+            _P, _I,  # perm, n_val
+            ctypes.c_int, _I, _I, _I,  # criterion, max_depth, min_samples_split/leaf
+            _I, _D, ctypes.c_uint32, _D,  # max_features, min_impurity_decrease, seed, epsilon
+        ]  # fmt: skip
+        lib.sadrl_split_fit_score.restype = _I
         return lib
     return None
 
@@ -103,12 +111,15 @@ def _ptr(a: np.ndarray) -> int:
     return a.ctypes.data
 
 
-def _check(a: np.ndarray, dtype: type, name: str) -> None:
-    """The C code reads ``a`` as a C-ordered 2-D ``dtype`` buffer: anything else is an error."""
+def _check(a: np.ndarray, dtype: type, name: str, ndim: tuple[int, ...] = (2,)) -> None:
+    """The C code reads ``a`` as a C-ordered ``dtype`` buffer of ``ndim`` dimensions:
+    anything else is an error."""
     if not (
-        isinstance(a, np.ndarray) and a.ndim == 2 and a.dtype == dtype and a.flags.c_contiguous
+        isinstance(a, np.ndarray) and a.ndim in ndim and a.dtype == dtype and a.flags.c_contiguous
     ):
-        raise InvalidParameterError(f"{name} must be a C-ordered 2-D {np.dtype(dtype).name} array")
+        dims = " or ".join(f"{d}-D" for d in ndim)
+        kind = np.dtype(dtype).name
+        raise InvalidParameterError(f"{name} must be a C-ordered {dims} {kind} array")
 
 
 def fit_predict(
@@ -175,3 +186,58 @@ def fit_predict(
     if not nodes:
         return out, None
     return out, Nodes(*(np.asarray(getattr(arrays, f))[:count] for f in Nodes.__dataclass_fields__))
+
+
+def split_fit_score(
+    x: np.ndarray,
+    y: np.ndarray,
+    perm: np.ndarray,
+    n_val: int,
+    criterion: str,
+    *,
+    max_depth: int,
+    min_samples_split: int,
+    min_samples_leaf: int,
+    max_features: int,
+    min_impurity_decrease: float,
+    random_state: int,
+    epsilon: float,
+) -> int | None:
+    """One episode's split, fit, predict and equation-2 count in one call.
+
+    ``x`` (float64, ``(n, n_features)``) and ``y`` (a classifier's int64 labels, or a
+    regressor's float64 targets, ``(n,)`` or ``(n, n_outputs)``) are split as
+    :func:`sadrl.deception.split_indices` splits them: ``perm[:n_val]`` held out, the
+    rest trained on, each part in ascending order. The tree is the estimator's with
+    ``random_state`` (float32 inputs, labels encoded as ``np.unique`` does, one-dimensional
+    targets that are all the same predicted as such, as :func:`sadrl.surrogates.fit_predict`
+    rules), and the result is the number of held-out pairs it predicts: equal labels, or
+    every output within ``epsilon``. None where the C code declines the case (values that
+    are not finite in float32, a seed it does not follow): the caller takes the general
+    path, which gives the case's answer or its error. The tree parameters are those
+    ``BaseDecisionTree._fit`` resolves for the training part.
+    """
+    if _LIB is None:
+        raise SadrlError("the compiled tree builder is not built")
+    classify = criterion != "squared_error"
+    _check(x, np.float64, "x")
+    _check(perm, np.int64, "perm", (1,))
+    _check(y, np.int64 if classify else np.float64, "y", (1,) if classify else (1, 2))
+    n, n_features = x.shape
+    if len(y) != n or len(perm) != n or not 1 <= n_val < n:
+        raise InvalidParameterError(
+            f"shapes do not fit: x {x.shape}, y {y.shape}, perm {perm.shape}, n_val {n_val}"
+        )
+    if not 0 <= random_state < 2**32:
+        raise InvalidParameterError(f"random_state must lie in [0, 2**32), got {random_state}")
+    count = _LIB.sadrl_split_fit_score(
+        _ptr(x), n, n_features,
+        _ptr(y) if classify else None, None if classify else _ptr(y),
+        1 if y.ndim == 1 else y.shape[1], int(y.ndim == 1),
+        _ptr(perm), n_val,
+        CRITERIA[criterion], max_depth, min_samples_split, min_samples_leaf,
+        max_features, min_impurity_decrease, random_state, epsilon,
+    )  # fmt: skip
+    if count == -1:
+        raise MemoryError("the compiled tree builder ran out of memory")
+    return None if count < 0 else int(count)

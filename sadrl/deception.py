@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from sadrl.errors import HorizonError, InvalidParameterError
-from sadrl.surrogates import Surrogate, fit_predict
+from sadrl.surrogates import Surrogate, fit_predict, fit_score
 
 __all__ = [
     "DECEPTION_OPTIONS",
@@ -58,11 +58,19 @@ def split_indices(
     The validation set holds ``round(val_fraction * n)`` indices, clamped so that both
     sets have at least one element. Needs ``n >= 2``.
     """
+    perm, n_val = _split_permutation(n, val_fraction, rng)
+    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+
+
+def _split_permutation(
+    n: int, val_fraction: float, rng: np.random.Generator
+) -> tuple[np.ndarray, int]:
+    """:func:`split_indices`'s draw: a permutation of ``range(n)`` whose first ``n_val``
+    entries are the validation indices."""
     if n < 2:
         raise InvalidParameterError(f"cannot split {n} samples into two non-empty sets")
     n_val = min(max(round(val_fraction * n), 1), n - 1)
-    perm = rng.permutation(n)
-    return np.sort(perm[n_val:]), np.sort(perm[:n_val])
+    return rng.permutation(n), n_val
 
 
 def surrogate_accuracy(
@@ -407,17 +415,35 @@ def score_episode(
     if length < 2:
         accuracy, n_train, n_val, degenerate = DEGENERATE_ACCURACY, length, 0, True
     else:
-        train, val = split_indices(length, config.val_fraction, rng)
+        perm, n_val = _split_permutation(length, config.val_fraction, rng)
         seed = int(rng.integers(2**31 - 1))
-        x, y = observations[train], actions[train]
-        if memory is not None and len(memory[1]):
-            x = np.concatenate([memory[0], x])
-            y = np.concatenate([memory[1], y])
-        predicted = fit_predict(surrogate, x, y, observations[val], seed=seed)
-        accuracy = surrogate_accuracy(
-            predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
-        )
-        n_train, n_val, degenerate = len(train), len(val), False
+        remembered = memory is not None and len(memory[1]) > 0
+        # the compiled path for the plain trees; the general one gives the same number
+        hits = None
+        if not remembered:
+            hits = fit_score(
+                surrogate,
+                observations,
+                actions,
+                perm,
+                n_val,
+                seed=seed,
+                discrete=config.discrete,
+                epsilon=config.epsilon,
+            )
+        if hits is not None:
+            accuracy = hits / n_val
+        else:
+            train, val = np.sort(perm[n_val:]), np.sort(perm[:n_val])
+            x, y = observations[train], actions[train]
+            if remembered:
+                x = np.concatenate([memory[0], x])
+                y = np.concatenate([memory[1], y])
+            predicted = fit_predict(surrogate, x, y, observations[val], seed=seed)
+            accuracy = surrogate_accuracy(
+                predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
+            )
+        n_train, degenerate = length - n_val, False
     seen = n_train + (0 if memory is None or degenerate else len(memory[1]))
     terminal = terminal_reward(
         config.reward,

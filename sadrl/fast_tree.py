@@ -49,6 +49,7 @@ __all__ = [
     "plan",
     "set_compiled",
     "set_enabled",
+    "split_fit_score",
     "supported",
     "tree_fit_predict",
 ]
@@ -273,9 +274,19 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
             return None  # the estimator refuses these
         n_outputs = y64.shape[1]
         n_classes = np.ones(n_outputs, dtype=np.intp)
+    sizes = _sizes(p, n_samples, n_features)
+    if sizes is None:
+        return None
+    return _Fit(p, y64, classes, n_classes, n_outputs, n_features, *sizes)
+
+
+def _sizes(p: TreePlan, n_samples: int, n_features: int) -> tuple[int, int, int, float] | None:
+    """``max_features``, ``min_samples_leaf``, ``min_samples_split`` and
+    ``min_weight_leaf`` as ``BaseDecisionTree._fit`` resolves them for ``n_samples``
+    training samples; None where the estimator would raise (it is left to do so)."""
     max_features = _max_features(p.max_features, n_features)
     if max_features is None or not 1 <= max_features <= n_features:
-        return None  # the estimator raises for these: let it
+        return None
     leaf = p.min_samples_leaf
     min_samples_leaf = leaf if isinstance(leaf, numbers.Integral) else math.ceil(leaf * n_samples)
     split = p.min_samples_split
@@ -284,18 +295,8 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
     else:
         min_samples_split = max(2, math.ceil(split * n_samples))
     min_samples_split = max(min_samples_split, 2 * min_samples_leaf)
-    return _Fit(
-        plan=p,
-        y64=y64,
-        classes=classes,
-        n_classes=n_classes,
-        n_outputs=n_outputs,
-        n_features=n_features,
-        max_features=max_features,
-        min_samples_leaf=int(min_samples_leaf),
-        min_samples_split=int(min_samples_split),
-        min_weight_leaf=p.min_weight_fraction_leaf * n_samples,
-    )
+    min_weight_leaf = p.min_weight_fraction_leaf * n_samples
+    return max_features, int(min_samples_leaf), int(min_samples_split), min_weight_leaf
 
 
 def grow(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int) -> GrownTree | None:
@@ -412,3 +413,67 @@ def tree_fit_predict(
     if _compiled_applies(fit):
         return _compiled(fit, x_train, x_val, seed)[0]
     return _grow(fit, x_train, seed).predict(x_val)
+
+
+def split_fit_score(
+    template: Any,
+    x: np.ndarray,
+    y: np.ndarray,
+    perm: np.ndarray,
+    n_val: int,
+    seed: int,
+    *,
+    discrete: bool,
+    epsilon: float,
+) -> int | None:
+    """Equation 2's numerator for one episode in one compiled call: fit ``template``'s
+    tree (``random_state=seed``) on ``x[perm[n_val:]]`` and count the pairs of
+    ``x[perm[:n_val]]`` whose action in ``y`` it predicts (equal labels where
+    ``discrete``, else every output within ``epsilon``), each part in ascending order
+    as :func:`sadrl.deception.split_indices` gives it. The count
+    :func:`sadrl.surrogates.fit_predict` and :func:`sadrl.deception.surrogate_accuracy`
+    give, without their Python around the fit.
+
+    ``x``: the episode's observations, float64 and C-ordered; ``y``: int64 labels for a
+    classifier, float64 targets for a regressor (what ``EpisodeScorer`` builds). None
+    where the compiled builder does not grow the case or the data need the general path.
+    """
+    p = plan(template)
+    if p is None or p.classifier != discrete or not compiled_enabled():
+        return None
+    if p.criterion not in compiled_tree.CRITERIA or p.min_weight_fraction_leaf != 0.0:
+        return None
+    if not (isinstance(seed, numbers.Integral) and 0 <= seed < 2**32):
+        return None
+    if x.ndim != 2 or x.dtype != np.float64 or not x.flags.c_contiguous:
+        return None
+    if not (isinstance(y, np.ndarray) and y.flags.c_contiguous and len(y) == len(x)):
+        return None
+    want, dims = (np.int64, (1,)) if discrete else (np.float64, (1, 2))
+    if y.dtype != want or y.ndim not in dims:
+        return None
+    if not (isinstance(perm, np.ndarray) and perm.dtype == np.int64 and perm.flags.c_contiguous):
+        return None
+    if perm.shape != (len(x),):
+        return None
+    n, n_features = x.shape
+    if n_features == 0 or not 1 <= n_val < n:
+        return None
+    sizes = _sizes(p, n - n_val, n_features)
+    if sizes is None:
+        return None
+    max_features, min_samples_leaf, min_samples_split, _ = sizes
+    return compiled_tree.split_fit_score(
+        x,
+        y,
+        perm,
+        n_val,
+        p.criterion,
+        max_depth=p.max_depth,
+        min_samples_split=min_samples_split,
+        min_samples_leaf=min_samples_leaf,
+        max_features=max_features,
+        min_impurity_decrease=p.min_impurity_decrease,
+        random_state=int(seed),
+        epsilon=float(epsilon),
+    )

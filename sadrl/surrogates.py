@@ -22,13 +22,14 @@ from sklearn.neural_network import MLPClassifier, MLPRegressor
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from sadrl.errors import IncompatibleSpaceError, InvalidParameterError, UnknownNameError
-from sadrl.fast_tree import tree_fit_predict
+from sadrl.fast_tree import split_fit_score, tree_fit_predict
 
 __all__ = [
     "PRESETS",
     "Surrogate",
     "default_surrogate",
     "fit_predict",
+    "fit_score",
     "is_discrete_space",
     "make_surrogate",
 ]
@@ -174,6 +175,9 @@ def _tree_fit_predict(
     x_val = np.ascontiguousarray(x_val, dtype=np.float32)
     if not (np.isfinite(x_train).all() and np.isfinite(x_val).all()):
         raise InvalidParameterError("surrogate inputs must be finite (got NaN or inf)")
+    if y_train.dtype.kind == "f" and not np.isfinite(y_train).all():
+        # the estimator's own check, which check_input=False skips
+        raise InvalidParameterError("surrogate targets must be finite (got NaN or inf)")
     fast = tree_fit_predict(template, x_train, y_train, x_val, seed)
     if fast is not None:
         return fast
@@ -211,3 +215,29 @@ def fit_predict(
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(x_train, y_train)
     return np.asarray(model.predict(x_val))
+
+
+def fit_score(
+    template: Surrogate,
+    observations: np.ndarray,
+    actions: np.ndarray,
+    perm: np.ndarray,
+    n_val: int,
+    *,
+    seed: int,
+    discrete: bool,
+    epsilon: float,
+) -> int | None:
+    """How many held-out pairs ``perm[:n_val]`` a fresh, seeded copy of ``template``
+    fitted on the rest predicts (equation 2's numerator), in one compiled call where
+    ``template`` is a plain scikit-learn tree the compiled builder grows (the presets);
+    None otherwise, and the caller splits, calls :func:`fit_predict` and counts.
+
+    The same count as that general path, bit for bit: a tree's fit and predict cost
+    less than the Python that splits, converts and checks around them.
+    """
+    if type(template) not in _PLAIN_TREES:
+        return None
+    return split_fit_score(
+        template, observations, actions, perm, n_val, seed, discrete=discrete, epsilon=epsilon
+    )

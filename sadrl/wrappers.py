@@ -32,6 +32,7 @@ from sadrl.deception import (
     score_episode,
 )
 from sadrl.errors import (
+    InvalidActionError,
     InvalidObservationError,
     MissingTaskOutcomeError,
     ResetNeededError,
@@ -129,10 +130,19 @@ class EpisodeScorer:
         return action
 
     def targets(self, actions: np.ndarray | list[Any]) -> np.ndarray:
-        """The surrogate's targets: integer labels, or float vectors (1-D for one dimension)."""
+        """The surrogate's targets: integer labels, or float vectors (1-D for one dimension).
+
+        A NaN or infinite continuous action is an :class:`InvalidActionError`: no
+        surrogate can be scored on it.
+        """
         if self.config.discrete:
             return np.asarray(actions, dtype=np.int64).reshape(len(actions))
         arr = np.asarray(actions, dtype=np.float64).reshape(len(actions), -1)
+        if not np.isfinite(arr).all():
+            raise InvalidActionError(
+                "an action of the episode holds NaN or infinite values; the surrogate "
+                "cannot be fitted or scored on it"
+            )
         return arr[:, 0] if arr.shape[1] == 1 else arr
 
     def entropy(self, actions: np.ndarray) -> float:

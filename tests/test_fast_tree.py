@@ -12,13 +12,14 @@ from concurrent.futures import ThreadPoolExecutor
 import gymnasium as gym
 import numpy as np
 import pytest
-from sklearn.base import clone
+from sklearn.base import clone, is_classifier
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 import sadrl  # noqa: F401  (registers the envs)
 from sadrl import compiled_tree, fast_tree
+from sadrl.deception import surrogate_accuracy
 from sadrl.errors import InvalidParameterError
-from sadrl.surrogates import PRESETS, fit_predict
+from sadrl.surrogates import PRESETS, fit_predict, fit_score
 from sadrl.wrappers import SurrogateDeception
 
 pytestmark = pytest.mark.skipif(
@@ -71,6 +72,7 @@ def assert_exact(template, x, y, seed: int, rng: np.random.Generator) -> None:
     fast = fast_tree.tree_fit_predict(template, x32, y, probes, seed)
     assert fast is not None and _same_bits(fast, ref.predict(probes))
     assert_compiled_exact(template, x32, y, seed, probes, ref)
+    assert_scored_exact(template, x, y, seed, rng)
 
 
 def _ported(template) -> bool:
@@ -92,6 +94,32 @@ def assert_compiled_exact(template, x32, y, seed: int, probes, ref) -> None:
         assert np.array_equal(getattr(nodes, name), getattr(theirs, name)), name
     for name in ("threshold", "value"):
         assert _same_bits(getattr(nodes, name), getattr(theirs, name)), name
+
+
+def assert_scored_exact(template, x, y, seed: int, rng: np.random.Generator) -> None:
+    """One compiled call (split, fit, predict, count) gives the accuracy the estimator's
+    predictions give, for a random split and tolerance, where the compiled builder applies."""
+    n = len(x)
+    if n < 2:
+        return
+    discrete = is_classifier(template)
+    x64 = np.ascontiguousarray(x, dtype=np.float64)
+    y = np.ascontiguousarray(y, dtype=np.int64 if discrete else np.float64)
+    perm, n_val = rng.permutation(n), int(rng.integers(1, n))
+    epsilon = float(rng.choice([0.0, 0.1, 0.5]))
+    hits = fit_score(template, x64, y, perm, n_val, seed=seed, discrete=discrete, epsilon=epsilon)
+    if not _ported(template):
+        assert hits is None
+        return
+    assert hits is not None
+    train, val = np.sort(perm[n_val:]), np.sort(perm[:n_val])
+    fast_tree.set_enabled(False)  # the estimator itself
+    try:
+        predicted = fit_predict(template, x64[train], y[train], x64[val], seed=seed)
+    finally:
+        fast_tree.set_enabled(None)
+    expected = surrogate_accuracy(predicted, y[val], discrete=discrete, epsilon=epsilon)
+    assert hits / n_val == expected
 
 
 def _templates(classifier: bool):
@@ -325,6 +353,85 @@ def test_the_compiled_path_declines_what_it_cannot_read():
             x, y.reshape(-1, 1), 0, "squared_error", x_val=x[:, :2].copy(), **fit
         )
     assert compiled_tree.splitter_seed(2**32) is None and compiled_tree.splitter_seed(-1) is None
+
+
+def test_one_compiled_call_scores_like_the_general_path():
+    """Constant training targets (predicted as such), NaN held-out targets (never a hit),
+    tolerance boundaries and one-pair training sets, against the estimator's accuracy."""
+    rng = np.random.default_rng(8)
+    x = rng.normal(size=(20, 3))
+    cases = [
+        (TREE, np.full(20, 4)),
+        (TREE, np.r_[np.full(19, 4), 1]),
+        (REGRESSION_TREE, np.full(20, 0.25)),
+        (REGRESSION_TREE, np.r_[np.full(19, 0.25), np.nan]),
+        (REGRESSION_TREE, np.where(np.arange(20) < 10, 0.0, 0.5)),
+        (REGRESSION_TREE, np.column_stack([np.full(20, 0.25)] * 2)),
+    ]
+    for template, y in cases:
+        for n_val in (1, 10, 19):
+            for epsilon in (0.0, 0.25, 0.5):
+                assert_scored_exact_split(template, x, y, n_val, epsilon, rng)
+
+
+def assert_scored_exact_split(template, x, y, n_val, epsilon, rng) -> None:
+    discrete = is_classifier(template)
+    y = np.ascontiguousarray(y, dtype=np.int64 if discrete else np.float64)
+    perm = rng.permutation(len(x))
+    hits = fit_score(template, x, y, perm, n_val, seed=5, discrete=discrete, epsilon=epsilon)
+    train, val = np.sort(perm[n_val:]), np.sort(perm[:n_val])
+    if hits is None:  # a NaN target trained on: the general path refuses it
+        assert not np.isfinite(y[train]).all()
+        with pytest.raises(InvalidParameterError, match="targets must be finite"):
+            fit_predict(template, x[train], y[train], x[val], seed=5)
+        return
+    predicted = fit_predict(template, x[train], y[train], x[val], seed=5)
+    assert hits / n_val == surrogate_accuracy(predicted, y[val], discrete=discrete, epsilon=epsilon)
+
+
+def test_one_compiled_call_declines_what_the_general_path_must_do():
+    """Non-finite inputs, other dtypes, a mismatched action kind, a non-tree surrogate:
+    None, and the caller takes the general path (which raises or computes)."""
+    rng = np.random.default_rng(6)
+    x = rng.normal(size=(30, 3))
+    labels = rng.integers(0, 3, 30)
+    targets = np.clip(rng.normal(size=(30, 2)), -1, 1)
+    perm = rng.permutation(30)
+    ok = dict(seed=1, discrete=True, epsilon=0.5)
+    assert fit_score(TREE, x, labels, perm, 9, **ok) is not None
+    for bad in (np.nan, np.inf, 1e39):  # 1e39 is not finite as a float32
+        xb = x.copy()
+        xb[perm[0], 1] = bad  # held out: the general path refuses it too
+        assert fit_score(TREE, xb, labels, perm, 9, **ok) is None
+        xb = x.copy()
+        xb[perm[-1], 1] = bad  # trained on
+        assert fit_score(TREE, xb, labels, perm, 9, **ok) is None
+    assert fit_score(TREE, x.astype(np.float32), labels, perm, 9, **ok) is None
+    assert fit_score(TREE, x, labels.astype(np.int32), perm, 9, **ok) is None
+    assert fit_score(TREE, x, labels, perm.astype(np.int32), 9, **ok) is None
+    assert fit_score(TREE, x, labels, perm[::-1], 9, **ok) is None  # not C-ordered
+    assert fit_score(TREE, x, labels, perm, 0, **ok) is None
+    assert fit_score(TREE, x, labels, perm, 9, seed=2**32, discrete=True, epsilon=0.5) is None
+    assert fit_score(TREE, x, labels, perm, 9, seed=1, discrete=False, epsilon=0.5) is None
+    assert fit_score(PRESETS["knn"][1](True), x, labels, perm, 9, **ok) is None
+    regression = dict(seed=1, discrete=False, epsilon=0.5)
+    assert fit_score(REGRESSION_TREE, x, targets, perm, 9, **regression) is not None
+    assert fit_score(REGRESSION_TREE, x, targets.astype(np.float32), perm, 9, **regression) is None
+    fast_tree.set_compiled(False)
+    assert fit_score(TREE, x, labels, perm, 9, **ok) is None
+    fast_tree.set_compiled(None)
+    # the binding refuses what the C code would misread, and a C refusal is None
+    args = dict(max_depth=3, min_samples_split=2, min_samples_leaf=1, max_features=3)
+    args.update(min_impurity_decrease=0.0, random_state=1, epsilon=0.5)
+    with pytest.raises(InvalidParameterError, match="perm"):
+        compiled_tree.split_fit_score(x, labels, perm.astype(np.int32), 9, "entropy", **args)
+    with pytest.raises(InvalidParameterError, match="shapes"):
+        compiled_tree.split_fit_score(x, labels, perm[:20].copy(), 9, "entropy", **args)
+    with pytest.raises(InvalidParameterError, match="random_state"):
+        compiled_tree.split_fit_score(x, labels, perm, 9, "entropy", **{**args, "random_state": -1})
+    twice = perm.copy()
+    twice[0] = twice[1]  # not a permutation
+    assert compiled_tree.split_fit_score(x, labels, twice, 9, "entropy", **args) is None
 
 
 @pytest.mark.parametrize(

@@ -314,6 +314,25 @@ def test_nan_observations_are_the_same_named_error_for_every_surrogate():
             run_episode(env, lambda o: 0, seed=0)
 
 
+def test_non_finite_continuous_actions_are_a_named_error():
+    """A NaN or infinite action can be neither fitted on nor scored: an error, never a
+    tree grown on NaN sums (the plain-tree path skips the estimator's own check)."""
+    from sadrl.deception import DeceptionConfig
+    from sadrl.errors import InvalidActionError
+    from sadrl.surrogates import fit_predict, make_surrogate
+    from sadrl.wrappers import EpisodeScorer
+
+    box = gym.spaces.Box(-1.0, 1.0, (2,))
+    scorer = EpisodeScorer(box, box, DeceptionConfig(lam=0.5, horizon=10))
+    for bad in (np.nan, np.inf):
+        with pytest.raises(InvalidActionError, match="NaN or infinite"):
+            scorer.targets(np.array([[0.0, 0.5], [bad, 0.0]]))
+    x = np.random.default_rng(0).normal(size=(10, 2))
+    y = np.r_[np.nan, np.linspace(0, 1, 9)]
+    with pytest.raises(InvalidParameterError, match="targets must be finite"):
+        fit_predict(make_surrogate(None, gym.spaces.Box(-1.0, 1.0, (1,))), x, y, x, seed=0)
+
+
 def test_an_env_that_declares_no_outcome_is_refused_at_construction():
     class NoOutcome(ScriptedEnv):
         reports_task_outcome = False
