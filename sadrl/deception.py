@@ -167,7 +167,7 @@ def action_entropy(
     else:
         if low is None or high is None:
             raise InvalidParameterError("continuous action entropy needs low and high bounds")
-        flat = actions.reshape(len(actions), -1).astype(np.float64)
+        flat = np.asarray(actions.reshape(len(actions), -1), dtype=np.float64)
         dims = flat.shape[1]
         lo = np.asarray(low, dtype=np.float64).reshape(-1)
         hi = np.asarray(high, dtype=np.float64).reshape(-1)
@@ -177,7 +177,12 @@ def action_entropy(
         np.minimum(np.maximum(cells, 0, out=cells), bins - 1, out=cells)
         # counts of the joint cells in lexicographic order (cells[:, 0] most significant)
         if bins**dims <= _BINCOUNT_CELLS:
-            codes = cells[:, 0] if dims == 1 else cells @ bins ** np.arange(dims - 1, -1, -1)
+            if dims <= 3:  # Horner's rule: cheaper than a matrix product for few columns
+                codes = cells[:, 0]
+                for k in range(1, dims):
+                    codes = codes * bins + cells[:, k]
+            else:
+                codes = cells @ bins ** np.arange(dims - 1, -1, -1)
             counts = np.bincount(codes)
         else:
             counts = np.unique(cells, axis=0, return_counts=True)[1]
