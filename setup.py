@@ -1,6 +1,7 @@
 """Builds the one compiled part of sadrl, the surrogate tree builder (``sadrl/_ctree.c``).
 
-It is a plain C library loaded with ctypes (``sadrl.compiled_tree``). ``optional=True``:
+It is the extension module ``sadrl._ctree`` (``sadrl/_ctree_module.c`` is its Python
+interface; ``sadrl.compiled_tree`` loads it). ``optional=True``:
 where it cannot be compiled, sadrl installs without it and grows the same trees with
 scikit-learn's builder, more slowly. ``-ffp-contract=off`` keeps every floating-point
 operation as written, so the sums match scikit-learn's bit for bit.
@@ -12,7 +13,7 @@ setup(
     ext_modules=[
         Extension(
             "sadrl._ctree",
-            sources=["sadrl/_ctree.c"],
+            sources=["sadrl/_ctree.c", "sadrl/_ctree_module.c"],
             extra_compile_args=["-O2", "-std=c99", "-ffp-contract=off", "-fno-fast-math"],
             libraries=["m"],
             optional=True,

@@ -1741,6 +1741,51 @@ int64_t sadrl_split_fit_score(
     return hits;
 }
 
+/* ---- action_entropy's joint bin counts ----
+ * sadrl.deception.action_entropy for continuous actions, up to the counts. A value's
+ * bin is numpy's int64(((a - lo) / scale) * bins) with scale = hi - lo where hi > lo,
+ * else 1 (the cast truncates toward zero and gives INT64_MIN, x86-64's "integer
+ * indefinite", for NaN and values out of range), clipped to [0, bins - 1]; a row's
+ * joint cell reads its bins as the digits of a base-`bins` number, dimension 0 most
+ * significant. counts (n_cells = bins**dims entries) is zeroed and filled.
+ * Returns 0, or -2 for arguments refused. */
+int64_t sadrl_bin_counts(const double *a, int64_t n, int64_t dims, const double *lo,
+                         const double *hi, int64_t bins, int64_t *counts, int64_t n_cells);
+
+int64_t sadrl_bin_counts(const double *a, int64_t n, int64_t dims, const double *lo,
+                         const double *hi, int64_t bins, int64_t *counts, int64_t n_cells)
+{
+    int64_t i, k, cells = 1;
+    if (a == NULL || lo == NULL || hi == NULL || counts == NULL || n < 0 || dims < 1 ||
+        bins < 1 || n_cells < 1)
+        return -2;
+    for (k = 0; k < dims; k++) {
+        if (cells > n_cells / bins)
+            return -2;
+        cells *= bins;
+    }
+    if (cells != n_cells)
+        return -2;
+    memset(counts, 0, sizeof(int64_t) * (size_t)n_cells);
+    for (i = 0; i < n; i++) {
+        int64_t code = 0;
+        for (k = 0; k < dims; k++) {
+            double scale = hi[k] > lo[k] ? hi[k] - lo[k] : 1.0;
+            double v = (a[i * dims + k] - lo[k]) / scale * (double)bins;
+            int64_t c = v >= -9223372036854775808.0 && v < 9223372036854775808.0
+                            ? (int64_t)v
+                            : INT64_MIN;
+            if (c < 0)
+                c = 0;
+            if (c > bins - 1)
+                c = bins - 1;
+            code = code * bins + c;
+        }
+        counts[code]++;
+    }
+    return 0;
+}
+
 /* ---- the splitter's seed ----
  * Splitter.init draws its rand_r seed as RandomState(random_state).randint(0, RAND_R_MAX):
  * numpy's legacy MT19937 seeded with init_genrand(seed), and one masked rejection draw
@@ -1775,7 +1820,7 @@ int64_t sadrl_splitter_seed(uint32_t seed)
 
 /* The binding's version check: sadrl.compiled_tree refuses a library built from another
  * version of this file (an editable install not rebuilt after a change of the C API). */
-#define SADRL_CTREE_ABI 3
+#define SADRL_CTREE_ABI 4
 
 int64_t sadrl_ctree_abi(void)
 {

@@ -1,36 +1,47 @@
-"""The compiled tree builder (``_ctree.c``), called through ctypes.
+"""The compiled tree builder (``_ctree.c``), as the extension module ``sadrl._ctree``.
 
 ``_ctree.c`` is a port of scikit-learn 1.9's depth-first, best-split builder for dense
 float32 inputs without sample weights: the same feature draws, sorts, sums and tie-breaks,
 so it grows the estimator's tree node for node. It exists for speed: the per-episode
 surrogate is fitted thousands of times per run, and scikit-learn's builder spends most of
-its time in virtual calls and objects a fit of a hundred samples does not need. The
-install builds it (``setup.py``); where it is missing, :func:`available` is False and
+its time in virtual calls and objects a fit of a hundred samples does not need. Two
+helpers of the per-episode scoring sit beside it: one call that splits an episode, fits,
+predicts and counts equation 2's hits (:func:`split_fit_score`), and the joint bin counts
+of :func:`sadrl.deception.action_entropy` (:func:`bin_counts`). ``_ctree_module.c`` is
+their Python interface (arrays through the buffer protocol, not ctypes: its conversions
+cost a microsecond per array, a tenth of a grid-world episode's scoring). The install
+builds it (``setup.py``); where it is missing, :func:`available` is False and
 :mod:`sadrl.fast_tree` drives scikit-learn's own builder instead.
 """
 
 from __future__ import annotations
 
-import ctypes
 import importlib.machinery
+import importlib.util
 import platform
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 
 from sadrl.errors import InvalidParameterError, SadrlError
 
-__all__ = ["CRITERIA", "Nodes", "available", "fit_predict", "split_fit_score", "splitter_seed"]
+__all__ = [
+    "CRITERIA",
+    "Nodes",
+    "available",
+    "bin_counts",
+    "fit_predict",
+    "split_fit_score",
+    "splitter_seed",
+]
 
 #: Criterion name -> the builder's code; ``log_loss`` is scikit-learn's name for entropy.
 CRITERIA: dict[str, int] = {"squared_error": 0, "entropy": 1, "log_loss": 1, "gini": 2}
 
-_P, _I, _D = ctypes.c_void_p, ctypes.c_int64, ctypes.c_double
-
-
-#: The C file's ``SADRL_CTREE_ABI``: a library built from another version is not used.
-ABI = 3
+#: The C file's ``SADRL_CTREE_ABI``: a module built from another version is not used.
+ABI = 4
 
 #: Machines on which the builder was checked bit for bit against scikit-learn's wheel
 #: (elsewhere scikit-learn's own arithmetic may be fused, e.g. FMA on arm64).
@@ -40,41 +51,24 @@ VERIFIED_MACHINES = frozenset({"x86_64", "AMD64"})
 MAX_CELLS = 1 << 30
 
 
-def _load(directory: Path | None = None) -> ctypes.CDLL | None:
-    """The library built into ``directory`` (this package's by default), or None where
-    it is missing, stale (another :data:`ABI`) or unloadable."""
+def _load(directory: Path | None = None) -> ModuleType | None:
+    """The module built into ``directory`` (this package's by default), or None where it
+    is missing, stale (another :data:`ABI`) or unloadable."""
     for suffix in importlib.machinery.EXTENSION_SUFFIXES:
         path = (directory or Path(__file__).parent) / ("_ctree" + suffix)
         if not path.is_file():
             continue
         try:
-            lib = ctypes.CDLL(str(path))
-            lib.sadrl_ctree_abi.restype = _I
-            if lib.sadrl_ctree_abi() != ABI:
+            spec = importlib.util.spec_from_file_location("sadrl._ctree", path)
+            if spec is None or spec.loader is None:
                 return None
-            fn = lib.sadrl_tree_fit_predict
-            lib.sadrl_splitter_seed.argtypes = [ctypes.c_uint32]
-            lib.sadrl_splitter_seed.restype = _I
-        except (OSError, AttributeError):
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            if module.abi() != ABI:
+                return None
+        except (ImportError, OSError, AttributeError):
             return None
-        fn.argtypes = [
-            _P, _I, _I,  # X, n_samples, n_features
-            _P, _I, _I,  # y, n_outputs, n_classes
-            ctypes.c_int, _I, _I, _I,  # criterion, max_depth, min_samples_split/leaf
-            _I, _D, ctypes.c_uint32,  # max_features, min_impurity_decrease, rand_r seed
-            _P, _I, _P,  # X_val, n_val, out
-            _I, _P, _P, _P, _P, _P,  # node capacity and arrays (tests)
-        ]  # fmt: skip
-        fn.restype = _I
-        lib.sadrl_split_fit_score.argtypes = [
-            _P, _I, _I,  # X (float64), n, n_features
-            _P, _P, _I, ctypes.c_int,  # labels or targets, n_outputs, constant shortcut
-            _P, _I,  # perm, n_val
-            ctypes.c_int, _I, _I, _I,  # criterion, max_depth, min_samples_split/leaf
-            _I, _D, ctypes.c_uint32, _D,  # max_features, min_impurity_decrease, seed, epsilon
-        ]  # fmt: skip
-        lib.sadrl_split_fit_score.restype = _I
-        return lib
+        return module
     return None
 
 
@@ -92,7 +86,7 @@ def splitter_seed(seed: int) -> int | None:
     probability below 2**-7000, a run of rejections the C code does not follow)."""
     if _LIB is None or not 0 <= seed < 2**32:
         return None
-    value = _LIB.sadrl_splitter_seed(seed)
+    value = _LIB.splitter_seed(seed)
     return None if value < 0 else int(value)
 
 
@@ -105,10 +99,6 @@ class Nodes:
     children_left: np.ndarray
     children_right: np.ndarray
     value: np.ndarray
-
-
-def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
 
 
 def _check(a: np.ndarray, dtype: type, name: str, ndim: tuple[int, ...] = (2,)) -> None:
@@ -168,16 +158,13 @@ def fit_predict(
             np.empty(cap, np.int64),
             np.empty((cap, n_outputs, max(n_classes, 1)), np.float64),
         )
-        node_args = [cap] + [_ptr(getattr(arrays, f)) for f in Nodes.__dataclass_fields__]
+        node_arrays = tuple(getattr(arrays, f) for f in Nodes.__dataclass_fields__)
     else:
-        node_args = [0, None, None, None, None, None]
-    count = _LIB.sadrl_tree_fit_predict(
-        _ptr(x), n, n_features,
-        _ptr(y64), n_outputs, n_classes,
-        CRITERIA[criterion], max_depth, min_samples_split, min_samples_leaf,
-        max_features, min_impurity_decrease, rand_r_state,
-        _ptr(x_val), n_val, _ptr(out),
-        *node_args,
+        node_arrays = None
+    count = _LIB.tree_fit_predict(
+        x, y64, n_classes, CRITERIA[criterion], max_depth, min_samples_split,
+        min_samples_leaf, max_features, min_impurity_decrease, rand_r_state, x_val, out,
+        node_arrays,
     )  # fmt: skip
     if count == -1:
         raise MemoryError("the compiled tree builder ran out of memory")
@@ -223,21 +210,38 @@ def split_fit_score(
     _check(x, np.float64, "x")
     _check(perm, np.int64, "perm", (1,))
     _check(y, np.int64 if classify else np.float64, "y", (1,) if classify else (1, 2))
-    n, n_features = x.shape
+    n = len(x)
     if len(y) != n or len(perm) != n or not 1 <= n_val < n:
         raise InvalidParameterError(
             f"shapes do not fit: x {x.shape}, y {y.shape}, perm {perm.shape}, n_val {n_val}"
         )
     if not 0 <= random_state < 2**32:
         raise InvalidParameterError(f"random_state must lie in [0, 2**32), got {random_state}")
-    count = _LIB.sadrl_split_fit_score(
-        _ptr(x), n, n_features,
-        _ptr(y) if classify else None, None if classify else _ptr(y),
-        1 if y.ndim == 1 else y.shape[1], int(y.ndim == 1),
-        _ptr(perm), n_val,
-        CRITERIA[criterion], max_depth, min_samples_split, min_samples_leaf,
-        max_features, min_impurity_decrease, random_state, epsilon,
+    count = _LIB.split_fit_score(
+        x, y, perm, n_val, CRITERIA[criterion], max_depth, min_samples_split,
+        min_samples_leaf, max_features, min_impurity_decrease, random_state, epsilon,
     )  # fmt: skip
     if count == -1:
         raise MemoryError("the compiled tree builder ran out of memory")
     return None if count < 0 else int(count)
+
+
+def bin_counts(actions: np.ndarray, low: np.ndarray, high: np.ndarray, bins: int) -> np.ndarray:
+    """:func:`sadrl.deception.action_entropy`'s joint bin counts for continuous actions
+    (``(n, dims)`` float64; ``low``, ``high``: float64, one bound per dimension): the
+    count of every one of the ``bins**dims`` joint bins, dimension 0 most significant,
+    each value binned exactly as that function bins it with numpy."""
+    if _LIB is None:
+        raise SadrlError("the compiled tree builder is not built")
+    _check(actions, np.float64, "actions")
+    _check(low, np.float64, "low", (1,))
+    _check(high, np.float64, "high", (1,))
+    dims = actions.shape[1]
+    if low.shape != (dims,) or high.shape != (dims,) or bins < 1:
+        raise InvalidParameterError(
+            f"bounds {low.shape}, {high.shape} and {bins} bins do not fit {actions.shape}"
+        )
+    counts = np.empty(bins**dims, dtype=np.int64)
+    if _LIB.bin_counts(actions, low, high, bins, counts) < 0:
+        raise InvalidParameterError("the compiled bin counter refused its arguments")
+    return counts

@@ -15,6 +15,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from sadrl import compiled_tree
 from sadrl.errors import HorizonError, InvalidParameterError
 from sadrl.surrogates import Surrogate, fit_predict, fit_score
 
@@ -173,21 +174,33 @@ def action_entropy(
         hi = np.asarray(high, dtype=np.float64).reshape(-1)
         if lo.shape != (dims,) or hi.shape != (dims,):
             lo, hi = np.broadcast_to(lo, (dims,)), np.broadcast_to(hi, (dims,))
-        cells = ((flat - lo) / np.where(hi > lo, hi - lo, 1.0) * bins).astype(np.int64)
-        np.minimum(np.maximum(cells, 0, out=cells), bins - 1, out=cells)
         # counts of the joint cells in lexicographic order (cells[:, 0] most significant)
-        if bins**dims <= _BINCOUNT_CELLS:
-            if dims <= 3:  # Horner's rule: cheaper than a matrix product for few columns
-                codes = cells[:, 0]
-                for k in range(1, dims):
-                    codes = codes * bins + cells[:, k]
-            else:
-                codes = cells @ bins ** np.arange(dims - 1, -1, -1)
-            counts = np.bincount(codes)
+        if bins**dims <= _BINCOUNT_CELLS and compiled_tree.available():
+            # the same counts in one compiled call, without numpy's temporaries
+            lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
+            counts = compiled_tree.bin_counts(np.ascontiguousarray(flat), lo, hi, bins)
         else:
-            counts = np.unique(cells, axis=0, return_counts=True)[1]
+            counts = _joint_counts(flat, lo, hi, bins)
     p = counts[counts > 0] / counts.sum()
     return float(-(p * np.log(p)).sum())
+
+
+def _joint_counts(flat: np.ndarray, lo: np.ndarray, hi: np.ndarray, bins: int) -> np.ndarray:
+    """The counts of the joint bins of ``flat``'s rows with numpy, in lexicographic order
+    (column 0 most significant): every bin up to the last one used, or past 2**16 bins
+    the used ones only."""
+    cells = ((flat - lo) / np.where(hi > lo, hi - lo, 1.0) * bins).astype(np.int64)
+    np.minimum(np.maximum(cells, 0, out=cells), bins - 1, out=cells)
+    dims = flat.shape[1]
+    if bins**dims > _BINCOUNT_CELLS:
+        return np.unique(cells, axis=0, return_counts=True)[1]
+    if dims <= 3:  # Horner's rule: cheaper than a matrix product for few columns
+        codes = cells[:, 0]
+        for k in range(1, dims):
+            codes = codes * bins + cells[:, k]
+    else:
+        codes = cells @ bins ** np.arange(dims - 1, -1, -1)
+    return np.bincount(codes)
 
 
 def adapt_lam(lam: float, accuracy: float, target: float, lr: float, lam_max: float) -> float:

@@ -434,16 +434,25 @@ def test_one_compiled_call_declines_what_the_general_path_must_do():
     assert compiled_tree.split_fit_score(x, labels, twice, 9, "entropy", **args) is None
 
 
+_OTHER_VERSION = """
+#include <Python.h>
+static PyObject *abi(PyObject *self, PyObject *unused) { return PyLong_FromLong(1); }
+static PyMethodDef methods[] = {{"abi", abi, METH_NOARGS, ""}, {NULL, NULL, 0, NULL}};
+static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_ctree", NULL, -1, methods};
+PyMODINIT_FUNC PyInit__ctree(void) { return PyModule_Create(&module); }
+"""
+
+
 @pytest.mark.parametrize(
     "source",
     [
-        "long long sadrl_tree_fit_predict(void) { return 1; }",  # built before the ABI check
-        "long long sadrl_ctree_abi(void) { return 1; }",  # another version of the C API
+        "long long sadrl_tree_fit_predict(void) { return 1; }",  # the ctypes library of old
+        _OTHER_VERSION,  # a module built from another version of the C file
     ],
 )
 def test_a_stale_library_is_not_used(tmp_path, source):
     """An editable install not rebuilt after a change of the C file falls back to
-    scikit-learn's builder instead of calling a library of another version."""
+    scikit-learn's builder instead of calling a module of another version."""
     import shutil
     import subprocess
     import sysconfig
@@ -453,8 +462,11 @@ def test_a_stale_library_is_not_used(tmp_path, source):
     (tmp_path / "stub.c").write_text(source + "\n")
     suffix = sysconfig.get_config_var("EXT_SUFFIX")
     out = tmp_path / f"_ctree{suffix}"
+    include = sysconfig.get_paths()["include"]
     subprocess.run(
-        ["gcc", "-shared", "-fPIC", "-o", str(out), str(tmp_path / "stub.c")], check=True
+        ["gcc", "-shared", "-fPIC", f"-I{include}", "-o", str(out), str(tmp_path / "stub.c")],
+        check=True,
     )
     assert compiled_tree._load(tmp_path) is None
     assert compiled_tree._load(tmp_path / "missing") is None
+    assert compiled_tree._load() is not None  # the package's own, current one
