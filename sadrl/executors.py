@@ -88,7 +88,7 @@ def _init_pool_worker(parent: int) -> None:
 
 def init_process() -> None:
     """The process-wide set-up of an entry point (the CLI, every executor's worker): one
-    OpenMP and one torch thread, and matplotlib's file-only Agg backend. Library
+    OpenMP, BLAS and torch thread, and matplotlib's file-only Agg backend. Library
     functions leave these alone."""
     # One OpenMP thread per worker (scikit-learn's gradient boosting): two workers that
     # each spin two OpenMP threads on two cores ran a 2 s fit for over 10 minutes.
@@ -97,6 +97,13 @@ def init_process() -> None:
     import torch
 
     torch.set_num_threads(1)
+    # One BLAS thread as well, in every library already loaded: numpy's and scipy's
+    # OpenBLAS start a thread per core at import (the variable above comes too late for
+    # them), and the MLP opponent's fit ran 8x slower on two of them beside a busy core
+    # (8.0 s against 1.1 s, the same weights bit for bit).
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
     import matplotlib
 
     matplotlib.use("Agg")

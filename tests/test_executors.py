@@ -76,3 +76,19 @@ def test_worker_counts_are_validated():
     for bad in (0, -1, True, 1.5):
         with pytest.raises(InvalidParameterError):
             make_executor(bad)
+
+
+def test_an_entry_point_runs_one_thread_in_every_pool():
+    """init_process (every entry point and worker calls it) leaves one thread in each
+    BLAS and OpenMP pool already loaded and in torch: two BLAS threads beside a busy core
+    made the MLP opponent's fit 8x slower."""
+    import torch
+    from threadpoolctl import threadpool_info
+
+    from sadrl.executors import init_process
+
+    init_process()
+    pools = threadpool_info()
+    assert any(p["user_api"] == "blas" for p in pools)
+    assert all(p["num_threads"] == 1 for p in pools), pools
+    assert torch.get_num_threads() == 1
