@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
+from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from sadrl.adversaries.families import family, fit_single_threaded
 from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES, GridParams
@@ -36,6 +37,8 @@ __all__ = [
 ]
 
 AGW_ID, SAM_ID = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
+#: Models whose predict may skip its input checks on the opponent's own view.
+_PLAIN_TREES = (DecisionTreeClassifier, DecisionTreeRegressor)
 #: What a grid-world opponent's model sees: the goal-blind observation (the paper's
 #: observer does not know the goal) or the full one, goal included (an upper bound).
 OPPONENT_VIEWS: tuple[str, ...] = ("goal-blind", "full")
@@ -142,7 +145,13 @@ class OnlineOpponent:
         """Predicted actions for (n, d) observations; needs :attr:`ready`."""
         if self._model is None:
             raise InvalidParameterError("the opponent has no model yet; check ready first")
-        return np.asarray(self._model.predict(self._view(obs)))
+        x = np.ascontiguousarray(self._view(obs))
+        if type(self._model) in _PLAIN_TREES and np.isfinite(x).all():
+            # A tree's input checks cost ten times its prediction (~25 us against
+            # ~240 us per call, and it is called every step); the view is already the
+            # float32, C-ordered, finite array they would make, so the answer is theirs.
+            return np.asarray(self._model.predict(x, check_input=False))
+        return np.asarray(self._model.predict(x))
 
     def status(self) -> dict[str, int | bool | str]:
         """What an env reports in ``info["opponent"]``."""

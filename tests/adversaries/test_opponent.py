@@ -49,6 +49,26 @@ def test_learns_a_state_dependent_rule_and_continuous_actions():
     np.testing.assert_allclose(cont.predict(np.array([[0.5, 0.5]])), [[0.5, -0.5]], atol=0.2)
 
 
+@pytest.mark.parametrize("model", ["tree-3", "tree-7", "tree-full"])
+def test_a_tree_opponent_predicts_what_its_checked_predict_gives(model):
+    """The tree opponents skip their input checks on the opponent's own float32 view:
+    the same predictions as the checked call, for a feature subset, a non-contiguous
+    batch, one row, and continuous actions; a non-finite row still goes through the
+    checks (and is refused as before)."""
+    rng = np.random.default_rng(3)
+    x = rng.integers(0, 6, size=(600, 5)).astype(np.float64)
+    for actions in (rng.integers(0, 4, 600), rng.uniform(-1, 1, (600, 2))):
+        opp = OnlineOpponent(OpponentSpec(model=model, memory=1000, min_samples=100), (0, 2, 4))
+        opp.observe(x, actions)
+        opp.end_episodes(1, _rng())
+        probes = rng.integers(-1, 7, size=(50, 5)).astype(np.float64)
+        for batch in (probes, probes[::2], probes[:1]):
+            view = opp._view(batch)
+            assert np.array_equal(opp.predict(batch), opp._model.predict(view))
+        with pytest.raises(ValueError, match="infinity"):
+            opp.predict(np.full((1, 5), np.inf))
+
+
 def test_knn_opponent_fits_on_fewer_pairs_than_neighbours():
     opp = OnlineOpponent(OpponentSpec(model="knn", memory=10, min_samples=3))
     opp.observe(np.arange(3.0).reshape(3, 1), np.array([0, 1, 1]))
