@@ -1601,7 +1601,7 @@ int64_t sadrl_split_fit_score(
         n_features > limit || n * n_features > limit || n_val < 1 || n_val > n - 1 ||
         n_outputs < 1 || n_outputs > limit || n * n_outputs > limit ||
         classify == (targets != NULL) || (classify && n_outputs != 1) ||
-        (classify != (criterion != CRIT_MSE)) || !(epsilon >= 0.0))
+        (classify != (criterion != CRIT_MSE)) || (!classify && !(epsilon >= 0.0)))
         return -2;
     n_train = n - n_val;
     width = classify ? 1 : n_outputs;
@@ -1673,10 +1673,11 @@ int64_t sadrl_split_fit_score(
     }
 
     /* the inputs as the estimator's checks make them: float32, C-ordered; a value
-     * that is not finite as a float32 is refused (the general path raises for it) */
+     * that is not finite as a float32 is refused (the general path raises for it):
+     * NaN, and magnitudes from FLT_MAX + half an ulp up, which round to infinity */
     for (i = 0; i < n; i++)
         for (k = 0; k < n_features; k++)
-            if (!(fabs(X[i * n_features + k]) <= FLT_MAX)) {
+            if (!(fabs(X[i * n_features + k]) < 0x1.ffffffp127)) {
                 free(base);
                 return -2;
             }

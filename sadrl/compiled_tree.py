@@ -105,11 +105,15 @@ def _check(a: np.ndarray, dtype: type, name: str, ndim: tuple[int, ...] = (2,)) 
     """The C code reads ``a`` as a C-ordered ``dtype`` buffer of ``ndim`` dimensions:
     anything else is an error."""
     if not (
-        isinstance(a, np.ndarray) and a.ndim in ndim and a.dtype == dtype and a.flags.c_contiguous
+        isinstance(a, np.ndarray)
+        and a.ndim in ndim
+        and a.dtype == dtype
+        and a.flags.c_contiguous
+        and a.flags.aligned
     ):
         dims = " or ".join(f"{d}-D" for d in ndim)
         kind = np.dtype(dtype).name
-        raise InvalidParameterError(f"{name} must be a C-ordered {dims} {kind} array")
+        raise InvalidParameterError(f"{name} must be an aligned, C-ordered {dims} {kind} array")
 
 
 def fit_predict(

@@ -91,6 +91,9 @@ _COMPILED: bool | None = None
 #: ``sklearn.tree._utils.RAND_R_MAX``, the bound of the splitter's seed draw.
 _RAND_R_MAX = 0x7FFFFFFF
 
+#: Integer parameters from here on are left to the estimator (which refuses them).
+_INT64_LIMIT = 2**63
+
 
 def _splitter_seed(seed: int) -> int:
     """The seed ``Splitter.init`` draws: ``RandomState(seed).randint(0, RAND_R_MAX)``
@@ -164,7 +167,7 @@ def plan(template: Any) -> TreePlan | None:
     max_depth = p.get("max_depth")
     if max_depth is None:
         max_depth = np.iinfo(np.int32).max
-    elif not isinstance(max_depth, numbers.Integral) or max_depth < 1:
+    elif not isinstance(max_depth, numbers.Integral) or not 1 <= max_depth < _INT64_LIMIT:
         return None
     return TreePlan(
         classifier=classifier,
@@ -283,7 +286,8 @@ def _resolve(template: Any, x_train: np.ndarray, y_train: np.ndarray, seed: int)
 def _sizes(p: TreePlan, n_samples: int, n_features: int) -> tuple[int, int, int, float] | None:
     """``max_features``, ``min_samples_leaf``, ``min_samples_split`` and
     ``min_weight_leaf`` as ``BaseDecisionTree._fit`` resolves them for ``n_samples``
-    training samples; None where the estimator would raise (it is left to do so)."""
+    training samples; None where this module does not mirror the case (the estimator is
+    left to grow or refuse it)."""
     max_features = _max_features(p.max_features, n_features)
     if max_features is None or not 1 <= max_features <= n_features:
         return None
@@ -295,6 +299,8 @@ def _sizes(p: TreePlan, n_samples: int, n_features: int) -> tuple[int, int, int,
     else:
         min_samples_split = max(2, math.ceil(split * n_samples))
     min_samples_split = max(min_samples_split, 2 * min_samples_leaf)
+    if max(min_samples_leaf, min_samples_split) >= _INT64_LIMIT:
+        return None
     min_weight_leaf = p.min_weight_fraction_leaf * n_samples
     return max_features, int(min_samples_leaf), int(min_samples_split), min_weight_leaf
 
@@ -445,16 +451,16 @@ def split_fit_score(
         return None
     if not (isinstance(seed, numbers.Integral) and 0 <= seed < 2**32):
         return None
-    if x.ndim != 2 or x.dtype != np.float64 or not x.flags.c_contiguous:
+    if not all(isinstance(a, np.ndarray) and a.flags.c_contiguous for a in (x, y, perm)):
         return None
-    if not (isinstance(y, np.ndarray) and y.flags.c_contiguous and len(y) == len(x)):
+    if not (x.flags.aligned and y.flags.aligned and perm.flags.aligned):
+        return None
+    if x.ndim != 2 or x.dtype != np.float64 or len(y) != len(x):
         return None
     want, dims = (np.int64, (1,)) if discrete else (np.float64, (1, 2))
     if y.dtype != want or y.ndim not in dims:
         return None
-    if not (isinstance(perm, np.ndarray) and perm.dtype == np.int64 and perm.flags.c_contiguous):
-        return None
-    if perm.shape != (len(x),):
+    if perm.dtype != np.int64 or perm.shape != (len(x),):
         return None
     n, n_features = x.shape
     if n_features == 0 or not 1 <= n_val < n:

@@ -372,6 +372,11 @@ def test_one_compiled_call_scores_like_the_general_path():
         for n_val in (1, 10, 19):
             for epsilon in (0.0, 0.25, 0.5):
                 assert_scored_exact_split(template, x, y, n_val, epsilon, rng)
+    # just above FLT_MAX, still rounded to it (finite) by the float32 cast
+    x[3, 1] = float.fromhex("0x1.fffffe8p127")
+    assert np.isfinite(x.astype(np.float32)).all()
+    for n_val in (1, 10, 19):
+        assert_scored_exact_split(TREE, x, np.arange(20) % 3, n_val, 0.5, rng)
 
 
 def assert_scored_exact_split(template, x, y, n_val, epsilon, rng) -> None:
@@ -414,6 +419,14 @@ def test_one_compiled_call_declines_what_the_general_path_must_do():
     assert fit_score(TREE, x, labels, perm, 9, seed=2**32, discrete=True, epsilon=0.5) is None
     assert fit_score(TREE, x, labels, perm, 9, seed=1, discrete=False, epsilon=0.5) is None
     assert fit_score(PRESETS["knn"][1](True), x, labels, perm, 9, **ok) is None
+    huge = DecisionTreeClassifier(max_depth=2**64 + 1, criterion="gini")  # the estimator's
+    assert fit_score(huge, x, labels, perm, 9, **ok) is None  # error, not a wrapped depth
+    raw = np.zeros(x.size * 8 + 1, np.uint8)
+    unaligned = np.frombuffer(raw.data, np.float64, x.size, offset=1).reshape(x.shape)
+    unaligned[...] = x
+    assert not unaligned.flags.aligned
+    assert fit_score(TREE, unaligned, labels, perm, 9, **ok) is None
+    assert fit_score(TREE, x.tolist(), labels, perm, 9, **ok) is None
     regression = dict(seed=1, discrete=False, epsilon=0.5)
     assert fit_score(REGRESSION_TREE, x, targets, perm, 9, **regression) is not None
     assert fit_score(REGRESSION_TREE, x, targets.astype(np.float32), perm, 9, **regression) is None
@@ -429,6 +442,8 @@ def test_one_compiled_call_declines_what_the_general_path_must_do():
         compiled_tree.split_fit_score(x, labels, perm[:20].copy(), 9, "entropy", **args)
     with pytest.raises(InvalidParameterError, match="random_state"):
         compiled_tree.split_fit_score(x, labels, perm, 9, "entropy", **{**args, "random_state": -1})
+    with pytest.raises(InvalidParameterError, match="aligned"):
+        compiled_tree.split_fit_score(unaligned, labels, perm, 9, "entropy", **args)
     twice = perm.copy()
     twice[0] = twice[1]  # not a permutation
     assert compiled_tree.split_fit_score(x, labels, twice, 9, "entropy", **args) is None
