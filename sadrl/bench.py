@@ -45,24 +45,36 @@ def _timed(fn: Callable[[], int]) -> float:
     return _rate(steps, time.perf_counter() - start)
 
 
-def _single_env(env: gym.Env, actions: np.ndarray) -> int:
+def _single_env(env: gym.Env, actions: np.ndarray) -> Callable[[], int]:
+    """A run of ``actions`` on ``env``, reset first (the reset is not part of the run)."""
     env.reset(seed=0)
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    return len(actions)
+
+    def run() -> int:
+        for a in actions:
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                env.reset()
+        return len(actions)
+
+    return run
 
 
-def _reference(cls: Any, actions: np.ndarray) -> int:
+def _reference(cls: Any, actions: np.ndarray) -> Callable[[], int]:
     env = cls()
-    for a in actions:
-        if env.step(a)[2]:
-            env.reset()
-    return len(actions)
+
+    def run() -> int:
+        for a in actions:
+            if env.step(a)[2]:
+                env.reset()
+        return len(actions)
+
+    return run
 
 
-def _batched(n_envs: int, steps: int, grid: bool = False) -> int:
+def _batched(n_envs: int, steps: int, grid: bool = False) -> Callable[[], int]:
+    """``steps`` steps of a batched VecEnv of ``n_envs`` arenas, built and reset first:
+    building and seeding 2048 arenas takes about 2.5 ms, a sixth of the 24 steps
+    ``--quick`` once timed, so only the steps are timed."""
     rng = np.random.default_rng(0)
     if grid:
         venv: Any = AdversarialGridWorldVecEnv(n_envs, seed=0)
@@ -71,9 +83,13 @@ def _batched(n_envs: int, steps: int, grid: bool = False) -> int:
         venv = SharksAndMinnowsVecEnv(n_envs, seed=0)
         actions = rng.uniform(-1, 1, (16, n_envs, 2)).astype(np.float32)
     venv.reset()
-    for t in range(steps):
-        venv.step(actions[t % 16])
-    return steps * n_envs
+
+    def run() -> int:
+        for t in range(steps):
+            venv.step(actions[t % 16])
+        return steps * n_envs
+
+    return run
 
 
 def _references() -> dict[str, Any] | None:
@@ -95,7 +111,8 @@ def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
     figure is the median over the rounds. ``sam_ratio``/``agw_ratio`` (batched over
     reference) are the medians of the rounds' own ratios, so each ratio pairs two
     measurements made within a second of each other: a single pair varied from 12× to
-    24× on an idle machine here.
+    24× on an idle machine here. Only the steps are timed (with the resets episodes
+    make), not building an env or its first reset.
     """
     per = max(steps // rounds, 1_000)
     rng = np.random.default_rng(0)
@@ -104,7 +121,7 @@ def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
     single = max(per // 4, 500)  # the single envs are slow and only for the record
     batched = max(steps // 2048, 20)
     refs = _references()
-    measures: dict[str, Callable[[], int]] = {
+    measures: dict[str, Callable[[], Callable[[], int]]] = {
         "sam_single": lambda: _single_env(SharksAndMinnowsEnv(), sam_actions[:single]),
         "sam_batched": lambda: _batched(2048, batched),
         "agw_single": lambda: _single_env(AdversarialGridWorldEnv(), agw_actions[:single]),
@@ -115,8 +132,8 @@ def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
         measures["agw_reference"] = lambda: _reference(refs["agw"], agw_actions.tolist())
     rates: dict[str, list[float]] = {name: [] for name in measures}
     for _ in range(rounds):
-        for name, measure in measures.items():
-            rates[name].append(_timed(measure))
+        for name, prepare in measures.items():
+            rates[name].append(_timed(prepare()))
     out: dict[str, float | None] = {name: float(np.median(v)) for name, v in rates.items()}
     for env in ("sam", "agw"):
         if refs is None:
@@ -223,9 +240,10 @@ def preset_wall_times(run_smoke: bool) -> dict[str, float]:
 
 
 def bench(quick: bool = False, scale: float = 1.0) -> dict[str, Any]:
-    """Run every measurement; ``quick`` is about four times shorter and times no preset."""
+    """Run every measurement; ``quick`` trains a quarter as long and times no preset
+    (the env figures, which are cheap, are measured as in the full bench)."""
     size = scale * (0.25 if quick else 1.0)
-    envs = env_throughput(max(int(200_000 * size), 2_000))
+    envs = env_throughput(max(int(200_000 * scale), 2_000))
     train = training_throughput(max(int(100_000 * size), 4096), max(int(20_000 * size), 500))
     walls = preset_wall_times(run_smoke=not quick and scale >= 1.0)
     return {
