@@ -14,6 +14,7 @@ setup(
         Extension(
             "sadrl._ctree",
             sources=["sadrl/_ctree.c", "sadrl/_ctree_module.c"],
+            depends=["sadrl/_ctree.h"],
             extra_compile_args=["-O2", "-std=c99", "-ffp-contract=off", "-fno-fast-math"],
             libraries=["m"],
             optional=True,

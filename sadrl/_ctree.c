@@ -57,6 +57,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "_ctree.h"
+
 #if defined(__GNUC__)
 #define SK_INLINE static inline __attribute__((always_inline))
 #define SK_NOINLINE static __attribute__((noinline))
@@ -1309,15 +1311,6 @@ int64_t sadrl_tree_fit_predict(
     int64_t max_features, double min_impurity_decrease, uint32_t rand_r_state,
     const float *X_val, int64_t n_val, double *out,
     int64_t node_capacity, int64_t *node_feature, double *node_threshold,
-    int64_t *children_left, int64_t *children_right, double *node_value);
-
-int64_t sadrl_tree_fit_predict(
-    const float *X, int64_t n_samples, int64_t n_features,
-    const double *y, int64_t n_outputs, int64_t n_classes,
-    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
-    int64_t max_features, double min_impurity_decrease, uint32_t rand_r_state,
-    const float *X_val, int64_t n_val, double *out,
-    int64_t node_capacity, int64_t *node_feature, double *node_threshold,
     int64_t *children_left, int64_t *children_right, double *node_value)
 {
     int64_t i, j, k, cap, stack_cap, width, rc;
@@ -1548,8 +1541,6 @@ int64_t sadrl_tree_fit_predict(
     return rc;
 }
 
-int64_t sadrl_splitter_seed(uint32_t seed);
-
 /* ---- one episode's scoring in one call ----
  * sadrl.deception.score_episode's split, fit, predict and equation 2 for the plain tree
  * surrogates: the held-out pairs are perm[:n_val] and the training pairs the rest, both
@@ -1570,14 +1561,6 @@ static int cmp_int64(const void *a, const void *b)
     int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
     return (x > y) - (x < y);
 }
-
-int64_t sadrl_split_fit_score(
-    const double *X, int64_t n, int64_t n_features,
-    const int64_t *labels, const double *targets, int64_t n_outputs, int constant_shortcut,
-    const int64_t *perm, int64_t n_val,
-    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
-    int64_t max_features, double min_impurity_decrease, uint32_t random_state,
-    double epsilon);
 
 int64_t sadrl_split_fit_score(
     const double *X, int64_t n, int64_t n_features,
@@ -1750,9 +1733,6 @@ int64_t sadrl_split_fit_score(
  * joint cell reads its bins as the digits of a base-`bins` number, dimension 0 most
  * significant. counts (n_cells = bins**dims entries) is zeroed and filled.
  * Returns 0, or -2 for arguments refused. */
-int64_t sadrl_bin_counts(const double *a, int64_t n, int64_t dims, const double *lo,
-                         const double *hi, int64_t bins, int64_t *counts, int64_t n_cells);
-
 int64_t sadrl_bin_counts(const double *a, int64_t n, int64_t dims, const double *lo,
                          const double *hi, int64_t bins, int64_t *counts, int64_t n_cells)
 {

@@ -16,25 +16,7 @@
 #include <Python.h>
 #include <stdint.h>
 
-int64_t sadrl_tree_fit_predict(
-    const float *X, int64_t n_samples, int64_t n_features,
-    const double *y, int64_t n_outputs, int64_t n_classes,
-    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
-    int64_t max_features, double min_impurity_decrease, uint32_t rand_r_state,
-    const float *X_val, int64_t n_val, double *out,
-    int64_t node_capacity, int64_t *node_feature, double *node_threshold,
-    int64_t *children_left, int64_t *children_right, double *node_value);
-int64_t sadrl_split_fit_score(
-    const double *X, int64_t n, int64_t n_features,
-    const int64_t *labels, const double *targets, int64_t n_outputs, int constant_shortcut,
-    const int64_t *perm, int64_t n_val,
-    int criterion, int64_t max_depth, int64_t min_samples_split, int64_t min_samples_leaf,
-    int64_t max_features, double min_impurity_decrease, uint32_t random_state,
-    double epsilon);
-int64_t sadrl_bin_counts(const double *a, int64_t n, int64_t dims, const double *lo,
-                         const double *hi, int64_t bins, int64_t *counts, int64_t n_cells);
-int64_t sadrl_splitter_seed(uint32_t seed);
-int64_t sadrl_ctree_abi(void);
+#include "_ctree.h"
 
 /* Buffers of these kinds: 'f' float32, 'd' float64, 'q' int64. */
 static int take(PyObject *obj, Py_buffer *view, char kind, int min_ndim, int max_ndim,
@@ -72,6 +54,30 @@ static void release(Py_buffer *views, int count)
         PyBuffer_Release(&views[i]);
 }
 
+/* One array argument: its position, kind, dimensions, whether it is written, name. */
+typedef struct {
+    int arg;
+    char kind;
+    int min_ndim, max_ndim, writable;
+    const char *name;
+} Spec;
+
+/* Take the arrays of `specs` into views[*held...]; -1 (exception set) at the first
+ * that is not what its spec says, the views taken so far counted in *held. */
+static int take_all(PyObject *const *args, const Spec *specs, int count, Py_buffer *views,
+                    int *held)
+{
+    int i;
+    for (i = 0; i < count; i++) {
+        const Spec *sp = &specs[i];
+        if (take(args[sp->arg], &views[*held], sp->kind, sp->min_ndim, sp->max_ndim,
+                 sp->writable, sp->name) != 0)
+            return -1;
+        (*held)++;
+    }
+    return 0;
+}
+
 /* Integer and float arguments: -1 with an exception set if not convertible. */
 static int i64(PyObject *o, int64_t *out)
 {
@@ -102,6 +108,31 @@ static int u32(PyObject *o, uint32_t *out)
     }
     *out = (uint32_t)v;
     return 0;
+}
+
+/* The tree parameters, in the order both tree calls take them: criterion, max_depth,
+ * min_samples_split, min_samples_leaf, max_features, min_impurity_decrease, seed. */
+typedef struct {
+    int64_t criterion, max_depth, min_samples_split, min_samples_leaf, max_features;
+    double min_impurity_decrease;
+    uint32_t seed;
+} TreeArgs;
+
+static int tree_args(PyObject *const *a, TreeArgs *t)
+{
+    if (i64(a[0], &t->criterion) != 0 || i64(a[1], &t->max_depth) != 0 ||
+        i64(a[2], &t->min_samples_split) != 0 || i64(a[3], &t->min_samples_leaf) != 0 ||
+        i64(a[4], &t->max_features) != 0 || f64(a[5], &t->min_impurity_decrease) != 0 ||
+        u32(a[6], &t->seed) != 0)
+        return -1;
+    return 0;
+}
+
+/* The views released, the C call's result as a Python int. */
+static PyObject *result(Py_buffer *views, int held, int64_t rc)
+{
+    release(views, held);
+    return PyLong_FromLongLong(rc);
 }
 
 static int nargs_is(Py_ssize_t nargs, Py_ssize_t want, const char *name)
@@ -143,36 +174,32 @@ static PyObject *py_splitter_seed(PyObject *self, PyObject *const *args, Py_ssiz
  * nodes: None or (feature, threshold, children_left, children_right, value). */
 static PyObject *py_tree_fit_predict(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
+    static const Spec specs[] = {
+        {0, 'f', 2, 2, 0, "x"},
+        {1, 'd', 2, 2, 0, "y64"},
+        {10, 'f', 2, 2, 0, "x_val"},
+        {11, 'd', 1, 2, 1, "out"},
+    };
+    static const Spec arrays[] = { /* the node arrays, from the tuple */
+        {0, 'q', 1, 1, 1, "nodes"}, {1, 'd', 1, 1, 1, "nodes"}, {2, 'q', 1, 1, 1, "nodes"},
+        {3, 'q', 1, 1, 1, "nodes"}, {4, 'd', 3, 3, 1, "nodes"},
+    };
     Py_buffer v[9];
-    int held = 0, crit;
-    int64_t n_classes, criterion, max_depth, mss, msl, mf, n, nf, no, n_val, width, cap = 0;
-    int64_t rc;
-    double mid;
-    uint32_t seed;
+    int held = 0;
+    int64_t n_classes, n, nf, no, n_val, width, cap = 0, rc;
+    TreeArgs t;
     PyObject *nodes;
     (void)self;
     if (nargs_is(nargs, 13, "tree_fit_predict") != 0 || i64(args[2], &n_classes) != 0 ||
-        i64(args[3], &criterion) != 0 || i64(args[4], &max_depth) != 0 ||
-        i64(args[5], &mss) != 0 || i64(args[6], &msl) != 0 || i64(args[7], &mf) != 0 ||
-        f64(args[8], &mid) != 0 || u32(args[9], &seed) != 0)
+        tree_args(args + 3, &t) != 0)
         return NULL;
     nodes = args[12];
     if (nodes != Py_None && !(PyTuple_Check(nodes) && PyTuple_GET_SIZE(nodes) == 5)) {
         PyErr_SetString(PyExc_TypeError, "nodes must be None or a tuple of five arrays");
         return NULL;
     }
-    if (take(args[0], &v[held], 'f', 2, 2, 0, "x") != 0)
+    if (take_all(args, specs, 4, v, &held) != 0)
         goto fail;
-    held++;
-    if (take(args[1], &v[held], 'd', 2, 2, 0, "y64") != 0)
-        goto fail;
-    held++;
-    if (take(args[10], &v[held], 'f', 2, 2, 0, "x_val") != 0)
-        goto fail;
-    held++;
-    if (take(args[11], &v[held], 'd', 1, 2, 1, "out") != 0)
-        goto fail;
-    held++;
     n = v[0].shape[0];
     nf = v[0].shape[1];
     no = v[1].shape[1];
@@ -185,13 +212,9 @@ static PyObject *py_tree_fit_predict(PyObject *self, PyObject *const *args, Py_s
     if (n_classes < 0 || too_small(&v[3], n_val * width, "out"))
         goto fail;
     if (nodes != Py_None) {
-        static const char kinds[5] = {'q', 'd', 'q', 'q', 'd'};
         int k;
-        for (k = 0; k < 5; k++) {
-            if (take(PyTuple_GET_ITEM(nodes, k), &v[held], kinds[k], 1, 3, 1, "nodes") != 0)
-                goto fail;
-            held++;
-        }
+        if (take_all(PySequence_Fast_ITEMS(nodes), arrays, 5, v, &held) != 0)
+            goto fail;
         cap = v[4].shape[0];
         for (k = 0; k < 4; k++)
             if (too_small(&v[4 + k], cap, "nodes"))
@@ -199,17 +222,16 @@ static PyObject *py_tree_fit_predict(PyObject *self, PyObject *const *args, Py_s
         if (too_small(&v[8], cap * (n_classes == 0 ? no : n_classes), "nodes"))
             goto fail;
     }
-    crit = (int)criterion;
     Py_BEGIN_ALLOW_THREADS
     rc = sadrl_tree_fit_predict(
-        (const float *)v[0].buf, n, nf, (const double *)v[1].buf, no, n_classes, crit,
-        max_depth, mss, msl, mf, mid, seed, (const float *)v[2].buf, n_val, (double *)v[3].buf,
-        cap, held > 4 ? (int64_t *)v[4].buf : NULL, held > 4 ? (double *)v[5].buf : NULL,
-        held > 4 ? (int64_t *)v[6].buf : NULL, held > 4 ? (int64_t *)v[7].buf : NULL,
-        held > 4 ? (double *)v[8].buf : NULL);
+        (const float *)v[0].buf, n, nf, (const double *)v[1].buf, no, n_classes,
+        (int)t.criterion, t.max_depth, t.min_samples_split, t.min_samples_leaf,
+        t.max_features, t.min_impurity_decrease, t.seed, (const float *)v[2].buf, n_val,
+        (double *)v[3].buf, cap, held > 4 ? (int64_t *)v[4].buf : NULL,
+        held > 4 ? (double *)v[5].buf : NULL, held > 4 ? (int64_t *)v[6].buf : NULL,
+        held > 4 ? (int64_t *)v[7].buf : NULL, held > 4 ? (double *)v[8].buf : NULL);
     Py_END_ALLOW_THREADS
-    release(v, held);
-    return PyLong_FromLongLong(rc);
+    return result(v, held, rc);
 fail:
     release(v, held);
     return NULL;
@@ -221,27 +243,24 @@ fail:
  * (classification criteria) or float64 targets of one or two dimensions. */
 static PyObject *py_split_fit_score(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
+    static const Spec labels[] = { /* classification: int64 labels */
+        {0, 'd', 2, 2, 0, "x"}, {1, 'q', 1, 1, 0, "y"}, {2, 'q', 1, 1, 0, "perm"},
+    };
+    static const Spec targets[] = { /* regression: float64 targets */
+        {0, 'd', 2, 2, 0, "x"}, {1, 'd', 1, 2, 0, "y"}, {2, 'q', 1, 1, 0, "perm"},
+    };
     Py_buffer v[3];
     int held = 0, classify;
-    int64_t n_val, criterion, max_depth, mss, msl, mf, n, nf, no, rc;
-    double mid, eps;
-    uint32_t seed;
+    int64_t n_val, n, nf, no, rc;
+    double eps;
+    TreeArgs t;
     (void)self;
     if (nargs_is(nargs, 12, "split_fit_score") != 0 || i64(args[3], &n_val) != 0 ||
-        i64(args[4], &criterion) != 0 || i64(args[5], &max_depth) != 0 ||
-        i64(args[6], &mss) != 0 || i64(args[7], &msl) != 0 || i64(args[8], &mf) != 0 ||
-        f64(args[9], &mid) != 0 || u32(args[10], &seed) != 0 || f64(args[11], &eps) != 0)
+        tree_args(args + 4, &t) != 0 || f64(args[11], &eps) != 0)
         return NULL;
-    classify = criterion != 0;
-    if (take(args[0], &v[held], 'd', 2, 2, 0, "x") != 0)
+    classify = t.criterion != 0;
+    if (take_all(args, classify ? labels : targets, 3, v, &held) != 0)
         goto fail;
-    held++;
-    if (take(args[1], &v[held], classify ? 'q' : 'd', 1, classify ? 1 : 2, 0, "y") != 0)
-        goto fail;
-    held++;
-    if (take(args[2], &v[held], 'q', 1, 1, 0, "perm") != 0)
-        goto fail;
-    held++;
     n = v[0].shape[0];
     nf = v[0].shape[1];
     no = v[1].ndim == 1 ? 1 : v[1].shape[1];
@@ -256,11 +275,11 @@ static PyObject *py_split_fit_score(PyObject *self, PyObject *const *args, Py_ss
         rc = sadrl_split_fit_score(
             (const double *)v[0].buf, n, nf, classify ? (const int64_t *)y : NULL,
             classify ? NULL : (const double *)y, no, shortcut, (const int64_t *)v[2].buf,
-            n_val, (int)criterion, max_depth, mss, msl, mf, mid, seed, eps);
+            n_val, (int)t.criterion, t.max_depth, t.min_samples_split, t.min_samples_leaf,
+            t.max_features, t.min_impurity_decrease, t.seed, eps);
         Py_END_ALLOW_THREADS
     }
-    release(v, held);
-    return PyLong_FromLongLong(rc);
+    return result(v, held, rc);
 fail:
     release(v, held);
     return NULL;
@@ -270,24 +289,20 @@ fail:
  * lo and hi: float64 (dims,), counts: int64 (bins**dims,). */
 static PyObject *py_bin_counts(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
+    static const Spec specs[] = {
+        {0, 'd', 2, 2, 0, "a"},
+        {1, 'd', 1, 1, 0, "lo"},
+        {2, 'd', 1, 1, 0, "hi"},
+        {4, 'q', 1, 1, 1, "counts"},
+    };
     Py_buffer v[4];
     int held = 0;
     int64_t bins, rc, dims;
     (void)self;
     if (nargs_is(nargs, 5, "bin_counts") != 0 || i64(args[3], &bins) != 0)
         return NULL;
-    if (take(args[0], &v[held], 'd', 2, 2, 0, "a") != 0)
+    if (take_all(args, specs, 4, v, &held) != 0)
         goto fail;
-    held++;
-    if (take(args[1], &v[held], 'd', 1, 1, 0, "lo") != 0)
-        goto fail;
-    held++;
-    if (take(args[2], &v[held], 'd', 1, 1, 0, "hi") != 0)
-        goto fail;
-    held++;
-    if (take(args[4], &v[held], 'q', 1, 1, 1, "counts") != 0)
-        goto fail;
-    held++;
     dims = v[0].shape[1];
     if (v[1].shape[0] != dims || v[2].shape[0] != dims) {
         PyErr_SetString(PyExc_ValueError, "lo and hi must have one value per dimension");
@@ -298,8 +313,7 @@ static PyObject *py_bin_counts(PyObject *self, PyObject *const *args, Py_ssize_t
                           (const double *)v[1].buf, (const double *)v[2].buf, bins,
                           (int64_t *)v[3].buf, v[3].shape[0]);
     Py_END_ALLOW_THREADS
-    release(v, held);
-    return PyLong_FromLongLong(rc);
+    return result(v, held, rc);
 fail:
     release(v, held);
     return NULL;
