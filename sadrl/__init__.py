@@ -28,8 +28,9 @@ register_envs()
 
 def __getattr__(name: str) -> Any:
     """Forms that need optional heavy libraries load when first asked for:
-    ``SurrogateDeceptionVecEnv`` (Stable-Baselines3, torch) and
-    ``SurrogateDeceptionVectorEnv`` (Gymnasium's vector API)."""
+    ``SurrogateDeceptionVecEnv`` (Stable-Baselines3, torch),
+    ``SurrogateDeceptionVectorEnv`` (Gymnasium's vector API) and the judge
+    (``judge``, ``Scorecard``: scikit-learn's opponent families, pandas)."""
     if name == "SurrogateDeceptionVecEnv":
         from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
 
@@ -38,6 +39,10 @@ def __getattr__(name: str) -> Any:
         from sadrl.vector import SurrogateDeceptionVectorEnv
 
         return SurrogateDeceptionVectorEnv
+    if name in ("judge", "Scorecard"):
+        import sadrl.judging
+
+        return getattr(sadrl.judging, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -52,11 +57,13 @@ __all__ = [
     "MissingTaskOutcomeError",
     "OutputError",
     "SadrlError",
+    "Scorecard",
     "SurrogateDeception",
     "SurrogateDeceptionVecEnv",
     "SurrogateDeceptionVectorEnv",
     "UnknownNameError",
     "__version__",
+    "judge",
     "make_surrogate",
     "paper_reward",
     "register_envs",

@@ -45,6 +45,7 @@ __all__ = [
     "SUMMARY_COLUMNS",
     "EpisodePath",
     "consistent_candidates",
+    "env_recognition_curve",
     "episode_paths",
     "goal_credit",
     "recognition_curve",
@@ -307,3 +308,12 @@ def summarize_curve(curve: pd.DataFrame) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows, columns=list(SUMMARY_COLUMNS))
+
+
+def env_recognition_curve(
+    obs: np.ndarray, actions: np.ndarray, episode: np.ndarray, env: object
+) -> pd.DataFrame:
+    """:func:`recognition_curve` with the grid of ``env`` (a grid-world env, wrapped or
+    not): the recogniser the grid world declares to the judge."""
+    params = getattr(getattr(env, "unwrapped", env), "params", DEFAULT_PARAMS)
+    return recognition_curve(obs, actions, episode, params=params)

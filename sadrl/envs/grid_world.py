@@ -132,7 +132,24 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ``observer_rule="surrogate"`` only).
     """
 
-    metadata = {"render_modes": ["ansi", "rgb_array"], "render_fps": 4}  # noqa: RUF012
+    #: ``sadrl_*`` keys: what the judge (:func:`sadrl.judge`) reads of this env — the
+    #: observer's views (columns; None = the full observation) and the default one, the
+    #: exploiting opponent (the env keywords that switch it on, and its strength knobs)
+    #: and the goal recogniser ("module:function", imported by the judge, not here).
+    metadata = {  # noqa: RUF012
+        "render_modes": ["ansi", "rgb_array"],
+        "render_fps": 4,
+        "sadrl_views": {
+            "goal-blind": [i for i in range(N_FEATURES) if i not in GOAL_FEATURES],
+            "full": None,
+        },
+        "sadrl_default_view": "goal-blind",
+        "sadrl_exploiter": {
+            "kwargs": {"observer_rule": "surrogate"},
+            "strength": {"observer_p": float, "observer_obstacles": int},
+        },
+        "sadrl_recogniser": "sadrl.adversaries.goal_recognition:env_recognition_curve",
+    }
     timeout_outcome = -1.0
     #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
     reports_task_outcome = True

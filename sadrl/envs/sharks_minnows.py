@@ -201,7 +201,19 @@ class SharksAndMinnowsEnv(gym.Env):
     survives ``reset()``.
     """
 
-    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
+    #: ``sadrl_*`` keys: what the judge (:func:`sadrl.judge`) reads of this env — the
+    #: opponent sees the full observation; the learning shark is its exploiting
+    #: opponent, with its speed as the strength knob.
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 10,
+        "sadrl_views": {"full": None},
+        "sadrl_default_view": "full",
+        "sadrl_exploiter": {
+            "kwargs": {"shark_policy": "surrogate"},
+            "strength": {"shark_speed_fraction": float},
+        },
+    }
     timeout_outcome = 0.0
     #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
     reports_task_outcome = True
