@@ -560,7 +560,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--seed",
         type=_non_negative_int,
         default=0,
-        help="first episode seed (episodes S, S+1, ...)",
+        help="first episode seed (S, S+1, ...)",
     )
     judge.add_argument(
         "--view", type=_view, default=None, help="a view the env declares, or columns 0,1,4"

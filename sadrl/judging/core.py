@@ -17,10 +17,10 @@ from sadrl.judging import declarations
 from sadrl.judging.measures import (
     bootstrap_mean,
     episode_summary,
-    success_of,
     family_accuracies,
     split_episodes,
     strongest,
+    success_of,
 )
 from sadrl.judging.play import Played, play
 from sadrl.judging.policies import JudgedPolicy, NoisyPolicy, as_policy, mixing_level

@@ -41,9 +41,8 @@ def detect_algo(path: Path | str) -> str:
 def load_model_file(path: Path | str, env: gym.Env, algo: str | None = None) -> Any:
     """An SB3 model from ``path`` for ``env`` (CPU); a model whose spaces differ from the
     env's is an :class:`~sadrl.errors.IncompatibleSpaceError`."""
-    from sadrl.training.algorithms import load_model
-
     from sadrl.judging.core import check_spaces
+    from sadrl.training.algorithms import load_model
 
     model = load_model(algo or detect_algo(path), path)
     check_spaces(model, env)

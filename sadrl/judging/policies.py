@@ -32,8 +32,8 @@ __all__ = [
     "NoisyPolicy",
     "as_policy",
     "match_level",
-    "mixing_level",
     "mixing_entropy",
+    "mixing_level",
     "policy_std",
 ]
 
