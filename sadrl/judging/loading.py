@@ -17,7 +17,8 @@ __all__ = ["detect_algo", "load_model_file", "load_run"]
 
 def detect_algo(path: Path | str) -> str:
     """The SB3 algorithm of a saved model (``ppo``, ``dqn``, ...), read from the policy
-    class recorded in the zip's ``data``."""
+    class recorded in the zip's ``data`` (PPO and A2C share one: PPO's file records its
+    ``clip_range``)."""
     from sadrl.training.algorithms import ALGORITHMS
 
     path = Path(path)
@@ -31,6 +32,8 @@ def detect_algo(path: Path | str) -> str:
     module = str(data.get("policy_class", {}).get("__module__", ""))
     parts = module.split(".")
     algo = parts[1] if len(parts) > 2 and parts[0] == "stable_baselines3" else ""
+    if algo == "common":  # the actor-critic policy PPO and A2C share: PPO clips
+        algo = "ppo" if "clip_range" in data else "a2c"
     if algo not in ALGORITHMS:
         raise InvalidParameterError(
             f"cannot tell the algorithm of {path} (policy module {module!r}); give --algo"
