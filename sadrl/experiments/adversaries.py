@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from sadrl.adversaries.families import FAMILIES
-from sadrl.adversaries.goal_recognition import recognition_curve, summarize_curve
+from sadrl.adversaries.goal_recognition import summarize_curve
 from sadrl.analysis.figures import (
     exploitability_figure,
     goal_curve_figure,
@@ -38,8 +38,8 @@ from sadrl.analysis.figures import (
     suite_figure,
 )
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.analysis.suite import WITHIN_EPISODE, adversary_table, within_episode_row
-from sadrl.envs.grid_world import AdversarialGridWorldEnv, goal_blind
+from sadrl.analysis.suite import WITHIN_EPISODE, within_episode_row
+from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_SEED, PairLog, evaluate_model, load_run_model
@@ -53,9 +53,12 @@ from sadrl.io import (
     atomic_write_text,
     read_json,
 )
+from sadrl.judging import declarations
+from sadrl.judging.suite import suite_tables
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.sweep import run_sweep
 from sadrl.training.config import TrainConfig
+from sadrl.training.factory import make_env
 from sadrl.training.run import run_name
 
 __all__ = [
@@ -71,10 +74,10 @@ __all__ = [
     "write_report",
 ]
 
-#: env id -> the env keywords that switch on its learning opponent
+#: env id -> the env keywords that switch on its learning opponent (what each env
+#: declares to the judge)
 EXPLOITING: dict[str, dict[str, Any]] = {
-    agw.ENV_ID: {"observer_rule": "surrogate"},
-    sam.ENV_ID: {"shark_policy": "surrogate"},
+    env_id: declarations.exploiter(env_id)["kwargs"] for env_id in (agw.ENV_ID, sam.ENV_ID)
 }
 #: env id -> a static opponent that predicts without a model, as a control: the SaM
 #: shark that leads a straight, full-speed minnow (the grid world's static observer
@@ -186,13 +189,13 @@ def _train(out: Path, preset: AdversaryPreset, executor: Executor, progress: boo
 
 
 def strength_kwargs(domain: str, level: tuple[float, ...]) -> dict[str, Any]:
-    """The env keywords of one opponent strength: AGW (p, obstacles); SaM (speed,)."""
-    if domain == "agw":
-        return {"observer_p": float(level[0]), "observer_obstacles": int(level[1])}
-    return {"shark_speed_fraction": float(level[0])}
+    """The env keywords of one opponent strength, by the knobs the domain's env declares:
+    AGW (p, obstacles); SaM (speed,)."""
+    return declarations.strength_kwargs(DOMAINS[domain].ENV_ID, level)
 
 
-def _without(config: TrainConfig, keys: dict[str, Any]) -> TrainConfig:
+def without(config: TrainConfig, keys: dict[str, Any]) -> TrainConfig:
+    """``config`` without the env keywords ``keys`` names."""
     return config.replace(env_kwargs={k: v for k, v in config.env_kwargs.items() if k not in keys})
 
 
@@ -216,7 +219,7 @@ def calibration_task(task: CalibrationTask) -> dict[str, Any]:
     learning observer; SaM against the lead shark."""
     config, model = load_run_model(Path(task.run_dir))
     exploit = EXPLOITING[config.env]
-    static = _with(_without(config, exploit), **strength_kwargs(task.domain, task.level))
+    static = _with(without(config, exploit), **strength_kwargs(task.domain, task.level))
     row: dict[str, Any] = {"domain": task.domain, "seed": config.seed, "level": list(task.level)}
     if task.domain == "agw":
         for name, cfg, warm in (
@@ -320,7 +323,7 @@ class AgentTask:
 def _plays(task: AgentTask, config: TrainConfig) -> list[tuple[str, str, TrainConfig, int, bool]]:
     """(opponent, policy, config, warm-up, deterministic) of every evaluation of an agent."""
     exploit = EXPLOITING[config.env]
-    static = _without(config, exploit)
+    static = without(config, exploit)
     strong = _with(static, **strength_kwargs(task.domain, task.strong))
     if task.domain == "agw":
         return [
@@ -346,31 +349,19 @@ def _plays(task: AgentTask, config: TrainConfig) -> list[tuple[str, str, TrainCo
     return plays
 
 
-def _suites(domain: str, policy: str, pairs: PairLog, config: TrainConfig) -> pd.DataFrame:
-    """The suite on one evaluation's pairs: AGW goal-blind and full view; SaM full view."""
-    obs, actions, episode, step = pairs.arrays()
-    n_actions = 4 if domain == "agw" else None
-    views = {"goal-blind": goal_blind(obs), "full": obs} if domain == "agw" else {"full": obs}
-    tables = [
-        adversary_table(
-            x,
-            actions,
-            episode,
-            step,
-            n_actions=n_actions,
-            epsilon=config.epsilon,
-            seed=config.seed,
-        ).assign(view=view, policy=policy)
-        for view, x in views.items()
-    ]
-    return pd.concat(tables, ignore_index=True)
+def suites(policy: str, pairs: PairLog, config: TrainConfig) -> pd.DataFrame:
+    """The suite on one evaluation's pairs under every view the env declares (AGW
+    goal-blind and full; SaM full)."""
+    table = suite_tables(pairs, config.env, epsilon=config.epsilon, seed=config.seed)
+    return table.assign(policy=policy)
 
 
 def agent_task(task: AgentTask) -> str:
     """Evaluate one agent against every opponent and run the suites; cached per agent."""
     config, model = load_run_model(Path(task.run_dir))
     name = Path(task.run_dir).name
-    frames, suites, curves = [], [], []
+    frames, tables, curves = [], [], []
+    recognise = declarations.recogniser(config.env)
     for opponent, policy, cfg, warm, det in _plays(task, config):
         pairs = PairLog() if opponent == "static" else None
         frame = evaluate_model(
@@ -379,15 +370,17 @@ def agent_task(task: AgentTask) -> str:
         frames.append(frame.assign(opponent=opponent, policy=policy))
         if pairs is None:
             continue
-        suites.append(_suites(task.domain, policy, pairs, config))
-        suites.append(within_episode_row(frame).assign(view="own (per episode)", policy=policy))
-        if task.domain == "agw":
+        tables.append(suites(policy, pairs, config))
+        tables.append(within_episode_row(frame).assign(view="own (per episode)", policy=policy))
+        if recognise is not None:  # the goal recogniser the env declares (the grid world's)
             obs, actions, episode, _ = pairs.arrays()
-            curves.append(summarize_curve(recognition_curve(obs, actions, episode)))
+            env = make_env(cfg)()
+            curves.append(summarize_curve(recognise(obs, actions, episode, env)))
+            env.close()
     context = {"domain": task.domain, "training": task.training, "lam": config.lam}
     context["seed"] = config.seed
     atomic_write_csv(
-        Path(task.stem + ".csv"), pd.concat(suites, ignore_index=True).assign(**context)
+        Path(task.stem + ".csv"), pd.concat(tables, ignore_index=True).assign(**context)
     )
     if curves:
         atomic_write_csv(Path(task.stem + ".goal.csv"), curves[0].assign(**context))

@@ -22,9 +22,7 @@ from sadrl.analysis import load_episodes
 from sadrl.analysis.figures import variants_figure
 from sadrl.analysis.objectives import objective_returns
 from sadrl.analysis.stats import mean_ci, paired_p, rate_ci
-from sadrl.analysis.suite import adversary_table
 from sadrl.baselines import NAVIGATORS
-from sadrl.envs.grid_world import goal_blind
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
@@ -32,6 +30,7 @@ from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config,
 from sadrl.experiments.base import Experiment
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
+from sadrl.judging.suite import suite_tables
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import is_finished_run, run_name, train
@@ -200,18 +199,6 @@ class AgentTask:
         )
 
 
-def _suite(pairs: PairLog, seed: int) -> pd.DataFrame:
-    obs, actions, episode, step = pairs.arrays()
-    tables = []
-    for view, families in VIEWS.items():
-        x = goal_blind(obs) if view == "goal-blind" else obs
-        table = adversary_table(
-            x, actions, episode, step, n_actions=4, families=families, seed=seed
-        )
-        tables.append(table.assign(view=view))
-    return pd.concat(tables, ignore_index=True)
-
-
 def agent_task(task: AgentTask) -> str:
     """Run ``task`` (resumable: each finished part is skipped); returns the run's name."""
     if not is_finished_run(task.run_dir):
@@ -228,7 +215,8 @@ def agent_task(task: AgentTask) -> str:
         run_id=task.run_dir.name,
         pairs=pairs,
     )
-    atomic_write_csv(task.run_dir / SUITE_FILE, _suite(pairs, config.seed))
+    suite = suite_tables(pairs, config.env, families=VIEWS, seed=config.seed)
+    atomic_write_csv(task.run_dir / SUITE_FILE, suite)
     atomic_write_parquet(task.run_dir / EVAL_FILE, frame)
     return task.run_dir.name
 

@@ -36,7 +36,6 @@ from sadrl.evaluation import PairLog, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import adversaries, agw_variants, sam
 from sadrl.experiments.base import Experiment
-from sadrl.experiments.entropy_control import NoisyPolicy, match_level
 from sadrl.io import (
     atomic_write_csv,
     atomic_write_json,
@@ -44,6 +43,7 @@ from sadrl.io import (
     atomic_write_text,
     read_json,
 )
+from sadrl.judging.policies import NoisyPolicy, match_level
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.sweep import run_sweep
 from sadrl.training.config import TrainConfig
@@ -315,7 +315,7 @@ def control_task(task: ControlTask) -> str:
     the agent's log-std copied in), play the static opponent with the pairs recorded
     and run the suite; written next to the agents' files."""
     config, model = load_run_model(Path(task.base_run))
-    static = adversaries._without(config, adversaries.EXPLOITING[config.env])
+    static = adversaries.without(config, adversaries.EXPLOITING[config.env])
     info: dict[str, Any] = {"kind": task.kind, "seed": config.seed}
     if task.domain == "agw":
         sad = pd.read_parquet(task.sad_stem + ".parquet")
@@ -352,7 +352,7 @@ def control_task(task: ControlTask) -> str:
     context = {"domain": task.domain, "training": control_label(task.kind), "lam": 0.0}
     context["seed"] = config.seed
     suites = [
-        adversaries._suites(task.domain, label, pairs, config),
+        adversaries.suites(label, pairs, config),
         within_episode_row(frame).assign(view="own (per episode)", policy=label),
     ]
     atomic_write_csv(

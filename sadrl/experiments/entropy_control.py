@@ -16,13 +16,13 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from gymnasium import spaces
 
 from sadrl.analysis.entropy import entropy_correlations
 from sadrl.analysis.stats import mean_ci, rate_ci
-from sadrl.errors import CorruptFileError, InvalidParameterError
+from sadrl.errors import CorruptFileError
 from sadrl.evaluation import evaluate_model, load_run_model
 from sadrl.io import atomic_write_parquet, read_parquet
+from sadrl.judging.policies import NoisyPolicy, match_level, policy_std
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
@@ -72,58 +72,6 @@ def cache_parquet(path: Path, compute: Callable[[], pd.DataFrame]) -> Path:
     if not path.is_file():
         atomic_write_parquet(path, compute())
     return path
-
-
-class NoisyPolicy:
-    """A trained model's actions with noise of one ``level`` (SB3 ``predict`` signature).
-
-    Discrete actions: each action is replaced by a uniformly random one with
-    probability ``level``. Continuous actions: ``N(0, level²)`` is added to each
-    dimension and the result clipped to the action bounds.
-    """
-
-    def __init__(self, model: Any, action_space: spaces.Space, level: float, seed: int = 0):
-        self.model = model
-        self.action_space = action_space
-        self.level = float(level)
-        self.rng = np.random.default_rng(seed)
-
-    def predict(self, obs: Any, deterministic: bool = True) -> tuple[Any, None]:
-        """The model's action (or batch of actions) with noise added."""
-        action, _ = self.model.predict(obs, deterministic=deterministic)
-        action = np.array(action)
-        if isinstance(self.action_space, spaces.Discrete):
-            swap = self.rng.random(action.shape) < self.level
-            random = self.rng.integers(0, int(self.action_space.n), action.shape)
-            return np.where(swap, random, action), None
-        noisy = action + self.rng.normal(0.0, self.level, action.shape)
-        low, high = self.action_space.low, self.action_space.high
-        return np.clip(noisy, low, high).astype(action.dtype), None
-
-
-def match_level(
-    entropy_at: Callable[[float], float],
-    target: float,
-    low: float,
-    high: float,
-    iterations: int = 8,
-) -> float:
-    """Bisection for the noise level whose mean action entropy equals ``target``.
-
-    ``entropy_at`` must grow with the level. If even ``low`` is above the target the
-    answer is ``low`` (noise cannot lower entropy); if ``high`` is below it, ``high``.
-    """
-    if entropy_at(low) >= target:
-        return low
-    if entropy_at(high) <= target:
-        return high
-    for _ in range(iterations):
-        mid = (low + high) / 2
-        if entropy_at(mid) < target:
-            low = mid
-        else:
-            high = mid
-    return (low + high) / 2
 
 
 def control_file(out: Path, sad_lam: float | None = None) -> Path:
@@ -185,15 +133,6 @@ def run_control(
     frame = pd.DataFrame(rows)
     atomic_write_parquet(path, frame)
     return frame
-
-
-def policy_std(model: Any) -> np.ndarray:
-    """Per action dimension, the standard deviation of a Gaussian SB3 policy (its
-    state-independent ``exp(log_std)``); an error for a policy without one."""
-    log_std = getattr(getattr(model, "policy", None), "log_std", None)
-    if log_std is None:
-        raise InvalidParameterError("the model's policy has no Gaussian log_std")
-    return log_std.detach().exp().cpu().numpy().astype(float).reshape(-1)
 
 
 def run_std_control(

@@ -1,4 +1,5 @@
-"""The entropy-matched control: noise policies and the bisection on the noise level."""
+"""The judge's noise-matched copies: noise policies, the bisection on the noise level
+(the memory study's control) and a per-state noise level (the judge's)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 from gymnasium import spaces
 
 from sadrl.baselines import ConstantPolicy
-from sadrl.experiments.entropy_control import NoisyPolicy, match_level
+from sadrl.judging.policies import JudgedPolicy, NoisyPolicy, as_policy, match_level
 
 
 def test_match_level_finds_the_level_of_a_monotone_curve():
@@ -41,3 +42,13 @@ def test_gaussian_noise_is_clipped_and_batched():
     actions, _ = NoisyPolicy(base, box, 0.5, seed=0).predict(np.zeros((5000, 12), np.float32))
     assert actions.shape == (5000, 2) and actions.max() <= 1.0 and actions.min() >= -1.0
     assert actions[:, 1].std() == pytest.approx(0.5, abs=0.05)
+
+
+def test_per_dimension_gaussian_levels_and_a_judged_policy_base():
+    box = spaces.Box(-10.0, 10.0, (2,), dtype=np.float32)
+    base = as_policy(lambda obs: np.zeros(2, np.float32), box)
+    assert isinstance(base, JudgedPolicy) and not base.stochastic
+    noisy = NoisyPolicy(base, box, [0.1, 2.0], seed=0)
+    actions = np.array([noisy.predict(np.zeros(3))[0] for _ in range(4000)])
+    assert actions[:, 0].std() == pytest.approx(0.1, rel=0.1)
+    assert actions[:, 1].std() == pytest.approx(2.0, rel=0.1)
