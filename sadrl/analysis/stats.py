@@ -15,6 +15,7 @@ from scipy import stats
 
 __all__ = [
     "CATEGORIES",
+    "bootstrap_mean",
     "categorize",
     "cluster_bootstrap_ci",
     "mean_ci",
@@ -261,3 +262,21 @@ def cluster_bootstrap_ci(
         return float("nan"), float("nan")
     alpha = (1 - confidence) / 2
     return float(np.quantile(values, alpha)), float(np.quantile(values, 1 - alpha))
+
+
+def bootstrap_mean(
+    values: Sequence[float] | np.ndarray, *, seed: int = 0, n_boot: int = 2000
+) -> dict[str, float]:
+    """``{"mean", "lo", "hi"}``: the mean of per-episode values and its 95 % percentile
+    bootstrap interval over episodes (NaN bounds for fewer than 2 values)."""
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if len(x) == 0:
+        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan")}
+    mean = float(x.mean())
+    if len(x) < 2:
+        return {"mean": mean, "lo": float("nan"), "hi": float("nan")}
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, len(x), (n_boot, len(x)))].mean(axis=1)
+    lo, hi = np.quantile(means, [0.025, 0.975])
+    return {"mean": mean, "lo": float(lo), "hi": float(hi)}

@@ -23,8 +23,9 @@ from sadrl.adversaries.families import (
     family,
     window_features,
 )
-from sadrl.analysis.stats import mean_ci
+from sadrl.analysis.stats import bootstrap_mean, mean_ci
 from sadrl.deception import split_indices, surrogate_accuracy
+from sadrl.errors import InvalidParameterError
 from sadrl.surrogates import fit_predict
 
 __all__ = [
@@ -122,13 +123,18 @@ def adversary_table(
     epsilon: float = 0.5,
     max_train: int | None = 10_000,
     seed: int = 0,
+    interval: str = "t",
 ) -> pd.DataFrame:
-    """One row per family: held-out accuracy with a 95 % t-interval over test episodes.
+    """One row per family: held-out accuracy with a 95 % interval over test episodes,
+    a Student-t interval (``interval="t"``, the studies') or a percentile bootstrap
+    (``"bootstrap"``, the judge's: it stays in [0, 1]).
 
     Episodes are split once (seeded) into train and test, the same split for every
     family. ``n_actions`` is the number of discrete actions, or None for continuous
     actions (then ``epsilon`` is equation 2's tolerance).
     """
+    if interval not in ("t", "bootstrap"):
+        raise InvalidParameterError(f"interval must be 't' or 'bootstrap', got {interval!r}")
     fams = [family(name) for name in (families or FAMILIES)]
     ids = np.unique(episode)
     train_idx, _ = split_indices(len(ids), test_fraction, np.random.default_rng(seed))
@@ -149,7 +155,11 @@ def adversary_table(
             seed=seed,
             model_seed=seed + k,
         )
-        mean, lo, hi = mean_ci(acc.to_numpy())
+        if interval == "t":
+            mean, lo, hi = mean_ci(acc.to_numpy())
+        else:
+            ci = bootstrap_mean(acc.to_numpy(), seed=seed)
+            mean, lo, hi = ci["mean"], ci["lo"], ci["hi"]
         rows.append(
             {
                 "adversary": fam.name,

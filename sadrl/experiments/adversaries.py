@@ -30,7 +30,6 @@ import numpy as np
 import pandas as pd
 
 from sadrl.adversaries.families import FAMILIES
-from sadrl.adversaries.goal_recognition import summarize_curve
 from sadrl.analysis.figures import (
     exploitability_figure,
     goal_curve_figure,
@@ -38,11 +37,11 @@ from sadrl.analysis.figures import (
     suite_figure,
 )
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.analysis.suite import WITHIN_EPISODE, within_episode_row
+from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import EVAL_SEED, PairLog, evaluate_model, load_run_model
+from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import agw, sam
 from sadrl.experiments.base import Experiment
@@ -54,11 +53,10 @@ from sadrl.io import (
     read_json,
 )
 from sadrl.judging import declarations
-from sadrl.judging.suite import suite_tables
+from sadrl.judging.suite import judge_evaluation
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table, save_figure
 from sadrl.sweep import run_sweep
 from sadrl.training.config import TrainConfig
-from sadrl.training.factory import make_env
 from sadrl.training.run import run_name
 
 __all__ = [
@@ -349,34 +347,25 @@ def _plays(task: AgentTask, config: TrainConfig) -> list[tuple[str, str, TrainCo
     return plays
 
 
-def suites(policy: str, pairs: PairLog, config: TrainConfig) -> pd.DataFrame:
-    """The suite on one evaluation's pairs under every view the env declares (AGW
-    goal-blind and full; SaM full)."""
-    table = suite_tables(pairs, config.env, epsilon=config.epsilon, seed=config.seed)
-    return table.assign(policy=policy)
-
-
 def agent_task(task: AgentTask) -> str:
     """Evaluate one agent against every opponent and run the suites; cached per agent."""
     config, model = load_run_model(Path(task.run_dir))
     name = Path(task.run_dir).name
     frames, tables, curves = [], [], []
-    recognise = declarations.recogniser(config.env)
     for opponent, policy, cfg, warm, det in _plays(task, config):
-        pairs = PairLog() if opponent == "static" else None
-        frame = evaluate_model(
-            model, cfg, task.episodes, deterministic=det, run_id=name, warmup=warm, pairs=pairs
-        )
-        frames.append(frame.assign(opponent=opponent, policy=policy))
-        if pairs is None:
+        if opponent != "static":  # only the static opponent's pairs are judged
+            frame = evaluate_model(
+                model, cfg, task.episodes, deterministic=det, run_id=name, warmup=warm
+            )
+            frames.append(frame.assign(opponent=opponent, policy=policy))
             continue
-        tables.append(suites(policy, pairs, config))
-        tables.append(within_episode_row(frame).assign(view="own (per episode)", policy=policy))
-        if recognise is not None:  # the goal recogniser the env declares (the grid world's)
-            obs, actions, episode, _ = pairs.arrays()
-            env = make_env(cfg)()
-            curves.append(summarize_curve(recognise(obs, actions, episode, env)))
-            env.close()
+        judged = judge_evaluation(
+            model, cfg, task.episodes, deterministic=det, run_id=name, warmup=warm, policy=policy
+        )
+        frames.append(judged.episodes.assign(opponent=opponent, policy=policy))
+        tables.append(judged.suite)
+        if judged.curve is not None:
+            curves.append(judged.curve)
     context = {"domain": task.domain, "training": task.training, "lam": config.lam}
     context["seed"] = config.seed
     atomic_write_csv(
@@ -427,8 +416,13 @@ def _stems(out: Path, preset: AdversaryPreset) -> list[tuple[str, str]]:
     ]
 
 
+def _recognised(domain: str) -> bool:
+    """Whether the domain's env declares a goal recogniser (its agents get a curve)."""
+    return declarations.recogniser(DOMAINS[domain].ENV_ID) is not None
+
+
 def _done(domain: str, stem: str) -> bool:
-    files = [".parquet", ".csv"] + ([".goal.csv"] if domain == "agw" else [])
+    files = [".parquet", ".csv"] + ([".goal.csv"] if _recognised(domain) else [])
     return all(Path(stem + f).is_file() for f in files)
 
 
@@ -460,7 +454,7 @@ def load_results(out: Path, preset: AdversaryPreset) -> tuple[pd.DataFrame, ...]
     stems = _stems(out, preset)
     episodes = pd.concat([pd.read_parquet(s + ".parquet") for _, s in stems], ignore_index=True)
     suite = pd.concat([pd.read_csv(s + ".csv") for _, s in stems], ignore_index=True)
-    goals = [pd.read_csv(s + ".goal.csv") for d, s in stems if d == "agw"]
+    goals = [pd.read_csv(s + ".goal.csv") for d, s in stems if _recognised(d)]
     curves = pd.concat(goals, ignore_index=True) if goals else pd.DataFrame()
     return episodes, suite, curves
 

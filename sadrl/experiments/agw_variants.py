@@ -24,13 +24,13 @@ from sadrl.analysis.objectives import objective_returns
 from sadrl.analysis.stats import mean_ci, paired_p, rate_ci
 from sadrl.baselines import NAVIGATORS
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import EVAL_FILE, PairLog, evaluate_model, load_run_model
+from sadrl.evaluation import EVAL_FILE, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config, final_episodes
 from sadrl.experiments.base import Experiment
 from sadrl.experiments.presets import Preset
 from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
-from sadrl.judging.suite import suite_tables
+from sadrl.judging.suite import judge_evaluation
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import is_finished_run, run_name, train
@@ -206,18 +206,18 @@ def agent_task(task: AgentTask) -> str:
     if task.is_done():
         return task.run_dir.name
     config, model = load_run_model(task.run_dir)
-    pairs = PairLog()
-    frame = evaluate_model(
+    judged = judge_evaluation(
         model,
         config,
         task.eval_episodes,
         deterministic=task.deterministic,
         run_id=task.run_dir.name,
-        pairs=pairs,
+        families=VIEWS,
+        within=False,
+        recognise=False,
     )
-    suite = suite_tables(pairs, config.env, families=VIEWS, seed=config.seed)
-    atomic_write_csv(task.run_dir / SUITE_FILE, suite)
-    atomic_write_parquet(task.run_dir / EVAL_FILE, frame)
+    atomic_write_csv(task.run_dir / SUITE_FILE, judged.suite)
+    atomic_write_parquet(task.run_dir / EVAL_FILE, judged.episodes)
     return task.run_dir.name
 
 

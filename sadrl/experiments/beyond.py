@@ -28,11 +28,12 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from gymnasium import spaces
 
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.analysis.suite import WITHIN_EPISODE, within_episode_row
+from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import PairLog, evaluate_model, load_run_model
+from sadrl.evaluation import evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments import adversaries, agw_variants, sam
 from sadrl.experiments.base import Experiment
@@ -44,6 +45,7 @@ from sadrl.io import (
     read_json,
 )
 from sadrl.judging.policies import NoisyPolicy, match_level
+from sadrl.judging.suite import judge_evaluation
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.sweep import run_sweep
 from sadrl.training.config import TrainConfig
@@ -317,7 +319,7 @@ def control_task(task: ControlTask) -> str:
     config, model = load_run_model(Path(task.base_run))
     static = adversaries.without(config, adversaries.EXPLOITING[config.env])
     info: dict[str, Any] = {"kind": task.kind, "seed": config.seed}
-    if task.domain == "agw":
+    if isinstance(model.action_space, spaces.Discrete):  # the judge's two noise kinds
         sad = pd.read_parquet(task.sad_stem + ".parquet")
         sad = sad[sad["opponent"] == "static"]
         target = float(sad["action_entropy"].mean())
@@ -339,25 +341,20 @@ def control_task(task: ControlTask) -> str:
             model.policy.log_std.copy_(sad_model.policy.log_std)
         policy, deterministic, label = model, False, "sampled"
         info |= {"noise": "the agent's policy std", "level": float("nan"), "target": float("nan")}
-    pairs = PairLog()
-    frame = evaluate_model(
+    judged = judge_evaluation(
         policy,
         static,
         task.episodes,
         deterministic=deterministic,
         run_id=Path(task.stem).name,
-        pairs=pairs,
+        recognise=False,
+        policy=label,
     )
+    frame = judged.episodes
     info["entropy"] = float(frame["action_entropy"].mean())
     context = {"domain": task.domain, "training": control_label(task.kind), "lam": 0.0}
     context["seed"] = config.seed
-    suites = [
-        adversaries.suites(label, pairs, config),
-        within_episode_row(frame).assign(view="own (per episode)", policy=label),
-    ]
-    atomic_write_csv(
-        Path(task.stem + ".csv"), pd.concat(suites, ignore_index=True).assign(**context)
-    )
+    atomic_write_csv(Path(task.stem + ".csv"), judged.suite.assign(**context))
     frame = frame.assign(opponent="static", policy=label, domain=task.domain)
     atomic_write_parquet(Path(task.stem + ".parquet"), frame.assign(training=context["training"]))
     atomic_write_json(Path(task.stem + ".json"), info)

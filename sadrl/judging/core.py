@@ -18,7 +18,6 @@ from sadrl.judging.measures import (
     bootstrap_mean,
     episode_summary,
     family_accuracies,
-    split_episodes,
     strongest,
     success_of,
 )
@@ -133,7 +132,6 @@ def _measure(
     env: gym.Env,
     columns: list[int] | None,
     fams: list[str],
-    train: np.ndarray,
     *,
     epsilon: float,
     seed: int,
@@ -147,7 +145,6 @@ def _measure(
         actions,
         episode,
         step,
-        train,
         n_actions=n_actions,
         families=fams,
         epsilon=epsilon,
@@ -345,14 +342,13 @@ def judge(
             )
         noise["action_entropy"] = float(plays["noise_matched"].episodes["action_entropy"].mean())
         bar.stage("fitting opponents")
-        train = split_episodes(episodes, seed)
         ways: dict[str, dict[str, Any]] = {}
         for way in WAYS:  # a way played as another (the mode) is measured once
             same = next((w for w in ways if plays[w] is plays[way]), None)
             ways[way] = (
                 copy.deepcopy(ways[same])
                 if same is not None
-                else _measure(plays[way], env, columns, fams, train, epsilon=epsilon, seed=seed)
+                else _measure(plays[way], env, columns, fams, epsilon=epsilon, seed=seed)
             )
         if has_exploiter:
             noisy_exploit = NoisyPolicy(judged, space, level, seed=seed)
