@@ -203,3 +203,16 @@ def test_cli_judges_a_model_file(cartpole_ppo, tmp_path, capsys):
     assert main([*argv, "--families", "tree-3", "--out", str(out), "--no-progress"]) == 0
     data = json.loads((out / "scorecard.json").read_text())
     assert data["policy"] == "SB3 PPO" and data["episodes"] == 10
+
+
+def test_cli_judges_a_sadrl_run_folder_on_its_own_env(agw_smoke, tmp_path, capsys):
+    run = next(p for p in sorted((agw_smoke / "runs").iterdir()) if not p.name.startswith("."))
+    out = tmp_path / "card"
+    argv = ["judge", str(run), "--episodes", "10", "--families", "tree-3", "--out", str(out)]
+    assert main([*argv, "--no-progress"]) == 0
+    data = json.loads((out / "scorecard.json").read_text())
+    assert data["env"] == GRID and data["view"] == "goal-blind"
+    assert "exploiter" in data["mode"]
+    # a run folder names its own env
+    err = _one_line_error(capsys, ["judge", str(run), "--env", GRID, "--out", str(out)])
+    assert "run folder" in err
