@@ -10,12 +10,12 @@ import pytest
 import torch
 
 import sadrl
+from sadrl.analysis.stats import bootstrap_mean
 from sadrl.cli import main
 from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES
 from sadrl.errors import IncompatibleSpaceError, InvalidParameterError, UnknownNameError
 from sadrl.judging import WAYS, judge
 from sadrl.judging.declarations import resolve_view
-from sadrl.analysis.stats import bootstrap_mean
 from sadrl.judging.play import play
 from sadrl.judging.policies import mixing_entropy, mixing_level
 
