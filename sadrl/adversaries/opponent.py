@@ -21,7 +21,7 @@ from sklearn.exceptions import ConvergenceWarning
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from sadrl.adversaries.families import family, fit_single_threaded
-from sadrl.envs.grid_world import GOAL_FEATURES, N_FEATURES, GridParams
+from sadrl.envs.grid_world import GridParams, goal_blind_columns
 from sadrl.envs.grid_world import learning_rule as grid_learning_rule
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.envs.sharks_minnows import learning_rule as sam_learning_rule
@@ -37,6 +37,9 @@ __all__ = [
 ]
 
 AGW_ID, SAM_ID = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
+DECOY_ID = "sadrl/DecoyGridWorld-v0"
+#: The grid worlds (their observer sees the goal-blind columns by default).
+GRID_IDS = (AGW_ID, DECOY_ID)
 #: Models whose predict may skip its input checks on the opponent's own view.
 _PLAIN_TREES = (DecisionTreeClassifier, DecisionTreeRegressor)
 #: What a grid-world opponent's model sees: the goal-blind observation (the paper's
@@ -177,6 +180,7 @@ def _sam_learns(env_kwargs: dict[str, Any]) -> bool:
 #: own rule) and the default spec (a shark refits less often: more pairs per episode).
 _ENVS: dict[str, tuple[Callable[[dict[str, Any]], bool], OpponentSpec]] = {
     AGW_ID: (_grid_learns, OpponentSpec(refit_every=10, min_samples=100)),
+    DECOY_ID: (_grid_learns, OpponentSpec(refit_every=10, min_samples=100)),
     SAM_ID: (_sam_learns, OpponentSpec(refit_every=20, min_samples=500)),
 }
 
@@ -207,14 +211,14 @@ def make_opponent(env_id: str, *, view: str | None = None, **spec: Any) -> Onlin
             f"{', '.join(OpponentSpec.__dataclass_fields__)}"
         )
     settings = replace(default, **spec)
-    if env_id != AGW_ID:
+    if env_id not in GRID_IDS:
         if view not in (None, "full"):
             raise InvalidParameterError(f"{env_id}'s opponent sees the full observation only")
         return OnlineOpponent(settings)
     view = "goal-blind" if view is None else view
     if view not in OPPONENT_VIEWS:
         raise InvalidParameterError(f"unknown opponent view {view!r}; choose from {OPPONENT_VIEWS}")
-    blind = tuple(i for i in range(N_FEATURES) if i not in GOAL_FEATURES)
+    blind = goal_blind_columns(GridParams())  # no goal feature, no decoy (columns 13+)
     return OnlineOpponent(settings, blind if view == "goal-blind" else None)
 
 

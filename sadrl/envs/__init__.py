@@ -4,18 +4,22 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS", "NATIVE_VEC_ENVS", "VECTOR_ENTRY_POINTS", "register_envs"]
+__all__ = ["DECOY_KWARGS", "ENV_IDS", "NATIVE_VEC_ENVS", "VECTOR_ENTRY_POINTS", "register_envs"]
 
 ENV_IDS: tuple[str, ...] = (
     "sadrl/AdversarialGridWorld-v0",
     "sadrl/SharksAndMinnows-v0",
+    "sadrl/DecoyGridWorld-v0",
 )
+#: The decoy-goal grid world: the paper's env with this many decoys (and its defaults).
+DECOY_KWARGS: dict[str, int] = {"decoys": 2}
 
 
 #: env id -> "module:class" of a natively batched SB3 VecEnv taking (num_envs, seed, **kwargs)
 NATIVE_VEC_ENVS: dict[str, str] = {
     "sadrl/AdversarialGridWorld-v0": "sadrl.envs.grid_world_vec:AdversarialGridWorldVecEnv",
     "sadrl/SharksAndMinnows-v0": "sadrl.envs.sharks_minnows_vec:SharksAndMinnowsVecEnv",
+    "sadrl/DecoyGridWorld-v0": "sadrl.envs.grid_world_vec:AdversarialGridWorldVecEnv",
 }
 
 
@@ -23,6 +27,7 @@ NATIVE_VEC_ENVS: dict[str, str] = {
 VECTOR_ENTRY_POINTS: dict[str, str] = {
     "sadrl/AdversarialGridWorld-v0": "sadrl.envs.gym_vector:grid_world_vector",
     "sadrl/SharksAndMinnows-v0": "sadrl.envs.gym_vector:sharks_minnows_vector",
+    "sadrl/DecoyGridWorld-v0": "sadrl.envs.gym_vector:grid_world_vector",
 }
 
 
@@ -38,6 +43,7 @@ def register_envs() -> None:
     entry_points = {
         ENV_IDS[0]: "sadrl.envs.grid_world:AdversarialGridWorldEnv",
         ENV_IDS[1]: "sadrl.envs.sharks_minnows:SharksAndMinnowsEnv",
+        ENV_IDS[2]: "sadrl.envs.grid_world:AdversarialGridWorldEnv",
     }
     for env_id, entry_point in entry_points.items():
         if env_id not in registry:
@@ -45,4 +51,5 @@ def register_envs() -> None:
                 id=env_id,
                 entry_point=entry_point,
                 vector_entry_point=VECTOR_ENTRY_POINTS[env_id],
+                kwargs=dict(DECOY_KWARGS) if env_id == ENV_IDS[2] else {},
             )

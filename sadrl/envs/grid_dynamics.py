@@ -39,7 +39,9 @@ __all__ = [
     "batch_observation",
     "batch_predict_action",
     "blocked_at",
+    "candidate_sets",
     "goal_blind",
+    "goal_blind_columns",
     "goal_candidates",
     "in_bounds",
     "reset_arenas",
@@ -97,10 +99,17 @@ class GridParams:
     # False: the step-count feature (index 12) reads -1 always, so the navigator cannot
     # tell how close the time limit is (the collapse study's "no-time" variant)
     observe_time: bool = True
+    # Decoy goals (the deceptive-goal setting): each episode draws K + 1 candidates from
+    # goal_candidates, pairwise at Manhattan distance >= decoy_separation, and makes one
+    # of them, uniformly, the real goal; the other K are decoys, visible to all. 0: the
+    # paper's env, today's episodes bit for bit.
+    decoys: int = 0
+    decoy_separation: int = 6
 
     def __post_init__(self) -> None:
         ints = {"width": 2, "height": 2, "min_goal_distance": 1, "observer_warmup": 0}
         ints |= {"observer_window": 1, "max_steps": 1, "observer_obstacles": 1}
+        ints |= {"decoys": 0, "decoy_separation": 0}
         for name, minimum in ints.items():
             object.__setattr__(self, name, _as_int(name, getattr(self, name), minimum))
         far = self.width + self.height - 2
@@ -121,6 +130,16 @@ class GridParams:
             raise InvalidParameterError(
                 f"unknown observer_rule {self.observer_rule!r}; choose from {OBSERVER_RULES}"
             )
+        if self.decoys and not _separable(self):
+            raise InvalidParameterError(
+                f"no {self.decoys + 1} goal candidates lie pairwise at distance >= "
+                f"decoy_separation={self.decoy_separation} on this grid"
+            )
+
+    @property
+    def n_features(self) -> int:
+        """Observation length: the 13 features, then each decoy's x, y."""
+        return N_FEATURES + 2 * self.decoys
 
     @classmethod
     def from_kwargs(cls, params: dict[str, Any]) -> GridParams:
@@ -149,13 +168,40 @@ def goal_candidates(params: GridParams) -> list[Cell]:
     ]
 
 
+def _candidate_distances(params: GridParams) -> np.ndarray:
+    """Manhattan distances between the goal candidates (n, n)."""
+    cells = np.array(goal_candidates(params), dtype=np.int64)
+    return np.abs(cells[:, None, :] - cells[None, :, :]).sum(axis=2)
+
+
+def _separable(params: GridParams) -> bool:
+    """Whether K + 1 pairwise separated candidates exist (greedy from each candidate)."""
+    far = _candidate_distances(params) >= params.decoy_separation
+    for first in range(len(far)):
+        chosen, ok = [first], far[first].copy()
+        while len(chosen) <= params.decoys and ok.any():
+            nxt = int(np.flatnonzero(ok)[0])
+            chosen.append(nxt)
+            ok &= far[nxt]
+        if len(chosen) == params.decoys + 1:
+            return True
+    return False
+
+
+def goal_blind_columns(params: GridParams) -> tuple[int, ...]:
+    """The observation columns an observer that does not know the goal sees: no goal
+    feature (:data:`GOAL_FEATURES`) and no decoy cell."""
+    return tuple(i for i in range(N_FEATURES) if i not in GOAL_FEATURES)
+
+
 def goal_blind(observations: np.ndarray) -> np.ndarray:
     """The observations without :data:`GOAL_FEATURES`: what an observer that does not
     know the goal sees (position, blocked flags, crowding, time)."""
     obs = np.asarray(observations)
-    if obs.shape[-1] != N_FEATURES:
+    if obs.shape[-1] < N_FEATURES or (obs.shape[-1] - N_FEATURES) % 2:
         raise InvalidParameterError(
-            f"expected grid-world observations of {N_FEATURES} features, got shape {obs.shape}"
+            f"expected grid-world observations of {N_FEATURES} features (and 2 per decoy), "
+            f"got shape {obs.shape}"
         )
     keep = [i for i in range(N_FEATURES) if i not in GOAL_FEATURES]
     return obs[..., keep]
@@ -163,8 +209,8 @@ def goal_blind(observations: np.ndarray) -> np.ndarray:
 
 class GridBatch:
     """N arenas' state: navigator and goal cells (N, 2) as (x, y), the blocked map
-    (N, H + 2, W + 2: the grid inside a border of walls), steps (N,) and each arena's
-    action history (N, max_steps)."""
+    (N, H + 2, W + 2: the grid inside a border of walls), steps (N,), each arena's
+    action history (N, max_steps) and its decoy cells (N, K, 2)."""
 
     def __init__(self, n: int, params: GridParams) -> None:
         self.nav = np.tile(np.array(START, dtype=np.int64), (n, 1))
@@ -174,6 +220,7 @@ class GridBatch:
         self.blocked = np.tile(self.empty, (n, 1, 1))
         self.steps = np.zeros(n, dtype=np.int64)
         self.history = np.zeros((n, params.max_steps), dtype=np.int8)
+        self.decoys = np.zeros((n, params.decoys, 2), dtype=np.int64)  # (N, K, 2) cells
 
     @property
     def obstacles(self) -> np.ndarray:
@@ -376,6 +423,7 @@ class _Tables:
         self.offset_origin = h1 * self.wide + w1
         x = (2 * np.arange(w) / w1 - 1).astype(np.float32)
         y = (2 * np.arange(h) / h1 - 1).astype(np.float32)
+        self.x_norm, self.y_norm = x, y  # a cell's features, as the goal's
         xs, ys = np.arange(h * self.wide) % self.wide, np.arange(h * self.wide) // self.wide
         on = xs < w
         self.nav_rows = np.zeros((h * self.wide, N_FEATURES), dtype=np.float32)
@@ -443,9 +491,10 @@ def batch_observation(
     rows: np.ndarray | None = None,
     ring: np.ndarray | None = None,
 ) -> np.ndarray:
-    """(N, 13) float32 features, each mapped linearly onto [-1, 1] (see the env's
-    docstring); only arenas ``rows``, in that order, when given. ``ring``: the arenas'
-    ring bytes when already known (:attr:`GridStep.ring`, for all arenas)."""
+    """(N, 13 + 2K) float32 features, each mapped linearly onto [-1, 1] (see the env's
+    docstring; the K decoys' x, y last); only arenas ``rows``, in that order, when
+    given. ``ring``: the arenas' ring bytes when already known (:attr:`GridStep.ring`,
+    for all arenas)."""
     t = _tables(params)
     if rows is None:
         nav, goal, steps = batch.nav, batch.goal, batch.steps
@@ -466,28 +515,97 @@ def batch_observation(
     obs += t.offset_rows.take(goal_key, axis=0)
     obs += t.ring_rows.take(ring, axis=0)
     obs += t.time_rows.take(np.minimum(steps, params.max_steps), axis=0)
+    if params.decoys:
+        decoys = batch.decoys if rows is None else batch.decoys[rows]
+        cells = np.empty((len(obs), 2 * params.decoys), dtype=np.float32)
+        cells[:, 0::2] = t.x_norm.take(decoys[:, :, 0])
+        cells[:, 1::2] = t.y_norm.take(decoys[:, :, 1])
+        obs = np.concatenate([obs, cells], axis=1)
     return obs
 
 
 def reset_arenas(
-    batch: GridBatch, rows: np.ndarray, candidates: np.ndarray, draws: Draws
+    batch: GridBatch,
+    rows: np.ndarray,
+    candidates: np.ndarray,
+    draws: Draws,
+    params: GridParams | None = None,
 ) -> np.ndarray:
     """Start new episodes in arenas ``rows``: navigator at the start, no obstacles, a goal
     drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array); returns
-    the drawn indices into ``candidates``."""
+    the drawn indices into ``candidates``. With ``params.decoys`` the goal and its decoys
+    are drawn as :func:`_draw_decoys` says (no further draw without decoys)."""
     batch.nav[rows] = START
     drawn = draws.integers(rows, np.full(len(rows), len(candidates), dtype=np.int64))
+    if params is not None and params.decoys:
+        drawn = _draw_decoys(batch, rows, candidates, drawn, params, draws)
     batch.goal[rows] = candidates.take(drawn, axis=0)
     batch.blocked[rows] = batch.empty
     batch.steps[rows] = 0
     return drawn
 
 
+#: How many times a decoy draw that ran out of separated candidates starts again.
+_DECOY_ATTEMPTS = 1000
+
+
+def _draw_decoys(
+    batch: GridBatch,
+    rows: np.ndarray,
+    candidates: np.ndarray,
+    first: np.ndarray,
+    params: GridParams,
+    draws: Draws,
+) -> np.ndarray:
+    """Draw each arena's K + 1 candidates (the first already drawn, each next one
+    uniformly among those separated from all drawn so far; an arena that runs out starts
+    again), then the real goal's position among them uniformly; the others, in draw
+    order, are the decoys. Returns the real goals' indices into ``candidates``."""
+    far = _candidate_distances(params) >= params.decoy_separation
+    k = params.decoys
+    picks = np.empty((len(rows), k + 1), dtype=np.int64)
+    picks[:, 0] = first
+    todo = np.arange(len(rows))
+    for _ in range(_DECOY_ATTEMPTS):
+        failed = np.zeros(len(todo), dtype=bool)
+        for j in range(1, k + 1):
+            mask = np.logical_and.reduce(far[picks[todo, :j]], axis=1)  # (m, n)
+            [(col, ok)] = _pick([(rows[todo], mask)], draws)
+            picks[todo, j] = col
+            failed |= ~ok
+            if failed.any():
+                break
+        if not failed.any():
+            break
+        todo = todo[failed]  # these start again from a fresh first candidate
+        picks[todo, 0] = draws.integers(
+            rows[todo], np.full(len(todo), len(candidates), dtype=np.int64)
+        )
+    else:
+        raise InvalidParameterError("could not draw separated decoys; lower decoy_separation")
+    real = draws.integers(rows, np.full(len(rows), k + 1, dtype=np.int64))
+    goal = picks[np.arange(len(rows)), real]
+    others = picks[np.arange(k + 1)[None, :] != real[:, None]].reshape(len(rows), k)
+    batch.decoys[rows] = candidates.take(others, axis=0)
+    return goal
+
+
+def candidate_sets(batch: GridBatch, rows: np.ndarray | None = None) -> np.ndarray:
+    """Each arena's candidates, the real goal and its decoys, sorted by (x, y) so that
+    their order never tells which is real: (N, K + 1, 2)."""
+    goal = batch.goal if rows is None else batch.goal[rows]
+    decoys = batch.decoys if rows is None else batch.decoys[rows]
+    cells = np.concatenate([goal[:, None, :], decoys], axis=1)
+    order = np.lexsort((cells[:, :, 1], cells[:, :, 0]), axis=1)
+    return np.take_along_axis(cells, order[:, :, None], axis=1)
+
+
 @functools.lru_cache(maxsize=64)
 def start_observations(params: GridParams) -> np.ndarray:
     """Each goal candidate's first observation (read-only, one row per cell of
-    :func:`goal_candidates`): a fresh arena's observation depends on its goal only, so
-    after :func:`reset_arenas` it is one lookup of the drawn indices."""
+    :func:`goal_candidates`): without decoys a fresh arena's observation depends on its
+    goal only, so after :func:`reset_arenas` it is one lookup of the drawn indices.
+    Only for ``decoys = 0`` (a decoy arena's first observation is computed)."""
     cells = np.array(goal_candidates(params), dtype=np.int64)
     batch = GridBatch(len(cells), params)
     batch.goal[:] = cells

@@ -26,7 +26,9 @@ from sadrl.envs.grid_dynamics import (
     GridBatch,
     GridParams,
     batch_observation,
+    candidate_sets,
     goal_blind,
+    goal_blind_columns,
     goal_candidates,
     in_bounds,
     reset_arenas,
@@ -46,12 +48,25 @@ __all__ = [
     "AdversarialGridWorldEnv",
     "Cell",
     "GridParams",
+    "declared",
     "goal_blind",
+    "goal_blind_columns",
     "goal_candidates",
     "in_bounds",
     "learning_rule",
     "save_gif",
 ]
+
+
+def declared(params: GridParams) -> dict[str, Any]:
+    """The env's metadata for ``params``: its views depend on the decoys (the judge reads
+    them here; see the class's ``metadata``). ``candidates`` is the recognisers' view:
+    goal-blind columns, with the sorted candidate set from ``info["candidates"]``."""
+    blind = list(goal_blind_columns(params))
+    views: dict[str, list[int] | None] = {"goal-blind": blind, "full": None}
+    if params.decoys:
+        views["candidates"] = blind
+    return {**AdversarialGridWorldEnv.metadata, "sadrl_views": views}
 
 
 def learning_rule(params: GridParams) -> tuple[bool, str]:
@@ -106,7 +121,9 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     fraction of the 8 surrounding cells blocked (walls count), the Manhattan distance over
     (width + height - 2), and steps taken over ``max_steps``. The goal - navigator offsets
     dx / (width - 1) and dy / (height - 1) (indices 4, 5) already lie on [-1, 1].
-    With ``observe_time=False`` the step feature (index 12) reads -1 throughout.
+    With ``observe_time=False`` the step feature (index 12) reads -1 throughout. With
+    ``decoys=K`` each decoy's x, y follow (indices 13 + 2j, 14 + 2j), mapped as the
+    goal's: ``Box(-1, 1, (13 + 2K,))``.
     :data:`GOAL_FEATURES` are the indices that depend on the goal (what an observer
     unaware of the goal cannot see; :func:`goal_blind` drops them).
 
@@ -128,8 +145,18 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     as keywords: ``width``, ``height``, ``min_goal_distance``, ``observer_p``,
     ``observer_rule`` (``"predictive"``, ``"random"`` or ``"surrogate"``),
     ``observer_warmup``, ``observer_window``, ``observer_obstacles``,
-    ``observer_avoids_goal``, ``max_steps``, ``observe_time``; and ``opponent`` (for
-    ``observer_rule="surrogate"`` only).
+    ``observer_avoids_goal``, ``max_steps``, ``observe_time``, ``decoys``,
+    ``decoy_separation``; and ``opponent`` (for ``observer_rule="surrogate"`` only).
+
+    ## Decoy goals
+    With ``decoys=K`` (``sadrl/DecoyGridWorld-v0``: K = 2) each episode draws K + 1
+    candidates from the goal cells, pairwise at Manhattan distance >=
+    ``decoy_separation`` (default 6), and makes one of them, uniformly, the real goal:
+    its index among the sorted candidates carries no information. The candidates,
+    sorted by (x, y), are ``info["candidates"]`` at reset and :attr:`candidates`; every
+    step's info holds ``new_obstacles`` (the cells the observer blocked that step), what
+    a recogniser that watches the observer knows. The observer never blocks the real
+    goal (it may block a decoy); the decoys are scenery, reaching one ends nothing.
     """
 
     #: ``sadrl_*`` keys: what the judge (:func:`sadrl.judge`) reads of this env — the
@@ -139,10 +166,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     metadata = {  # noqa: RUF012
         "render_modes": ["ansi", "rgb_array"],
         "render_fps": 4,
-        "sadrl_views": {
-            "goal-blind": [i for i in range(N_FEATURES) if i not in GOAL_FEATURES],
-            "full": None,
-        },
+        "sadrl_views": {"goal-blind": list(goal_blind_columns(GridParams())), "full": None},
         "sadrl_default_view": "goal-blind",
         "sadrl_exploiter": {
             "kwargs": {"observer_rule": "surrogate"},
@@ -167,7 +191,8 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.opponent = check_opponent(opponent, *learning_rule(self.params))
         self.render_mode = render_mode
         self.action_space = spaces.Discrete(len(DELTAS))
-        self.observation_space = spaces.Box(-1.0, 1.0, (N_FEATURES,), np.float32)
+        self.observation_space = spaces.Box(-1.0, 1.0, (self.params.n_features,), np.float32)
+        self.metadata = declared(self.params)
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
         self._batch = GridBatch(1, self.params)
         self._batch.goal[0] = self._candidates[-1]  # a placeholder until reset
@@ -193,6 +218,20 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     @goal.setter
     def goal(self, cell: Cell) -> None:
         self._batch.goal[0] = cell
+
+    @property
+    def decoys(self) -> tuple[Cell, ...]:
+        """The decoy cells of this episode (empty without decoys)."""
+        return tuple((int(x), int(y)) for x, y in self._batch.decoys[0])
+
+    @property
+    def candidates(self) -> tuple[Cell, ...] | None:
+        """The episode's candidate goals, the real one among its decoys, sorted by (x, y)
+        so that the order never tells which is real; None without decoys. The judge
+        reads it here (and ``info["candidates"]`` at reset holds the same)."""
+        if not self.params.decoys:
+            return None
+        return tuple((int(x), int(y)) for x, y in candidate_sets(self._batch)[0])
 
     @property
     def obstacles(self) -> frozenset[Cell]:
@@ -233,11 +272,14 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         """Start a new episode: navigator at the start, no obstacles, a new goal."""
         super().reset(seed=seed)
         self._batch = GridBatch(1, self.params)
-        reset_arenas(self._batch, np.zeros(1, dtype=np.int64), self._candidates, self._draws())
+        rows = np.zeros(1, dtype=np.int64)
+        reset_arenas(self._batch, rows, self._candidates, self._draws(), self.params)
         self._placements[:] = 0
         self._done = False
         self._last_obs = self._obs()
-        return self._last_obs, {}
+        if not self.params.decoys:
+            return self._last_obs, {}
+        return self._last_obs, {"candidates": self.candidates}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Move, let the observer place an obstacle, then check the end conditions."""
@@ -249,6 +291,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         if opponent is not None:
             opponent.observe(self._last_obs, action)
             predictor = opponent.predict if opponent.ready else None
+        before = self._batch.obstacles[0].copy() if self.params.decoys else None
         result = step_arenas(
             self._batch,
             np.array([action], dtype=np.int64),
@@ -261,8 +304,11 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         outcome = float(result.outcome[0])
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         info: dict[str, Any] = {}
+        if before is not None:  # what a recogniser that watches the observer knows
+            ys, xs = np.nonzero(self._batch.obstacles[0] & ~before)
+            info["new_obstacles"] = tuple((int(x), int(y)) for x, y in zip(xs, ys, strict=True))
         if terminated or truncated:
-            info = {"task_outcome": outcome, "is_success": outcome > 0}
+            info |= {"task_outcome": outcome, "is_success": outcome > 0}
             if opponent is not None:
                 info["opponent"] = self._end_opponent_episode(opponent)
         self._done = terminated or truncated
@@ -299,6 +345,8 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             return "N"
         if cell == self.goal:
             return "G"
+        if cell in self.decoys:
+            return "D"
         return "#" if cell in self.obstacles else "."
 
     def _render_ansi(self) -> str:
@@ -308,6 +356,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     def _render_rgb(self) -> np.ndarray:
         colours = {".": (245, 245, 245), "#": (60, 60, 60), "G": (40, 170, 70), "N": (40, 90, 220)}
+        colours["D"] = (230, 160, 40)
         grid = np.array(
             [
                 [colours[self._symbol((x, y))] for x in range(self.params.width)]

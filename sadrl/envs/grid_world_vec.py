@@ -16,10 +16,10 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.envs.grid_dynamics import (
     DELTAS,
-    N_FEATURES,
     GridBatch,
     GridParams,
     batch_observation,
+    candidate_sets,
     goal_candidates,
     reset_arenas,
     start_observations,
@@ -70,7 +70,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
             raise InvalidParameterError("the batched grid world does not render; use the env")
         self.params = GridParams.from_kwargs(params)
         self.opponent = check_opponent(opponent, *learning_rule(self.params))
-        obs_space = spaces.Box(-1.0, 1.0, (N_FEATURES,), np.float32)
+        obs_space = spaces.Box(-1.0, 1.0, (self.params.n_features,), np.float32)
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
@@ -90,11 +90,21 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
     def reset(self) -> np.ndarray:
         self._reseed_streams()
         self._batch = GridBatch(self.num_envs, self.params)
-        drawn = reset_arenas(self._batch, np.arange(self.num_envs), self._candidates, self._draws)
+        rows = np.arange(self.num_envs)
+        drawn = reset_arenas(self._batch, rows, self._candidates, self._draws, self.params)
         self._placements[:] = 0
         self.reset_infos = [{} for _ in range(self.num_envs)]
-        self._obs = self._start_obs.take(drawn, axis=0)
+        self._obs = self._first_obs(rows, drawn)
         return self._obs.copy()
+
+    def _first_obs(self, rows: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+        """New episodes' first observations (a template lookup without decoys); with
+        decoys their candidates go to ``reset_infos``."""
+        if not self.params.decoys:
+            return self._start_obs.take(drawn, axis=0)
+        for i, cells in zip(rows.tolist(), candidate_sets(self._batch, rows), strict=True):
+            self.reset_infos[i] = {"candidates": tuple((int(x), int(y)) for x, y in cells)}
+        return batch_observation(self._batch, self.params, rows)
 
     def step_async(self, actions: np.ndarray) -> None:
         a = np.asarray(actions).reshape(-1)
@@ -127,8 +137,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
                 self.reset_infos[i] = {}
             if opponent is not None:
                 self._end_opponent_episodes(opponent, done_rows, infos)
-            drawn = reset_arenas(b, done_rows, self._candidates, self._draws)
-            obs[done_rows] = self._start_obs.take(drawn, axis=0)
+            drawn = reset_arenas(b, done_rows, self._candidates, self._draws, p)
+            obs[done_rows] = self._first_obs(done_rows, drawn)
         self._actions = None
         self._obs = obs.copy()
         return obs, result.outcome.astype(np.float32), dones, infos

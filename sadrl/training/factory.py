@@ -64,7 +64,9 @@ def make_native_vec_env(config: TrainConfig, num_envs: int, seed: int) -> VecEnv
     module, name = NATIVE_VEC_ENVS[config.env].split(":")
     cls = getattr(importlib.import_module(module), name)
     try:
-        native = cls(num_envs, seed=seed, **with_opponent(config.env, config.env_kwargs))
+        # the registered defaults first (DecoyGridWorld's decoys), as gymnasium.make does
+        kwargs = {**gym.spec(config.env).kwargs, **config.env_kwargs}
+        native = cls(num_envs, seed=seed, **with_opponent(config.env, kwargs))
     except TypeError as err:
         raise InvalidParameterError(f"{config.env} rejected the env arguments: {err}") from None
     venv = VecMonitor(native)
