@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-import sadrl  # noqa: F401  (registers the envs)
+import sadrl
 from sadrl.envs.grid_world import GOAL_FEATURES, GridParams
 from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
 from sadrl.errors import InvalidParameterError
