@@ -1,0 +1,176 @@
+"""The cost-difference goal recogniser over a per-episode candidate set (Ramírez &
+Geffner 2010; Masters & Sardina 2017), on the decoy-goal grid world.
+
+An observer who knows the candidates G (the real goal among its decoys) and sees the
+navigator's positions p_0..p_k puts
+
+    P(g | p_0..p_k) ∝ exp(−β · (k + d_k(p_k, g) − d_0(p_0, g)))
+
+on each candidate: 0 cost difference for a candidate the prefix heads straight to. d_k is
+the shortest-path distance on the grid around the obstacles the observer has placed by
+step k (``distance="shortest"``, the default) or the Manhattan distance
+(``"manhattan"``); d_0 is on the empty grid. A candidate walled off has probability 0
+(all walled off: uniform). β = 1 by default.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sadrl.envs.grid_world import DELTAS, Cell
+from sadrl.errors import InvalidParameterError
+
+__all__ = [
+    "DISTANCES",
+    "DecoyEpisode",
+    "costs",
+    "distance_map",
+    "grid_episodes",
+    "posterior",
+]
+
+#: The distances the recogniser can use.
+DISTANCES: tuple[str, ...] = ("shortest", "manhattan")
+_UNREACHABLE = np.inf
+
+
+@dataclass
+class DecoyEpisode:
+    """One episode as a goal recogniser sees it, with the truth for scoring it.
+
+    ``cells`` (T + 1, 2): the positions p_0..p_T; ``candidates`` (K + 1, 2): the sorted
+    candidate set; ``real``: the real goal's index in it; ``new_obstacles``: per step
+    (T lists) the cells the observer blocked on that step; ``success``: the real goal
+    was reached."""
+
+    cells: np.ndarray
+    candidates: np.ndarray
+    real: int
+    new_obstacles: list[list[Cell]]
+    success: bool
+    width: int = 10
+    height: int = 10
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def steps(self) -> int:
+        """T, the steps taken."""
+        return len(self.cells) - 1
+
+    def obstacles_by_step(self) -> list[frozenset[Cell]]:
+        """The obstacles placed by step k, for k = 0..T (none at k = 0)."""
+        seen: set[Cell] = set()
+        result = [frozenset()]
+        for placed in self.new_obstacles:
+            seen.update(tuple(int(v) for v in c) for c in placed)
+            result.append(frozenset(seen))
+        return result
+
+
+def distance_map(goal: Cell, obstacles: frozenset[Cell], width: int, height: int) -> np.ndarray:
+    """Shortest-path steps from every cell to ``goal`` around ``obstacles`` (height,
+    width); inf where the goal cannot be reached (obstacle cells included)."""
+    dist = np.full((height, width), _UNREACHABLE)
+    gx, gy = goal
+    if (gx, gy) in obstacles:
+        return dist
+    dist[gy, gx] = 0
+    queue = deque([(gx, gy)])
+    while queue:
+        x, y = queue.popleft()
+        d = dist[y, x] + 1
+        for dx, dy in DELTAS:
+            nx, ny = x + dx, y + dy
+            inside = 0 <= nx < width and 0 <= ny < height
+            if inside and dist[ny, nx] == _UNREACHABLE and (nx, ny) not in obstacles:
+                dist[ny, nx] = d
+                queue.append((nx, ny))
+    return dist
+
+
+def _manhattan(cell: Sequence[int], goals: np.ndarray) -> np.ndarray:
+    return np.abs(goals - np.asarray(cell)).sum(axis=1).astype(float)
+
+
+def _normalised(cost: np.ndarray, beta: float) -> np.ndarray:
+    finite = np.isfinite(cost)
+    if not finite.any():
+        return np.full(len(cost), 1.0 / len(cost))
+    logits = np.where(finite, -beta * (cost - cost[finite].min()), -np.inf)
+    weights = np.exp(logits)
+    return weights / weights.sum()
+
+
+def costs(episode: DecoyEpisode, *, distance: str = "shortest") -> np.ndarray:
+    """The cost difference ``k + d_k(p_k, g) − d_0(p_0, g)`` of every prefix k = 0..T and
+    candidate g: (T + 1, K + 1), inf for a candidate walled off."""
+    if distance not in DISTANCES:
+        raise InvalidParameterError(f"unknown distance {distance!r}; choose from {DISTANCES}")
+    goals = np.asarray(episode.candidates, dtype=np.int64)
+    cells = np.asarray(episode.cells, dtype=np.int64)
+    start = _manhattan(cells[0], goals)  # d_0: the empty grid
+    rows = np.empty((len(cells), len(goals)))
+    maps: list[np.ndarray] | None = None
+    known: frozenset[Cell] | None = None
+    obstacles = episode.obstacles_by_step() if distance == "shortest" else None
+    for k, cell in enumerate(cells):
+        if obstacles is None:
+            now = _manhattan(cell, goals)
+        else:
+            if maps is None or obstacles[k] != known:  # recomputed only when they change
+                known = obstacles[k]
+                maps = [
+                    distance_map((int(g[0]), int(g[1])), known, episode.width, episode.height)
+                    for g in goals
+                ]
+            now = np.array([m[cell[1], cell[0]] for m in maps])
+        rows[k] = k + now - start
+    return rows
+
+
+def posterior(
+    episode: DecoyEpisode, *, beta: float = 1.0, distance: str = "shortest"
+) -> np.ndarray:
+    """P(g | p_0..p_k) for every prefix k = 0..T and candidate g: (T + 1, K + 1), each
+    row summing to 1."""
+    if not (np.isfinite(beta) and beta >= 0):
+        raise InvalidParameterError(f"beta must be a finite number >= 0, got {beta}")
+    return np.array([_normalised(row, beta) for row in costs(episode, distance=distance)])
+
+
+def grid_episodes(traces: Sequence[dict], env: object) -> list[DecoyEpisode]:
+    """The grid world's recorded episodes as :class:`DecoyEpisode` s: positions decoded
+    from the observations (features 0, 1), the real goal from features 2, 3, the
+    candidates from the reset info, the obstacles from each step's ``new_obstacles``.
+    Each trace holds ``obs`` (T + 1 observations, the final one included),
+    ``reset_info`` and ``new_obstacles`` (T lists). The decoder the grid world declares
+    to the judge."""
+    params = getattr(env, "unwrapped", env).params
+    w, h = params.width, params.height
+    result = []
+    for trace in traces:
+        obs = np.asarray(trace["obs"], dtype=np.float64)
+        xs = np.rint((obs[:, 0] + 1) / 2 * (w - 1)).astype(np.int64)
+        ys = np.rint((obs[:, 1] + 1) / 2 * (h - 1)).astype(np.int64)
+        goal = (
+            int(np.rint((obs[0, 2] + 1) / 2 * (w - 1))),
+            int(np.rint((obs[0, 3] + 1) / 2 * (h - 1))),
+        )
+        candidates = [tuple(int(v) for v in c) for c in trace["reset_info"]["candidates"]]
+        cells = np.stack([xs, ys], axis=1)
+        result.append(
+            DecoyEpisode(
+                cells=cells,
+                candidates=np.array(candidates, dtype=np.int64),
+                real=candidates.index(goal),
+                new_obstacles=[list(c) for c in trace["new_obstacles"]],
+                success=tuple(cells[-1]) == goal,
+                width=w,
+                height=h,
+            )
+        )
+    return result
