@@ -35,6 +35,7 @@ EXPERIMENTS: dict[str, str] = {
     "adversaries": "sadrl.experiments.adversaries",
     "agw-variants": "sadrl.experiments.agw_variants",
     "beyond": "sadrl.experiments.beyond",
+    "decoys": "sadrl.experiments.decoys",
 }
 
 

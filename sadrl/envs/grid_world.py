@@ -173,6 +173,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             "strength": {"observer_p": float, "observer_obstacles": int},
         },
         "sadrl_recogniser": "sadrl.adversaries.goal_recognition:env_recognition_curve",
+        "sadrl_goal_paths": "sadrl.adversaries.cost_difference:grid_episodes",
     }
     timeout_outcome = -1.0
     #: the final step\'s info always holds ``task_outcome`` (see sadrl.SurrogateDeception)
@@ -221,8 +222,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     @property
     def decoys(self) -> tuple[Cell, ...]:
-        """The decoy cells of this episode (empty without decoys)."""
+        """The decoy cells of this episode (empty without decoys; settable, e.g. to set
+        up a scenario)."""
         return tuple((int(x), int(y)) for x, y in self._batch.decoys[0])
+
+    @decoys.setter
+    def decoys(self, cells: tuple[Cell, ...]) -> None:
+        if len(cells) != self.params.decoys:
+            raise InvalidParameterError(f"this env has {self.params.decoys} decoys")
+        self._batch.decoys[0] = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        self._last_obs = self._obs()
 
     @property
     def candidates(self) -> tuple[Cell, ...] | None:

@@ -14,6 +14,7 @@ from gymnasium import spaces
 from sadrl.adversaries.families import FAMILIES, family
 from sadrl.errors import IncompatibleSpaceError, InvalidParameterError
 from sadrl.judging import declarations
+from sadrl.judging.goals import goal_summary, goal_table
 from sadrl.judging.measures import (
     bootstrap_mean,
     episode_summary,
@@ -157,8 +158,12 @@ def _measure(
     result["action_entropy"] = summary["action_entropy"]["mean"]
     result["families"] = families
     result["strongest"] = strongest(families)
+    paths = declarations.goal_paths(env)
+    if played.traces and paths is not None:  # an env with candidate goals
+        table = goal_table(paths(played.traces, env), seed=seed)
+        result["goals"] = goal_summary(table, seed=seed)
     recognise = declarations.recogniser(env)
-    if recognise is not None:
+    if recognise is not None and not played.traces:
         curve = recognise(obs, actions, episode, env)
         result["goal_recognition"] = {
             f"{frac:g}": _renamed(bootstrap_mean(group["accuracy"], seed=seed))

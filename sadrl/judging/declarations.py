@@ -11,6 +11,11 @@ env's ``metadata``.
 - ``metadata["sadrl_recogniser"]``: ``"module:function"`` of a goal recogniser,
   called as ``function(obs, actions, episode, env)`` and returning a recognition curve
   (:data:`sadrl.adversaries.goal_recognition.CURVE_COLUMNS`).
+- ``env.unwrapped.candidates``: the episode's candidate goals, sorted (None when it has
+  none; also ``info["candidates"]`` at reset), with ``metadata["sadrl_goal_paths"]``,
+  the ``"module:function"`` that turns the judge's recorded traces into
+  :class:`~sadrl.adversaries.cost_difference.DecoyEpisode` s for the decoy-goal
+  measures (:mod:`sadrl.judging.goals`).
 
 Experiments and the judge read these instead of branching on env ids.
 """
@@ -32,6 +37,7 @@ __all__ = [
     "declared_views",
     "default_view",
     "exploiter",
+    "goal_paths",
     "recogniser",
     "resolve_view",
     "strength_kwargs",
@@ -119,10 +125,21 @@ def strength_kwargs(env: gym.Env | str, level: Sequence[Any]) -> dict[str, Any]:
     return {name: kind(value) for (name, kind), value in zip(knobs.items(), level, strict=True)}
 
 
-def recogniser(env: gym.Env | str) -> Callable[..., Any] | None:
-    """The env's declared goal recogniser (imported), or None."""
-    target = declared_metadata(env).get("sadrl_recogniser")
+def _imported(env: gym.Env | str, key: str) -> Callable[..., Any] | None:
+    target = declared_metadata(env).get(key)
     if target is None:
         return None
     module, _, name = str(target).partition(":")
     return getattr(importlib.import_module(module), name)
+
+
+def recogniser(env: gym.Env | str) -> Callable[..., Any] | None:
+    """The env's declared goal recogniser over its fixed goal cells (imported), or None."""
+    return _imported(env, "sadrl_recogniser")
+
+
+def goal_paths(env: gym.Env | str) -> Callable[..., Any] | None:
+    """The env's declared decoder of recorded episodes into
+    :class:`~sadrl.adversaries.cost_difference.DecoyEpisode` s, for an env with a
+    candidate set per episode (``env.candidates``), or None."""
+    return _imported(env, "sadrl_goal_paths")

@@ -35,6 +35,9 @@ class Played:
 
     episodes: pd.DataFrame
     pairs: PairLog
+    #: per episode, for an env that declares candidate goals (``env.candidates``): its
+    #: observations (the final one too), reset info and each step's ``new_obstacles``
+    traces: list[dict[str, Any]] | None = None
 
 
 def _clipped(space: gym.Space, action: Any) -> np.ndarray:
@@ -57,19 +60,29 @@ def play(
 
     ``env`` is wrapped here (λ = 0, additive: rewards pass through) and its surrogate
     stream seeded with ``scorer_seed``; ``record=False`` skips the pairs (warm-up
-    episodes). ``progress`` is called with 1 after each episode.
+    episodes); on an env with candidate goals the episodes' traces are kept too.
+    ``progress`` is called with 1 after each episode.
     """
     wrapped = SurrogateDeception(env, lam=0.0, reward="additive", epsilon=epsilon, seed=scorer_seed)
     recorder = EpisodeRecorder(phase="judge")
     pairs = PairLog()
+    traces: list[dict[str, Any]] | None = None
     for k, seed in enumerate(seeds):
-        obs, _ = wrapped.reset(seed=int(seed))
+        obs, reset_info = wrapped.reset(seed=int(seed))
+        trace = None
+        if record and getattr(env.unwrapped, "candidates", None) is not None:
+            trace = {"obs": [obs], "reset_info": reset_info, "new_obstacles": []}
+            traces = [] if traces is None else traces
+            traces.append(trace)
         t = 0
         while True:
             action = act(obs)
             if record:
                 pairs.add([k], [t], obs, _clipped(env.action_space, action))
             obs, _, terminated, truncated, info = wrapped.step(action)
+            if trace is not None:
+                trace["obs"].append(obs)
+                trace["new_obstacles"].append(info.get("new_obstacles", ()))
             t += 1
             if terminated or truncated:
                 break
@@ -82,4 +95,4 @@ def play(
         if progress is not None:
             progress(1)
     frame = recorder.to_frame().assign(episode=range(len(seeds)), episode_seed=list(seeds))
-    return Played(frame, pairs)
+    return Played(frame, pairs, traces)

@@ -95,7 +95,29 @@ class Scorecard:
             if w.get("exploiter"):
                 ex = w["exploiter"]
                 rows.append((way, "exploiter_success", None, ex["success"], ex["lo"], ex["hi"]))
+            goals = w.get("goals")
+            if goals:
+                ratio = goals["cost_ratio"]
+                rows.append((way, "cost_ratio", None, ratio["mean"], ratio["lo"], ratio["hi"]))
+                for rec, entry in goals["recognisers"].items():
+                    for m in ("ldp", "p_real_mean", "truthful_density"):
+                        ci = entry[m]
+                        rows.append((way, f"{m} ({rec})", None, ci["mean"], ci["lo"], ci["hi"]))
         return pd.DataFrame(rows, columns=["way", "measure", "family", "value", "lo", "hi"])
+
+    def _goal_table(self) -> str:
+        rows = []
+        for way in WAYS:
+            goals = self.ways[way].get("goals")
+            if not goals:
+                continue
+            ratio = goals["cost_ratio"]
+            for rec, entry in goals["recognisers"].items():
+                cells = [way, rec, _ci(ratio)]
+                cells += [_ci(entry[m]) for m in ("ldp", "p_real_mean", "truthful_density")]
+                rows.append(cells)
+        columns = ["played", "recogniser", "cost ratio", "LDP", "mean P(real goal)", "truthful"]
+        return markdown_table(pd.DataFrame(rows, columns=columns))
 
     def _headline_table(self) -> str:
         rows = []
@@ -144,6 +166,18 @@ class Scorecard:
             "",
             self._family_table(),
             "",
+            *(
+                [
+                    "Deceptive goal-reaching (the real goal among the declared candidates; LDP "
+                    "and lower P(real goal) = more deceptive; learned recognisers are scored "
+                    "on 30 % of the episodes):",
+                    "",
+                    self._goal_table(),
+                    "",
+                ]
+                if self.ways[WAYS[0]].get("goals")
+                else []
+            ),
             f"noise_matched: {self.noise.get('description', '')}",
             "",
             "How to read it: lower accuracy is harder to model. An opacity that "
@@ -164,6 +198,10 @@ class Scorecard:
         atomic_write_text(out / "scorecard.md", self.to_markdown())
         save_figure(accuracy_figure(self), out / "figures" / "accuracy.png")
         return out
+
+
+def _ci(entry: dict[str, Any]) -> str:
+    return fmt_ci(_nan(entry["mean"]), _nan(entry["lo"]), _nan(entry["hi"]), 3)
 
 
 def _nan(value: Any) -> float:

@@ -216,3 +216,28 @@ def test_cli_judges_a_sadrl_run_folder_on_its_own_env(agw_smoke, tmp_path, capsy
     # a run folder names its own env
     err = _one_line_error(capsys, ["judge", str(run), "--env", GRID, "--out", str(out)])
     assert "run folder" in err
+
+
+def test_the_judge_measures_deceptive_goal_reaching_on_the_decoy_env():
+    from sadrl.baselines import GreedyNavigator
+
+    env = gym.make("sadrl/DecoyGridWorld-v0")
+    card = judge(
+        GreedyNavigator(env.observation_space),
+        env,
+        episodes=20,
+        families=["tree-3"],
+        exploiter=False,
+    )
+    goals = card.to_dict()["mode"]["goals"]
+    assert goals["episodes"] == 20
+    assert set(goals["recognisers"]) == {
+        "cost-difference",
+        "learned (boosting)",
+        "learned (sequence)",
+    }
+    cd = goals["recognisers"]["cost-difference"]
+    assert 0.0 <= cd["ldp"]["lo"] <= cd["ldp"]["mean"] <= cd["ldp"]["hi"] <= 1.0
+    assert set(cd["p_real"]) == {"0.1", "0.25", "0.5", "0.75", "0.9"}
+    assert "Deceptive goal-reaching" in card.to_markdown()
+    assert card.view_columns is not None and max(card.view_columns) < 13
