@@ -110,9 +110,12 @@ class DeceptivePlanner:
         target = self.waypoints[0]
         p = env.params
         dist = distance_map(target, env.obstacles, p.width, p.height)
-        if not np.isfinite(dist[env.nav[1], env.nav[0]]) and len(self.waypoints) > 1:
-            self.waypoints.pop(0)  # the waypoint was walled off: on to the goal
-            return self.act(env)
+        if not np.isfinite(dist[env.nav[1], env.nav[0]]):
+            if len(self.waypoints) > 1:
+                self.waypoints.pop(0)  # the waypoint was walled off: on to the goal
+                return self.act(env)
+            # the goal is walled off: no move helps, the episode runs out
+            return int(moves[int(self.rng.integers(len(moves)))][0])
         if self.kind == "ambiguity":
             return self._ambiguous(env, moves, dist)
         here = dist[env.nav[1], env.nav[0]]

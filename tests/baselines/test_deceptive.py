@@ -75,3 +75,17 @@ def test_the_ambiguity_model_stays_within_its_budget():
         for e in play_references(DeceptivePlanner("ambiguity", budget=budget), env, range(10)):
             shortest = np.abs(e.cells[0] - e.candidates[e.real]).sum()
             assert e.steps - shortest <= budget
+
+
+@pytest.mark.parametrize("kind", ["honest_greedy", "pi_d4", "ambiguity"])
+def test_a_walled_off_goal_leaves_the_planner_moving(kind):
+    env = gym.make("sadrl/AdversarialGridWorld-v0", decoys=1, observer_p=0.0)
+    base = env.unwrapped
+    env.reset(seed=0)
+    base.goal, base.decoys = (9, 5), (5, 9)
+    planner = DeceptivePlanner(kind)
+    planner.begin(base)
+    base.obstacles = {(8, 5), (9, 4), (9, 6)}  # the goal's every neighbour
+    for _ in range(5):
+        env.step(planner.act(base))
+    assert base.steps == 5
