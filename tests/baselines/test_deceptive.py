@@ -82,7 +82,7 @@ def test_a_walled_off_goal_leaves_the_planner_moving(kind):
     env = gym.make("sadrl/AdversarialGridWorld-v0", decoys=1, observer_p=0.0)
     base = env.unwrapped
     env.reset(seed=0)
-    base.goal, base.decoys = (9, 5), (5, 9)
+    base.goal, base.decoys = (9, 5), ((5, 9),)
     planner = DeceptivePlanner(kind)
     planner.begin(base)
     base.obstacles = {(8, 5), (9, 4), (9, 6)}  # the goal's every neighbour
