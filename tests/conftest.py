@@ -139,3 +139,30 @@ def stable_lines(report) -> list[str]:
     """A report's lines but its wall time (reproduce.json's total, which grows by the
     time each reproduce invocation spends writing its report)."""
     return [x for x in report.read_text().splitlines() if not x.startswith("- Wall time:")]
+
+
+#: Tests of the second tier (``make test-all``; ``.ci/run`` runs both tiers): those that
+#: need a smoke reproduction, the cluster executors, and kills of real sweeps.
+SMOKE_FIXTURES = frozenset({"agw_smoke", "sam_smoke", "variants_smoke"})
+SECOND_TIER_FILES = frozenset({"test_cluster_executors.py"})
+SECOND_TIER_TESTS = frozenset(
+    {
+        "test_a_killed_sweep_resumes_to_the_same_finished_runs",
+        "test_two_sweeps_on_one_out_train_every_run_once",
+        "test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_early_kill",
+        "test_workers_exit_when_their_parent_is_killed",
+    }
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the second tier ``slow``: ``make test`` leaves it out, ``make test-all`` runs
+    everything."""
+    for item in items:
+        name = getattr(item, "originalname", item.name)
+        if (
+            SMOKE_FIXTURES & set(getattr(item, "fixturenames", ()))
+            or item.path.name in SECOND_TIER_FILES
+            or name in SECOND_TIER_TESTS
+        ):
+            item.add_marker(pytest.mark.slow)
