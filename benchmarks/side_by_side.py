@@ -5,9 +5,8 @@
 
 ``surrogate``: the share of training time spent scoring episodes (as ``sadrl bench``'s
 ``surrogate_overhead``) for tuned PPO on Sharks and Minnows and the fast DQN path on the
-grid world, alternating three tree paths: the estimator (``sadrl.fast_tree`` off),
-scikit-learn's builder driven directly (``builder``), and the compiled port
-(``compiled``, the default). ``dqn``: training env
+grid world (the surrogate is scikit-learn's estimator, fitted through its public API).
+``dqn``: training env
 steps/s of naive SB3 DQN (1 env), the fast path with SB3's own update, and the fast path
 with LeanDQN; same steps and seed. Run from the repository root.
 """
@@ -20,45 +19,30 @@ import time
 import torch
 from stable_baselines3 import DQN, PPO
 
-from sadrl import fast_tree
 from sadrl.bench import AGW, _FitTimer, _sad
 from sadrl.experiments.agw import fast_config
 from sadrl.experiments.sam import PPO_KWARGS, base_config
 from sadrl.training.algorithms import LEAN_FLAG, make_model
 from sadrl.training.factory import make_vec_env
 
-#: Tree path -> (fast_tree.set_enabled, fast_tree.set_compiled) arguments.
-TREE_PATHS: dict[str, tuple[bool, bool | None]] = {
-    "sklearn": (False, None),
-    "builder": (True, False),
-    "compiled": (True, None),
-}
-
 
 def surrogate(ppo_steps: int, dqn_steps: int, rounds: int) -> None:
-    """Scoring's share of training time on each tree path, ``rounds`` times."""
-    shares: dict[tuple[str, str], list[float]] = {}
+    """Scoring's share of training time, ``rounds`` times."""
+    shares: dict[str, list[float]] = {}
     fast = fast_config(seed=0, lam=0.5, episodes=10**6)
     for _ in range(rounds):
-        for path, (on, compiled) in TREE_PATHS.items():
-            fast_tree.set_enabled(on)
-            fast_tree.set_compiled(compiled)
-            for name, steps in (("ppo", ppo_steps), ("dqn", dqn_steps)):
-                venv = make_vec_env(base_config(seed=0, lam=0.5) if name == "ppo" else fast)
-                timer = _FitTimer(venv)
-                if name == "ppo":
-                    model = PPO("MlpPolicy", venv, seed=0, device="cpu", **PPO_KWARGS)
-                else:
-                    model = make_model("dqn", venv, seed=0, algo_kwargs=fast.algo_kwargs)
-                start = time.perf_counter()
-                model.learn(steps)
-                shares.setdefault((name, path), []).append(
-                    timer.seconds / (time.perf_counter() - start)
-                )
-    fast_tree.set_enabled(None)
-    fast_tree.set_compiled(None)
-    for (name, path), values in sorted(shares.items()):
-        print(name, path, " ".join(f"{v:.4f}" for v in values))
+        for name, steps in (("ppo", ppo_steps), ("dqn", dqn_steps)):
+            venv = make_vec_env(base_config(seed=0, lam=0.5) if name == "ppo" else fast)
+            timer = _FitTimer(venv)
+            if name == "ppo":
+                model = PPO("MlpPolicy", venv, seed=0, device="cpu", **PPO_KWARGS)
+            else:
+                model = make_model("dqn", venv, seed=0, algo_kwargs=fast.algo_kwargs)
+            start = time.perf_counter()
+            model.learn(steps)
+            shares.setdefault(name, []).append(timer.seconds / (time.perf_counter() - start))
+    for name, values in sorted(shares.items()):
+        print(name, " ".join(f"{v:.4f}" for v in values))
 
 
 def dqn(steps: int, rounds: int) -> None:

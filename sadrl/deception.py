@@ -15,9 +15,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from sadrl import compiled_tree
 from sadrl.errors import HorizonError, InvalidParameterError
-from sadrl.surrogates import Surrogate, fit_predict, fit_score
+from sadrl.surrogates import Surrogate, fit_predict
 
 __all__ = [
     "DECEPTION_OPTIONS",
@@ -175,12 +174,7 @@ def action_entropy(
         if lo.shape != (dims,) or hi.shape != (dims,):
             lo, hi = np.broadcast_to(lo, (dims,)), np.broadcast_to(hi, (dims,))
         # counts of the joint cells in lexicographic order (cells[:, 0] most significant)
-        if bins**dims <= _BINCOUNT_CELLS and compiled_tree.available():
-            # the same counts in one compiled call, without numpy's temporaries
-            lo, hi = np.ascontiguousarray(lo), np.ascontiguousarray(hi)
-            counts = compiled_tree.bin_counts(np.ascontiguousarray(flat), lo, hi, bins)
-        else:
-            counts = _joint_counts(flat, lo, hi, bins)
+        counts = _joint_counts(flat, lo, hi, bins)
     p = counts[counts > 0] / counts.sum()
     return float(-(p * np.log(p)).sum())
 
@@ -435,32 +429,15 @@ def score_episode(
     else:
         perm, n_val = _split_permutation(length, config.val_fraction, rng)
         seed = int(rng.integers(2**31 - 1))
-        remembered = memory is not None and len(memory[1]) > 0
-        # the compiled path for the plain trees; the general one gives the same number
-        hits = None
-        if not remembered:
-            hits = fit_score(
-                surrogate,
-                observations,
-                actions,
-                perm,
-                n_val,
-                seed=seed,
-                discrete=config.discrete,
-                epsilon=config.epsilon,
-            )
-        if hits is not None:
-            accuracy = hits / n_val
-        else:
-            train, val = np.sort(perm[n_val:]), np.sort(perm[:n_val])
-            x, y = observations[train], actions[train]
-            if remembered:
-                x = np.concatenate([memory[0], x])
-                y = np.concatenate([memory[1], y])
-            predicted = fit_predict(surrogate, x, y, observations[val], seed=seed)
-            accuracy = surrogate_accuracy(
-                predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
-            )
+        train, val = np.sort(perm[n_val:]), np.sort(perm[:n_val])
+        x, y = observations[train], actions[train]
+        if memory is not None and len(memory[1]) > 0:
+            x = np.concatenate([memory[0], x])
+            y = np.concatenate([memory[1], y])
+        predicted = fit_predict(surrogate, x, y, observations[val], seed=seed)
+        accuracy = surrogate_accuracy(
+            predicted, actions[val], discrete=config.discrete, epsilon=config.epsilon
+        )
         n_train, degenerate = length - n_val, False
     seen = n_train + (0 if memory is None or degenerate else len(memory[1]))
     terminal = terminal_reward(

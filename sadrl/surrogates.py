@@ -22,14 +22,12 @@ from sklearn.neural_network import MLPClassifier, MLPRegressor
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from sadrl.errors import IncompatibleSpaceError, InvalidParameterError, UnknownNameError
-from sadrl.fast_tree import split_fit_score, tree_fit_predict
 
 __all__ = [
     "PRESETS",
     "Surrogate",
     "default_surrogate",
     "fit_predict",
-    "fit_score",
     "is_discrete_space",
     "make_surrogate",
 ]
@@ -165,11 +163,9 @@ def _tree_fit_predict(
     scikit-learn's checks cost more than growing a depth-3 tree on a few dozen pairs:
     cloning, parameter validation and input conversion. The template is unfitted and
     :func:`make_surrogate` validated its parameters, so a shallow copy,
-    ``skip_parameter_validation`` and ``check_input=False`` on float32 C-ordered inputs
-    (what the checks would have produced) give the tree the checked path would give.
-    Where :mod:`sadrl.fast_tree` mirrors the configuration (the presets do), it drives
-    scikit-learn's compiled tree builder itself and skips the estimator as well: the
-    same tree again, for a third of the estimator's cost on a grid-world episode.
+    ``skip_parameter_validation`` and the estimator's public ``check_input=False`` on
+    float32 C-ordered, finite inputs (what the checks would have produced) give the
+    tree the checked path would give.
     """
     x_train = np.ascontiguousarray(x_train, dtype=np.float32)
     x_val = np.ascontiguousarray(x_val, dtype=np.float32)
@@ -178,9 +174,6 @@ def _tree_fit_predict(
     if y_train.dtype.kind == "f" and not np.isfinite(y_train).all():
         # the estimator's own check, which check_input=False skips
         raise InvalidParameterError("surrogate targets must be finite (got NaN or inf)")
-    fast = tree_fit_predict(template, x_train, y_train, x_val, seed)
-    if fast is not None:
-        return fast
     model = copy.copy(template)
     model.random_state = seed
     with sklearn.config_context(skip_parameter_validation=True, assume_finite=True):
@@ -215,29 +208,3 @@ def fit_predict(
         warnings.simplefilter("ignore", ConvergenceWarning)
         model.fit(x_train, y_train)
     return np.asarray(model.predict(x_val))
-
-
-def fit_score(
-    template: Surrogate,
-    observations: np.ndarray,
-    actions: np.ndarray,
-    perm: np.ndarray,
-    n_val: int,
-    *,
-    seed: int,
-    discrete: bool,
-    epsilon: float,
-) -> int | None:
-    """How many held-out pairs ``perm[:n_val]`` a fresh, seeded copy of ``template``
-    fitted on the rest predicts (equation 2's numerator), in one compiled call where
-    ``template`` is a plain scikit-learn tree the compiled builder grows (the presets);
-    None otherwise, and the caller splits, calls :func:`fit_predict` and counts.
-
-    The same count as that general path, bit for bit: a tree's fit and predict cost
-    less than the Python that splits, converts and checks around them.
-    """
-    if type(template) not in _PLAIN_TREES:
-        return None
-    return split_fit_score(
-        template, observations, actions, perm, n_val, seed, discrete=discrete, epsilon=epsilon
-    )

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 from sklearn.tree import DecisionTreeClassifier
 
-from sadrl import compiled_tree
 from sadrl.deception import (
     DECEPTION_OPTIONS,
     DeceptionConfig,
@@ -126,37 +125,6 @@ def test_continuous_entropy_of_many_dimensions_counts_joint_cells():
     three = action_entropy(few, low=low[:3], high=high[:3])
     assert three == pytest.approx(-(2 / 3) * math.log(2 / 3) - (1 / 3) * math.log(1 / 3))
     assert action_entropy(padded, low=low, high=high) == three
-
-
-@pytest.mark.skipif(not compiled_tree.available(), reason="compiled builder not built")
-def test_compiled_bin_counts_give_numpys_entropy(monkeypatch):
-    """The compiled counts bin every value as numpy does: out-of-range, NaN and infinite
-    values (numpy's cast gives INT64_MIN, clipped to bin 0), bounds with hi <= lo, float32
-    actions, broadcast bounds, 1 to 4 dimensions and 1 to 12 bins."""
-    rng = np.random.default_rng(11)
-    cases = []
-    for _ in range(400):
-        n, dims, bins = int(rng.integers(1, 80)), int(rng.integers(1, 5)), int(rng.integers(1, 13))
-        a = rng.uniform(-1.6, 1.6, (n, dims))
-        if rng.random() < 0.3:
-            a[rng.integers(n), rng.integers(dims)] = rng.choice([np.nan, np.inf, -np.inf, 1e300])
-        if rng.random() < 0.3:
-            a = a.astype(np.float32)
-        low, high = -np.ones(dims), np.ones(dims)
-        if rng.random() < 0.2:
-            high[0] = low[0] - rng.choice([0.0, 1.0])  # no width: scale 1
-        if rng.random() < 0.2:
-            low, high = np.array([-1.0]), np.array([1.0])  # broadcast to every dimension
-        cases.append((a[:, 0] if dims == 1 and rng.random() < 0.5 else a, low, high, bins))
-    compiled = [action_entropy(a, low=lo, high=hi, bins=b) for a, lo, hi, b in cases]
-    monkeypatch.setattr(compiled_tree, "available", lambda: False)
-    with np.errstate(invalid="ignore"):
-        expected = [action_entropy(a, low=lo, high=hi, bins=b) for a, lo, hi, b in cases]
-    assert compiled == expected
-    with pytest.raises(InvalidParameterError, match="do not fit"):
-        compiled_tree.bin_counts(np.zeros((3, 2)), np.zeros(3), np.ones(3), 10)
-    with pytest.raises(InvalidParameterError, match="actions"):
-        compiled_tree.bin_counts(np.zeros((3, 2), np.float32), np.zeros(2), np.ones(2), 10)
 
 
 def test_config_validation():
