@@ -29,10 +29,12 @@ transition (BENCHMARKS.md, "The grid world's training paths").
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import stable_baselines3
 import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
@@ -43,7 +45,26 @@ from torch import nn
 
 from sadrl.errors import InvalidParameterError
 
-__all__ = ["EPISODE_POLICY_FLAG", "LeanDQN", "lean_supported"]
+__all__ = ["EPISODE_POLICY_FLAG", "SB3_VERIFIED", "LeanDQN", "lean_supported", "sb3_verified"]
+
+#: The Stable-Baselines3 release line the lean update was verified against, bit for bit
+#: (tests/training/test_fast_dqn.py). On any other, LeanDQN trains with SB3's own update.
+SB3_VERIFIED = "2.9."
+
+
+def sb3_verified(version: str = stable_baselines3.__version__) -> bool:
+    """Whether ``version`` of Stable-Baselines3 is one the lean update was verified on."""
+    return version.startswith(SB3_VERIFIED)
+
+
+_SB3_OK = sb3_verified()
+if not _SB3_OK:  # one line, at import: never a silent divergence
+    warnings.warn(
+        f"sadrl: LeanDQN was verified against stable-baselines3 {SB3_VERIFIED}x, not "
+        f"{stable_baselines3.__version__}: DQN trains with SB3's own update",
+        RuntimeWarning,
+        stacklevel=2,
+    )
 
 #: ``algo_kwargs`` key of :class:`LeanDQN`'s ``act_per_episode`` option.
 EPISODE_POLICY_FLAG = "act_per_episode"
@@ -84,7 +105,10 @@ def _uniform_buffer(model: DQN) -> bool:
 
 
 def lean_supported(model: DQN) -> bool:
-    """Whether :class:`LeanDQN` takes its lean path for ``model`` (else SB3's)."""
+    """Whether :class:`LeanDQN` takes its lean path for ``model`` (else SB3's): never on a
+    Stable-Baselines3 it was not verified against."""
+    if not _SB3_OK:
+        return False
     policy = model.policy
     space = model.observation_space
     if not (isinstance(space, spaces.Box) and len(space.shape) == 1):

@@ -218,3 +218,26 @@ def test_act_per_episode_needs_the_lean_path(algo, kwargs):
     config = fast_config(seed=0, lam=0.5, episodes=10)
     with pytest.raises(InvalidParameterError, match="act_per_episode"):
         make_model(algo, make_vec_env(config), seed=0, algo_kwargs={**SMALL, **kwargs})
+
+
+def test_another_sb3_release_falls_back_to_sb3s_update_with_one_warning(monkeypatch):
+    import subprocess
+    import sys
+
+    from sadrl.training import fast_dqn
+
+    assert fast_dqn.sb3_verified("2.9.2") and not fast_dqn.sb3_verified("2.10.0")
+    monkeypatch.setattr(fast_dqn, "_SB3_OK", False)
+    assert not lean_supported(_fast())  # trains with SB3's own update
+    code = (
+        "import warnings, stable_baselines3\n"
+        "stable_baselines3.__version__ = '3.0.0'\n"
+        "with warnings.catch_warnings(record=True) as seen:\n"
+        "    warnings.simplefilter('always')\n"
+        "    import sadrl.training.fast_dqn as f\n"
+        "assert not f._SB3_OK\n"
+        "lines = [str(w.message) for w in seen if 'LeanDQN' in str(w.message)]\n"
+        "assert len(lines) == 1 and '\\n' not in lines[0], lines\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
