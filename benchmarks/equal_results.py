@@ -51,7 +51,7 @@ EVAL_EPISODES = 300
 
 def configs(variants: dict[str, dict] | None = None) -> dict[str, list[TrainConfig]]:
     """The three configurations' runs, plus fast-path variants (name -> DQN overrides)."""
-    one_env = TrainConfig(
+    one_env = TrainConfig.from_flat(
         env=ENV_ID, algo="dqn", reward="paper", timesteps=EPISODES * HORIZON, episodes=EPISODES
     )
     return {
@@ -79,7 +79,7 @@ SAM_SEEDS = (0, 1, 2)
 def sam_configs() -> dict[str, list[TrainConfig]]:
     """Naive and tuned SaM PPO on the stationary-shark stage."""
     stage = {"shark_policy": "stationary"}
-    naive = TrainConfig(
+    naive = TrainConfig.from_flat(
         env=sam.ENV_ID, algo="ppo", reward="paper", timesteps=SAM_STEPS, env_kwargs=stage
     )
     return {

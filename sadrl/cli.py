@@ -151,7 +151,8 @@ def config_from_args(cls: type, args: argparse.Namespace, extra: Sequence[str] =
                 setattr(args, key, data[key])
         values = {k: v for k, v in data.items() if k in names}
     values |= {k: v for k, v in vars(args).items() if k in names}
-    return cls(**values)
+    from_flat = getattr(cls, "from_flat", None)  # flat settings (TrainConfig's options)
+    return from_flat(**values) if from_flat is not None else cls(**values)
 
 
 def _cmd_envs(args: argparse.Namespace) -> int:

@@ -132,7 +132,7 @@ def test_evaluate_adversaries_writes_the_table_and_rejects_unknown_names(tmp_pat
 
     run = tmp_path / "run"
     train(
-        TrainConfig(
+        TrainConfig.from_flat(
             env="sadrl/AdversarialGridWorld-v0",
             algo="dqn",
             lam=0.0,

@@ -210,7 +210,7 @@ def test_a_model_of_another_algorithm_as_init_model_is_refused(run_dir, tmp_path
 def test_the_horizon_is_the_same_through_every_factory_path():
     from sadrl.training import TrainConfig, make_vec_env
 
-    base = TrainConfig(
+    base = TrainConfig.from_flat(
         env="sadrl/AdversarialGridWorld-v0", algo="dqn", env_kwargs={"max_steps": 50}, n_envs=2
     )
     for vec_env in ("dummy", "native"):

@@ -14,7 +14,7 @@ from sadrl.executors import available_executors, make_executor
 from sadrl.sweep import run_sweep
 from sadrl.training import TrainConfig
 
-TINY = TrainConfig(
+TINY = TrainConfig.from_flat(
     env="sadrl/AdversarialGridWorld-v0",
     algo="dqn",
     timesteps=300,

@@ -258,7 +258,7 @@ def test_a_train_config_holds_one_deception_config_whose_options_are_flags():
     add_config_arguments(parser, TrainConfig, skip=set())
     args = parser.parse_args(["--lam", "0.25", "--memory", "3", "--surrogate", "tree"])
     assert (args.lam, args.memory, args.surrogate) == (0.25, 3, "tree")
-    config = TrainConfig(lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree")
+    config = TrainConfig.from_flat(lam=0.25, memory=3, target_accuracy=0.4, surrogate="tree")
     assert isinstance(config.deception, DeceptionConfig) and config.memory == 3
     assert config.replace(lam=0.5).deception == config.deception.__class__(
         lam=0.5, memory=3, target_accuracy=0.4, surrogate="tree"
@@ -277,7 +277,7 @@ def test_a_bad_horizon_is_a_named_error(horizon):
     with pytest.raises(InvalidParameterError, match="horizon"):
         DeceptionConfig(lam=0.5, horizon=horizon)
     with pytest.raises(InvalidParameterError, match="horizon"):
-        TrainConfig(horizon=horizon)
+        TrainConfig.from_flat(horizon=horizon)
 
 
 def test_a_train_config_keeps_its_name_pickles_and_replaces():
@@ -288,8 +288,22 @@ def test_a_train_config_keeps_its_name_pickles_and_replaces():
 
     # pinned: the names runs had before the config nested its deception options
     assert run_name(TrainConfig()) == "CartPole-v1__ppo__lam0.5__seed0__8b38d6d7"
-    adaptive = TrainConfig(lam=0.5, memory=100, memory_pairs=2000, target_accuracy=0.6)
+    adaptive = TrainConfig.from_flat(lam=0.5, memory=100, memory_pairs=2000, target_accuracy=0.6)
     adaptive = adaptive.replace(lam_lr=0.01, lam_max=0.75)
     assert run_name(adaptive) == "CartPole-v1__ppo__lam0.5__seed0__ffb8f0b0"
     assert pickle.loads(pickle.dumps(adaptive)) == adaptive
     assert not hasattr(TrainConfig.__new__(TrainConfig), "lam")
+
+
+def test_a_train_config_is_a_plain_dataclass_with_explicit_option_properties():
+    from sadrl.training.config import TrainConfig
+
+    assert "TrainConfig.__init__" in TrainConfig.__init__.__qualname__  # the dataclass's own
+    assert "__getattr__" not in TrainConfig.__dict__
+    with pytest.raises(TypeError):
+        TrainConfig(lam=0.5)  # type: ignore[call-arg]  # flat options go through from_flat
+    config = TrainConfig(deception=DeceptionConfig(lam=0.3, memory=2))
+    for name in DECEPTION_OPTIONS:  # every option is a property written out on the class
+        assert isinstance(TrainConfig.__dict__.get(name), property), name
+        assert getattr(config, name) == getattr(config.deception, name)
+    assert TrainConfig.from_flat(lam=0.3, memory=2) == config

@@ -10,7 +10,7 @@ from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
 from sadrl.evaluation import EVAL_FILE, evaluate_model, evaluate_run, record_gif
 from sadrl.training import TrainConfig, train
 
-SAM = TrainConfig(env="sadrl/SharksAndMinnows-v0", algo="ppo", lam=0.5)
+SAM = TrainConfig.from_flat(env="sadrl/SharksAndMinnows-v0", algo="ppo", lam=0.5)
 
 
 def test_batched_evaluation_replays_the_single_env_episodes():
@@ -33,7 +33,7 @@ def test_random_policy_handles_batches():
 
 
 def test_checkpoints_are_saved_and_evaluated(tmp_path):
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env="sadrl/AdversarialGridWorld-v0",
         algo="dqn",
         lam=0.5,
@@ -60,7 +60,7 @@ def test_checkpoints_are_saved_and_evaluated(tmp_path):
 
 
 def test_stochastic_evaluation_is_reproducible_and_measures_policy_entropy(tmp_path):
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env="sadrl/SharksAndMinnows-v0",
         algo="ppo",
         lam=0.5,
@@ -94,6 +94,6 @@ def test_fast_grid_world_runs_are_evaluated_on_the_common_single_env_episodes():
     policy = ConstantPolicy(env.observation_space, np.int64(1))
     fast = evaluate_model(policy, fast_config(seed=0, lam=0.5, episodes=10), 20)
     plain = evaluate_model(
-        policy, TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.5), 20
+        policy, TrainConfig.from_flat(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.5), 20
     )
     assert fast["length"].tolist() == plain["length"].tolist()

@@ -162,7 +162,7 @@ def test_train_config_and_cli_carry_the_options(tmp_path):
     from sadrl.training.config import TrainConfig
     from sadrl.training.run import run_name
 
-    plain = TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn")
+    plain = TrainConfig.from_flat(env="sadrl/AdversarialGridWorld-v0", algo="dqn")
     watched = plain.replace(memory=20, target_accuracy=0.6)
     assert run_name(plain) != run_name(watched)
     assert TrainConfig.from_dict(watched.to_dict()) == watched
@@ -224,7 +224,7 @@ def test_a_run_folder_saves_the_scorer_state_it_ended_with(tmp_path, vec_env):
     from sadrl.training.config import TrainConfig
     from sadrl.training.run import load_scorer_states, train
 
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env="sadrl/AdversarialGridWorld-v0",
         algo="dqn",
         lam=0.2,

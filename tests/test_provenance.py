@@ -31,7 +31,7 @@ def test_provenance_record_has_every_field():
 
 
 def test_every_run_folder_says_how_it_was_made(tmp_path):
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env="CartPole-v1",
         algo="ppo",
         reward="additive",

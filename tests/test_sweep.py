@@ -21,7 +21,7 @@ from sadrl.sweep import RunTask, grid, run_sweep
 from sadrl.training import TrainConfig
 from sadrl.training.run import run_name
 
-TINY = TrainConfig(
+TINY = TrainConfig.from_flat(
     env="sadrl/AdversarialGridWorld-v0",
     algo="dqn",
     timesteps=400,

@@ -97,7 +97,7 @@ FAST_DQN_KWARGS: dict[str, Any] = {
 
 def fast_config(seed: int, lam: float, episodes: int) -> TrainConfig:
     """The grid-world DQN run on the fast path: the native batched VecEnv."""
-    return TrainConfig(
+    return TrainConfig.from_flat(
         env=ENV_ID,
         algo="dqn",
         lam=lam,
@@ -197,7 +197,7 @@ def configs(preset: Preset, out: Path | None = None) -> list[TrainConfig]:
             f"unknown training path {preset.path!r}; choose one of {', '.join(PATHS)}"
         )
     path = PATHS[preset.path]
-    base = TrainConfig(
+    base = TrainConfig.from_flat(
         env=ENV_ID,
         algo="dqn",
         reward="paper",

@@ -247,7 +247,7 @@ def reference_episodes(episodes: int, env_kwargs: dict[str, Any] | None = None) 
     the SAD-RL scorer; one row per episode, ``policy`` naming the navigator."""
     import gymnasium as gym
 
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env=ENV_ID, algo="dqn", lam=0.0, reward="paper", env_kwargs=dict(env_kwargs or {})
     )
     space = gym.make(ENV_ID).observation_space

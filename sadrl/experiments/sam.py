@@ -123,7 +123,7 @@ def curriculum(preset: SamPreset) -> Curriculum:
 
 def base_config(seed: int, lam: float = 0.0) -> TrainConfig:
     """sadrl's SaM PPO run: batched arenas, SAD-RL VecEnv wrapper, reward normalisation."""
-    return TrainConfig(
+    return TrainConfig.from_flat(
         env=ENV_ID,
         algo="ppo",
         lam=lam,

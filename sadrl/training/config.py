@@ -33,12 +33,15 @@ DEFAULT_LAM = 0.5
 class TrainConfig:
     """One training run: environment, algorithm, SAD-RL settings, budget and seed.
 
-    The SAD-RL settings are one :class:`~sadrl.deception.DeceptionConfig`,
-    ``deception``; its options (``lam``, ``reward``, ``surrogate``, ``memory``, ...) may
-    also be given and read as if they were fields of this config
-    (``TrainConfig(lam=0.8).lam``, ``config.replace(memory=5)``), and ``to_dict`` writes
-    them flat, as ``config.json`` always held them. A new wrapper option is a
-    :class:`DeceptionConfig` field (which is also its flag) and the code that uses it.
+    A plain dataclass: the SAD-RL settings are one
+    :class:`~sadrl.deception.DeceptionConfig`, ``deception``
+    (``TrainConfig(deception=DeceptionConfig(lam=0.8))``). :meth:`from_flat` builds one
+    from flat settings, the deception options among the others
+    (``TrainConfig.from_flat(env=..., lam=0.8)``), as the CLI, config files and
+    ``config.json`` give them; ``to_dict`` writes them flat; each option reads as a
+    property (``config.lam``) and :meth:`replace` changes it. A new wrapper option is a
+    :class:`DeceptionConfig` field (which is also its flag), its property here, and the
+    code that uses it.
     """
 
     env: str = field(default="CartPole-v1", metadata=_help("Gymnasium environment id"))
@@ -121,12 +124,62 @@ class TrainConfig:
                 f"device must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
             )
 
-    def __getattr__(self, name: str) -> Any:
-        """The deception options read as fields: ``config.lam`` is ``config.deception.lam``."""
-        deception = self.__dict__.get("deception")
-        if name in DECEPTION_OPTIONS and deception is not None:
-            return getattr(deception, name)
-        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+    # The deception options, read through ``deception`` (written out, so that IDEs
+    # and type checkers see them; tests check that every option has one).
+    @property
+    def lam(self) -> float:
+        """``deception.lam``: λ, the deception weight."""
+        return self.deception.lam
+
+    @property
+    def reward(self) -> str:
+        """``deception.reward``: the terminal reward: paper, task-timed or additive."""
+        return self.deception.reward
+
+    @property
+    def epsilon(self) -> float:
+        """``deception.epsilon``: equation 2's tolerance for continuous actions."""
+        return self.deception.epsilon
+
+    @property
+    def val_fraction(self) -> float:
+        """``deception.val_fraction``: the held-out share of each episode."""
+        return self.deception.val_fraction
+
+    @property
+    def horizon(self) -> int | None:
+        """``deception.horizon``: H (None: the env's step limit)."""
+        return self.deception.horizon
+
+    @property
+    def memory(self) -> int:
+        """``deception.memory``: episodes the surrogate remembers (0: the paper's split)."""
+        return self.deception.memory
+
+    @property
+    def memory_pairs(self) -> int:
+        """``deception.memory_pairs``: the most remembered pairs in one fit."""
+        return self.deception.memory_pairs
+
+    @property
+    def target_accuracy(self) -> float | None:
+        """``deception.target_accuracy``: adaptive λ's target (None: λ fixed)."""
+        return self.deception.target_accuracy
+
+    @property
+    def lam_lr(self) -> float:
+        """``deception.lam_lr``: adaptive λ's step size."""
+        return self.deception.lam_lr
+
+    @property
+    def lam_max(self) -> float:
+        """``deception.lam_max``: adaptive λ's upper bound."""
+        return self.deception.lam_max
+
+    @property
+    def surrogate(self) -> str | None:
+        """``deception.surrogate``: the surrogate preset (None: by action space)."""
+        return self.deception.surrogate
 
     @classmethod
     def flag_fields(cls) -> list[dataclasses.Field[Any]]:
@@ -145,36 +198,38 @@ class TrainConfig:
         return copy.deepcopy(data)
 
     @classmethod
+    def from_flat(cls, **fields: Any) -> TrainConfig:
+        """A config from flat settings, as the CLI, config files and ``config.json`` give
+        them: this config's fields and the deception options side by side (applied on
+        top of ``deception`` when that is given too, else of the default
+        :class:`DeceptionConfig`)."""
+        options = {name: fields.pop(name) for name in DECEPTION_OPTIONS if name in fields}
+        deception = fields.pop("deception", None)
+        if deception is None:
+            deception = DeceptionConfig(lam=options.pop("lam", DEFAULT_LAM), **options)
+        elif options:
+            if not isinstance(deception, DeceptionConfig):
+                raise InvalidParameterError("deception must be a DeceptionConfig")
+            deception = dataclasses.replace(deception, **options)
+        return cls(deception=deception, **fields)
+
+    @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """Rebuild a config saved with :meth:`to_dict` (unknown keys are an error)."""
         names = {f.name for f in cls.flag_fields()}
         unknown = set(data) - names
         if unknown:
             raise InvalidParameterError(f"unknown config keys: {sorted(unknown)}")
-        return cls(**data)
+        return cls.from_flat(**data)
 
     def replace(self, **changes: Any) -> TrainConfig:
-        """A copy with some settings changed (deception options included)."""
-        return dataclasses.replace(self, **changes)
-
-
-_dataclass_init = TrainConfig.__init__
-
-
-def _init(self: TrainConfig, *args: Any, deception: DeceptionConfig | None = None, **kwargs: Any):
-    """The dataclass ``__init__``, taking the deception options as keywords too (applied
-    on top of ``deception``, or of the default :class:`DeceptionConfig`)."""
-    options = {name: kwargs.pop(name) for name in DECEPTION_OPTIONS if name in kwargs}
-    if deception is None:
-        deception = DeceptionConfig(lam=options.pop("lam", DEFAULT_LAM), **options)
-    elif options:
-        if not isinstance(deception, DeceptionConfig):
-            raise InvalidParameterError("deception must be a DeceptionConfig")
-        deception = dataclasses.replace(deception, **options)
-    _dataclass_init(self, *args, deception=deception, **kwargs)
-
-
-TrainConfig.__init__ = _init  # type: ignore[method-assign]
+        """A copy with some settings changed, deception options among them (they change
+        ``deception``)."""
+        options = {name: changes.pop(name) for name in DECEPTION_OPTIONS if name in changes}
+        deception = changes.pop("deception", self.deception)
+        if options:
+            deception = dataclasses.replace(deception, **options)
+        return dataclasses.replace(self, deception=deception, **changes)
 
 
 #: Keys that sadrl sets itself: the seed is ``TrainConfig.seed`` and models run on the CPU.

@@ -57,7 +57,7 @@ def test_unknown_adversary_is_a_named_error():
 
 
 def test_suite_on_recorded_grid_world_episodes_of_a_constant_agent():
-    config = TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.0)
+    config = TrainConfig.from_flat(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.0)
     env = gym.make(config.env)
     policy = ConstantPolicy(env.observation_space, np.int64(3))
     pairs = PairLog()

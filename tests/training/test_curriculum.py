@@ -36,7 +36,7 @@ def test_curriculum_validation():
 
 
 def test_train_curriculum_goes_through_every_stage(tmp_path):
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env="sadrl/SharksAndMinnows-v0",
         algo="ppo",
         lam=0.0,

@@ -49,7 +49,7 @@ def test_every_dqn_is_lean_unless_told_otherwise():
     assert LEAN_FLAG not in fast.algo_kwargs  # not a setting: run names stay as they were
     model = make_model("dqn", make_vec_env(fast), seed=0, algo_kwargs=fast.algo_kwargs)
     assert type(model) is LeanDQN and lean_supported(model)
-    paper = TrainConfig(env=fast.env, algo="dqn", timesteps=100, algo_kwargs=DQN_KWARGS)
+    paper = TrainConfig.from_flat(env=fast.env, algo="dqn", timesteps=100, algo_kwargs=DQN_KWARGS)
     assert type(make_model("dqn", make_vec_env(paper), seed=0, algo_kwargs=DQN_KWARGS)) is LeanDQN
     sb3 = {**DQN_KWARGS, LEAN_FLAG: False}
     assert type(make_model("dqn", make_vec_env(paper), seed=0, algo_kwargs=sb3)) is DQN
@@ -57,7 +57,7 @@ def test_every_dqn_is_lean_unless_told_otherwise():
 
 
 def test_the_flag_is_a_dqn_option():
-    config = TrainConfig(timesteps=64)
+    config = TrainConfig.from_flat(timesteps=64)
     with pytest.raises(InvalidParameterError, match=LEAN_FLAG):
         make_model("ppo", make_vec_env(config), seed=0, algo_kwargs={LEAN_FLAG: True})
 

@@ -28,7 +28,7 @@ CASES = {
 @pytest.mark.parametrize("algo", list(CASES))
 def test_each_algorithm_trains_through_the_wrapper(algo, tmp_path):
     env, kwargs = CASES[algo]
-    config = TrainConfig(
+    config = TrainConfig.from_flat(
         env=env, algo=algo, lam=0.5, reward="additive", timesteps=450, seed=0, algo_kwargs=kwargs
     )
     out = train(config, tmp_path / "run")
@@ -44,14 +44,16 @@ def test_each_algorithm_trains_through_the_wrapper(algo, tmp_path):
 
 
 def test_same_seed_same_training_episodes(tmp_path):
-    config = TrainConfig(timesteps=300, algo_kwargs=CASES["ppo"][1], reward="additive")
+    config = TrainConfig.from_flat(timesteps=300, algo_kwargs=CASES["ppo"][1], reward="additive")
     a = pd.read_parquet(train(config, tmp_path / "a") / "episodes.parquet")
     b = pd.read_parquet(train(config, tmp_path / "b") / "episodes.parquet")
     pd.testing.assert_frame_equal(a.drop(columns="run_id"), b.drop(columns="run_id"))
 
 
 def test_callback_logs_the_sadrl_keys():
-    config = TrainConfig(timesteps=128, algo_kwargs=CASES["ppo"][1], reward="additive", n_envs=2)
+    config = TrainConfig.from_flat(
+        timesteps=128, algo_kwargs=CASES["ppo"][1], reward="additive", n_envs=2
+    )
     venv = make_vec_env(config)
     model = make_model("ppo", venv, seed=0, algo_kwargs=config.algo_kwargs)
     seen = {}
@@ -69,11 +71,13 @@ def test_callback_logs_the_sadrl_keys():
 
 def test_incompatible_algorithm_and_unknown_names(tmp_path):
     with pytest.raises(IncompatibleSpaceError):
-        train(TrainConfig(env="CartPole-v1", algo="sac", reward="additive"), tmp_path / "x")
+        train(
+            TrainConfig.from_flat(env="CartPole-v1", algo="sac", reward="additive"), tmp_path / "x"
+        )
     with pytest.raises(UnknownNameError):
-        train(TrainConfig(env="NoSuchEnv-v9", reward="additive"), tmp_path / "y")
+        train(TrainConfig.from_flat(env="NoSuchEnv-v9", reward="additive"), tmp_path / "y")
     with pytest.raises(UnknownNameError):
-        TrainConfig(algo="ddpg")
+        TrainConfig.from_flat(algo="ddpg")
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()
 
 
@@ -82,13 +86,13 @@ def test_existing_results_are_never_overwritten(tmp_path):
     out.mkdir()
     (out / "keep.txt").write_text("precious")
     with pytest.raises(OutputError):
-        train(TrainConfig(timesteps=64, reward="additive"), out)
+        train(TrainConfig.from_flat(timesteps=64, reward="additive"), out)
     assert (out / "keep.txt").read_text() == "precious"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
 def test_run_name():
-    config = TrainConfig(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.8, seed=3)
+    config = TrainConfig.from_flat(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.8, seed=3)
     name = run_name(config)
     prefix, digest = name.rsplit("__", 1)
     assert prefix == "sadrl-AdversarialGridWorld-v0__dqn__lam0.8__seed3"
