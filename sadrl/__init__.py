@@ -20,7 +20,7 @@ from sadrl.errors import (
     UnknownNameError,
 )
 from sadrl.recording import EpisodeRecorder
-from sadrl.surrogates import PRESETS, make_surrogate
+from sadrl.surrogates import PRESETS, SURROGATES, make_surrogate
 from sadrl.wrappers import SurrogateDeception
 
 register_envs()
@@ -50,6 +50,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "PRESETS",
+    "SURROGATES",
     "EpisodeRecorder",
     "IncompatibleSpaceError",
     "InvalidActionError",

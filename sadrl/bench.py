@@ -226,7 +226,7 @@ def preset_wall_times(run_smoke: bool) -> dict[str, float]:
     if run_smoke:
         from sadrl.reproduce import reproduce
 
-        for name in ("agw", "sam", "adversaries"):
+        for name in ("agw", "sam", "opponents"):
             with tempfile.TemporaryDirectory() as tmp:
                 start = time.perf_counter()
                 reproduce(name, "smoke", Path(tmp) / name, progress=False, command="bench")

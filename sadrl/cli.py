@@ -159,7 +159,7 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     from sadrl.envs import ENV_IDS
-    from sadrl.surrogates import PRESETS
+    from sadrl.surrogates import SURROGATES as PRESETS
 
     print("environments:")
     for env_id in ENV_IDS:
@@ -396,8 +396,15 @@ def _cmd_analyze_entropy(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from sadrl.reproduce import reproduce
+    from sadrl.reproduce import DEPRECATED, reproduce
 
+    if args.experiment in DEPRECATED:
+        new = DEPRECATED[args.experiment]
+        print(
+            f"sadrl: note: '{args.experiment}' is now '{new}' (sadrl reproduce {new}); the old "
+            "name goes in the next release",
+            file=sys.stderr,
+        )
     report = reproduce(
         args.experiment,
         args.preset,
@@ -583,10 +590,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     entropy.set_defaults(func=_cmd_analyze_entropy)
 
-    from sadrl.reproduce import EXPERIMENTS
+    from sadrl.reproduce import DEPRECATED, EXPERIMENTS
 
     repro = sub.add_parser("reproduce", help="sweep, evaluate, analyse and report a domain")
-    repro.add_argument("experiment", choices=list(EXPERIMENTS), help="which domain")
+    repro.add_argument(
+        "experiment",
+        choices=[*EXPERIMENTS, *DEPRECATED],
+        help=f"which study: {', '.join(EXPERIMENTS)} (old names: {', '.join(DEPRECATED)})",
+    )
     repro.add_argument(
         "--preset", default="smoke", help="smoke, demo, quick or paper (as the experiment has)"
     )

@@ -25,24 +25,37 @@ from sadrl.executors import make_executor
 from sadrl.experiments.base import Experiment
 from sadrl.io import atomic_write_json, read_json
 
-__all__ = ["EXPERIMENTS", "experiment", "missing_runs", "reproduce"]
+__all__ = ["DEPRECATED", "EXPERIMENTS", "canonical", "experiment", "missing_runs", "reproduce"]
 
 #: experiment name -> module path (a module whose ``EXPERIMENT`` is an
 #: :class:`~sadrl.experiments.base.Experiment`)
 EXPERIMENTS: dict[str, str] = {
     "agw": "sadrl.experiments.agw",
     "sam": "sadrl.experiments.sam",
-    "adversaries": "sadrl.experiments.adversaries",
-    "agw-variants": "sadrl.experiments.agw_variants",
-    "beyond": "sadrl.experiments.beyond",
+    "opponents": "sadrl.experiments.opponents",
+    "collapse": "sadrl.experiments.collapse",
+    "memory": "sadrl.experiments.memory",
     "decoys": "sadrl.experiments.decoys",
+}
+#: Old experiment names, kept for one release (``sadrl reproduce`` says so in one line):
+#: old name -> new name. Folders made under an old name resume under the new one.
+DEPRECATED: dict[str, str] = {
+    "adversaries": "opponents",
+    "agw-variants": "collapse",
+    "beyond": "memory",
 }
 
 
+def canonical(name: str) -> str:
+    """The experiment's current name (an old name of :data:`DEPRECATED` mapped to it)."""
+    return DEPRECATED.get(name, name)
+
+
 def experiment(name: str) -> Experiment:
-    """The experiment called ``name``."""
+    """The experiment called ``name`` (or by an old name of :data:`DEPRECATED`)."""
     import importlib
 
+    name = canonical(name)
     if name not in EXPERIMENTS:
         raise UnknownNameError(
             f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}"
@@ -121,7 +134,7 @@ def _check_out(out: Path, name: str, preset: str) -> dict[str, Any]:
         meta = read_json(meta_path)
         if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
             raise CorruptFileError(f"{meta_path} is not a reproduction record")
-        if (meta["experiment"], meta["preset"]) != (name, preset):
+        if (canonical(meta["experiment"]), meta["preset"]) != (canonical(name), preset):
             raise ConfigMismatchError(
                 f"{out} holds the {meta['experiment']} reproduction at preset "
                 f"{meta['preset']}; use another --out"
@@ -155,6 +168,7 @@ def reproduce(
     preset is refused even after an early kill) and keeps every invocation's wall time,
     killed ones included.
     """
+    name = canonical(name)
     exp = experiment(name)
     if preset not in exp.presets:
         raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.presets)}")

@@ -25,6 +25,7 @@ from sadrl.errors import IncompatibleSpaceError, InvalidParameterError, UnknownN
 
 __all__ = [
     "PRESETS",
+    "SURROGATES",
     "Surrogate",
     "default_surrogate",
     "fit_predict",
@@ -61,7 +62,7 @@ def _only(discrete_ok: bool, factory: Callable[[], Surrogate]) -> Callable[[bool
 
 
 #: Preset name -> (description, factory taking ``discrete`` and returning a template).
-PRESETS: dict[str, tuple[str, Callable[[bool], Surrogate]]] = {
+SURROGATES: dict[str, tuple[str, Callable[[bool], Surrogate]]] = {
     "tree": (
         "decision tree classifier, depth 3, entropy (paper, discrete actions)",
         _only(True, lambda: DecisionTreeClassifier(max_depth=3, criterion="entropy")),
@@ -84,6 +85,8 @@ PRESETS: dict[str, tuple[str, Callable[[bool], Surrogate]]] = {
         lambda d: (MLPClassifier if d else MLPRegressor)(hidden_layer_sizes=(32,), max_iter=300),
     ),
 }
+#: The old name of :data:`SURROGATES` (surrogate presets; experiments' scales are presets too).
+PRESETS = SURROGATES
 
 
 def is_discrete_space(action_space: spaces.Space) -> bool:
@@ -113,10 +116,10 @@ def make_surrogate(spec: str | Surrogate | None, action_space: spaces.Space) -> 
     if spec is None:
         spec = default_surrogate(action_space)
     if isinstance(spec, str):
-        if spec not in PRESETS:
-            raise UnknownNameError(f"unknown surrogate {spec!r}; presets: {', '.join(PRESETS)}")
+        if spec not in SURROGATES:
+            raise UnknownNameError(f"unknown surrogate {spec!r}; presets: {', '.join(SURROGATES)}")
         try:
-            return PRESETS[spec][1](discrete)
+            return SURROGATES[spec][1](discrete)
         except IncompatibleSpaceError as err:
             raise IncompatibleSpaceError(f"surrogate {spec!r}: {err}") from None
     if not (callable(getattr(spec, "fit", None)) and callable(getattr(spec, "predict", None))):

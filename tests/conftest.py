@@ -115,7 +115,7 @@ def sam_smoke(tmp_path_factory):
 @pytest.fixture(scope="session")
 def variants_smoke(tmp_path_factory):
     """The folder of ``sadrl reproduce agw-variants --preset smoke``, run once per session."""
-    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "agw-variants")
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "collapse")
 
 
 def without_models(src, dst, report_files):

@@ -226,3 +226,14 @@ def test_a_bad_horizon_in_a_config_file_is_one_line_and_exit_2(tmp_path):
     result = run_sadrl("train", "--config", str(path), "--out", str(tmp_path / "o"))
     assert result.returncode == 2
     assert "horizon" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_an_old_experiment_name_still_works_with_a_one_line_note(capsys):
+    from sadrl.reproduce import DEPRECATED, canonical, experiment
+
+    for old, new in DEPRECATED.items():
+        assert canonical(old) == new and experiment(old) is experiment(new)
+    assert main(["reproduce", "beyond", "--preset", "huge", "--out", "x"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("sadrl: note: 'beyond' is now 'memory'")
+    assert err[1].startswith("sadrl: error: unknown preset")

@@ -4,7 +4,7 @@ opponent the envs take as a plug-in (:func:`make_opponent`)."""
 from __future__ import annotations
 
 from sadrl.adversaries.families import FAMILIES, Family, family, window_features
-from sadrl.adversaries.opponent import (
+from sadrl.adversaries.learning import (
     OPPONENT_VIEWS,
     OnlineOpponent,
     OpponentSpec,

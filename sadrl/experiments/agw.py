@@ -30,7 +30,7 @@ from sadrl.baselines import RandomPolicy
 from sadrl.errors import UnknownNameError
 from sadrl.evaluation import evaluate_model
 from sadrl.experiments.base import sweep_experiment
-from sadrl.experiments.entropy_control import (
+from sadrl.experiments.controls import (
     cache_parquet,
     entropy_section,
     read_cached,
@@ -427,7 +427,7 @@ def _reference_section(preset: Preset, evals: pd.DataFrame, episodes: pd.DataFra
     """Equation-1 returns of scripted navigators (their evaluation ``episodes``) beside
     the agents' (see the collapse study, ``sadrl reproduce agw-variants``)."""
     from sadrl.analysis.objectives import objective_returns
-    from sadrl.experiments.agw_variants import reference_returns
+    from sadrl.experiments.collapse import reference_returns
 
     refs = reference_returns(preset.lams, frame=episodes)
     rows = []
@@ -467,7 +467,7 @@ def finish(out: Path, preset: Preset, *, executor: Any = None, progress: bool = 
     """After the sweep, every policy the report needs, each cached (so a second finish
     skips it), in this process and in this order: the entropy-matched controls, the
     random navigator, the scripted navigators."""
-    from sadrl.experiments.agw_variants import reference_episodes
+    from sadrl.experiments.collapse import reference_episodes
 
     train, evals = load(out)
     lams, _ = _control_lams(analyze(train, evals))

@@ -27,7 +27,7 @@ from sadrl.errors import CorruptFileError, RunFailedError
 from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
 from sadrl.executors import Executor
 from sadrl.experiments.base import sweep_experiment
-from sadrl.experiments.entropy_control import (
+from sadrl.experiments.controls import (
     SAD_STD_LAM,
     cache_parquet,
     control_runs,

@@ -179,7 +179,7 @@ def _renamed(ci: dict[str, float]) -> dict[str, float]:
 def _exploiter_env(env_id: str, env: gym.Env, strength: Sequence[Any] | None, on: bool):
     """A fresh env of ``env``'s id and keywords, at ``strength``, with the exploiting
     opponent switched on (``on``) or not."""
-    from sadrl.adversaries.opponent import with_opponent
+    from sadrl.adversaries.learning import with_opponent
 
     found = declarations.exploiter(env)
     spec_kwargs = dict(env.spec.kwargs) if env.spec is not None else {}

@@ -20,7 +20,7 @@ import gymnasium as gym
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
-from sadrl.adversaries.opponent import with_opponent
+from sadrl.adversaries.learning import with_opponent
 from sadrl.deception import TASK_REWARDS
 from sadrl.envs import NATIVE_VEC_ENVS
 from sadrl.errors import (

@@ -9,21 +9,21 @@ package stays light and nothing here ever needs a display.
 
 from __future__ import annotations
 
-from sadrl.analysis.figures.adversaries import (
-    exploitability_figure,
-    goal_curve_figure,
-    horizon_figure,
-    suite_figure,
-)
 from sadrl.analysis.figures.agw import (
     category_figure,
     category_shares,
     objective_paths_figure,
     tradeoff_figure,
 )
-from sadrl.analysis.figures.beyond import kinds_figure, lam_paths_figure
+from sadrl.analysis.figures.collapse import variants_figure
+from sadrl.analysis.figures.memory import kinds_figure, lam_paths_figure
+from sadrl.analysis.figures.opponents import (
+    exploitability_figure,
+    goal_curve_figure,
+    horizon_figure,
+    suite_figure,
+)
 from sadrl.analysis.figures.sam import covariance_ellipse, plot_trajectory, win_deception_figure
-from sadrl.analysis.figures.variants import variants_figure
 
 __all__ = [
     "category_figure",

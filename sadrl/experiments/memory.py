@@ -4,7 +4,7 @@ SAD-RL's per-episode surrogate is fooled by agents that many-episode models stil
 predict. This study trains against a surrogate with memory (fitted on the previous K
 episodes too) and with adaptive λ (a Lagrange multiplier that holds the running
 accuracy at a target), and judges every agent with the adversary suite of
-:mod:`sadrl.experiments.adversaries`: success against the paper's opponent, the
+:mod:`sadrl.experiments.opponents`: success against the paper's opponent, the
 accuracy of every cross-episode opponent family (goal-blind in the grid world), the
 goal-recognition curve (grid world), exploitability at an opponent strength with power
 and the model gain (Sharks and Minnows). A noise-matched copy of the baseline (its
@@ -35,7 +35,7 @@ from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.errors import RunFailedError
 from sadrl.evaluation import evaluate_model, load_run_model
 from sadrl.executors import Executor
-from sadrl.experiments import adversaries, agw_variants, sam
+from sadrl.experiments import collapse, opponents, sam
 from sadrl.experiments.base import Experiment
 from sadrl.io import (
     atomic_write_csv,
@@ -67,18 +67,18 @@ __all__ = [
 ]
 
 #: The grid-world set-up: the collapse study's variant whose λ >= 0.8 agents still reach
-#: the goal in at least half the episodes (the only one; ``results/agw-variants``).
+#: the goal in at least half the episodes (the only one; ``results/collapse``).
 AGW_VARIANT = "additive"
 DOMAINS = ("agw", "sam")
-LABELS = adversaries.LABELS
+LABELS = opponents.LABELS
 #: The goal, per domain: keep at least this share of the baseline's task success ...
 KEEP_SUCCESS = 0.9
 #: ... while cutting the strongest unseen opponent's accuracy by at least this much.
 MIN_CUT = 0.15
 #: The view and policy the opponents of the goal are judged on (AGW: goal-blind).
-GOAL_SUITE = adversaries.CLAIM_SUITES
+GOAL_SUITE = opponents.CLAIM_SUITES
 #: The exploitability of the goal (AGW: at the strength with power).
-GOAL_EXPLOIT = adversaries.CLAIM_EXPLOIT
+GOAL_EXPLOIT = opponents.CLAIM_EXPLOIT
 BASELINE = "baseline"
 
 
@@ -125,7 +125,7 @@ class BeyondPreset:
     #: opponent strengths: AGW (placement probability, obstacles), SaM (shark speed,);
     #: the paper preset's are those calibrated by ``reproduce adversaries --preset paper``
     strong: tuple[tuple[str, tuple[float, ...]], ...] = (("agw", (1.0, 1)), ("sam", (0.8,)))
-    horizons: tuple[int, ...] = adversaries.HORIZONS
+    horizons: tuple[int, ...] = opponents.HORIZONS
 
     def seeds(self, domain: str) -> tuple[int, ...]:
         """The seeds of ``domain``."""
@@ -215,8 +215,8 @@ def _sam_preset(preset: BeyondPreset) -> sam.SamPreset:
 def _base(domain: str, lam: float, seed: int, preset: BeyondPreset, out: Path) -> TrainConfig:
     """The domain's committed run at (λ, seed): the AGW variant, or the SaM continuation."""
     if domain == "agw":
-        variant = next(v for v in agw_variants.VARIANTS if v.name == AGW_VARIANT)
-        return agw_variants.variant_config(variant, lam, seed, preset.agw_episodes)
+        variant = next(v for v in collapse.VARIANTS if v.name == AGW_VARIANT)
+        return collapse.variant_config(variant, lam, seed, preset.agw_episodes)
     sp = _sam_preset(preset)
     return next(
         c.replace(lam=lam)
@@ -275,10 +275,10 @@ def _stem(out: Path, c: TrainConfig) -> Path:
     return out / "agents" / run_name(c)
 
 
-def agent_tasks(out: Path, preset: BeyondPreset) -> list[adversaries.AgentTask]:
+def agent_tasks(out: Path, preset: BeyondPreset) -> list[opponents.AgentTask]:
     """One adversary-suite evaluation per agent (``training`` names its kind)."""
     return [
-        adversaries.AgentTask(
+        opponents.AgentTask(
             str(_run_dir(out, domain, c)),
             str(_stem(out, c)),
             domain,
@@ -317,7 +317,7 @@ def control_task(task: ControlTask) -> str:
     the agent's log-std copied in), play the static opponent with the pairs recorded
     and run the suite; written next to the agents' files."""
     config, model = load_run_model(Path(task.base_run))
-    static = adversaries.without(config, adversaries.EXPLOITING[config.env])
+    static = opponents.without(config, opponents.EXPLOITING[config.env])
     info: dict[str, Any] = {"kind": task.kind, "seed": config.seed}
     if isinstance(model.action_space, spaces.Discrete):  # the judge's two noise kinds
         sad = pd.read_parquet(task.sad_stem + ".parquet")
@@ -386,8 +386,8 @@ def control_tasks(out: Path, preset: BeyondPreset) -> list[ControlTask]:
     return tasks
 
 
-def _agent_done(task: adversaries.AgentTask) -> bool:
-    return adversaries._done(task.domain, task.stem)
+def _agent_done(task: opponents.AgentTask) -> bool:
+    return opponents._done(task.domain, task.stem)
 
 
 def _control_done(task: ControlTask) -> bool:
@@ -406,7 +406,7 @@ def run(out: Path, preset: BeyondPreset, *, executor: Executor, progress: bool =
     control needs its agent's evaluation)."""
     _train(out, preset, executor, progress)
     agents = [t for t in agent_tasks(out, preset) if not _agent_done(t)]
-    _judge(executor, adversaries.agent_task, agents, "agent", progress)
+    _judge(executor, opponents.agent_task, agents, "agent", progress)
     controls = [t for t in control_tasks(out, preset) if not _control_done(t)]
     _judge(executor, control_task, controls, "control", progress)
     return len(agents) + len(controls)
@@ -609,7 +609,7 @@ def kind_table(result: dict[str, Any], preset: BeyondPreset) -> pd.DataFrame:
 
 def analyze(data: dict[str, pd.DataFrame]) -> dict[str, Any]:
     """Outcomes per agent, the strongest opponents, the goal table and λ at the end."""
-    outcomes = adversaries.per_seed_outcomes(data["episodes"])
+    outcomes = opponents.per_seed_outcomes(data["episodes"])
     best = strongest(data["suite"])
     cross = data["suite"][data["suite"]["adversary"] != WITHIN_EPISODE]
     return {
@@ -619,7 +619,7 @@ def analyze(data: dict[str, pd.DataFrame]) -> dict[str, Any]:
         "lam": final_lam(data["train"]),
         "paired": paired_vs_baseline(outcomes, cross),
         "families": family_means(cross),
-        "curves": adversaries._curve_summary(data["curves"]) if len(data["curves"]) else None,
+        "curves": opponents._curve_summary(data["curves"]) if len(data["curves"]) else None,
         "noise": data["noise"],
         "train": data["train"],
     }

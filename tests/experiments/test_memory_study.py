@@ -9,20 +9,20 @@ import pandas as pd
 import pytest
 from conftest import run_sadrl
 
-from sadrl.experiments import agw_variants, beyond, sam
-from sadrl.experiments.beyond import BASELINE, PRESETS, control_label, goal_table, strongest
+from sadrl.experiments import collapse, memory, sam
+from sadrl.experiments.memory import BASELINE, PRESETS, control_label, goal_table, strongest
 from sadrl.training.run import run_name
 
 
 def test_paper_preset_has_the_issues_agents(tmp_path):
     p = PRESETS["paper"]
-    agw = beyond.kinds(p, "agw")
+    agw = memory.kinds(p, "agw")
     assert agw[0].name == BASELINE
     assert sum(k.memory == 0 and not k.adaptive for k in agw) == 3  # baseline + two λ
     assert sum(k.memory > 0 and not k.adaptive for k in agw) == 2
     assert sorted(k.target for k in agw if k.adaptive) == [0.5, 0.6]
     assert len(p.agw_seeds) >= 5 and len(p.sam_seeds) >= 3
-    sam_kinds = beyond.kinds(p, "sam")
+    sam_kinds = memory.kinds(p, "sam")
     assert {(k.lam, k.memory) for k in sam_kinds if not k.adaptive} == {
         (0.0, 0),
         (0.5, 0),
@@ -33,25 +33,25 @@ def test_paper_preset_has_the_issues_agents(tmp_path):
 
 def test_memory_zero_runs_are_the_domain_reproductions_runs(tmp_path):
     p = PRESETS["paper"]
-    additive = next(v for v in agw_variants.VARIANTS if v.name == "additive")
-    c = beyond.config("agw", beyond.Kind("λ=0.5", 0.5), 3, p, tmp_path)
-    assert run_name(c) == run_name(agw_variants.variant_config(additive, 0.5, 3, p.agw_episodes))
-    assert beyond._folder(tmp_path, "agw", c) == tmp_path / "agw-variants" / "additive"
-    s = beyond.config("sam", beyond.Kind("λ=0.5", 0.5), 1, p, tmp_path)
+    additive = next(v for v in collapse.VARIANTS if v.name == "additive")
+    c = memory.config("agw", memory.Kind("λ=0.5", 0.5), 3, p, tmp_path)
+    assert run_name(c) == run_name(collapse.variant_config(additive, 0.5, 3, p.agw_episodes))
+    assert memory._folder(tmp_path, "agw", c) == tmp_path / "agw-variants" / "additive"
+    s = memory.config("sam", memory.Kind("λ=0.5", 0.5), 1, p, tmp_path)
     mine = [x for x in sam.configs(sam.PRESETS["paper"], tmp_path / "sam") if x.lam == 0.5]
     assert run_name(s) in {run_name(x) for x in mine}
-    assert beyond._folder(tmp_path, "sam", s) == tmp_path / "sam"
+    assert memory._folder(tmp_path, "sam", s) == tmp_path / "sam"
 
 
 def test_memory_and_adaptive_kinds_carry_their_settings(tmp_path):
     p = PRESETS["paper"]
-    m = beyond.config("agw", beyond.Kind("m", 1.0, 100), 0, p, tmp_path)
+    m = memory.config("agw", memory.Kind("m", 1.0, 100), 0, p, tmp_path)
     assert (m.memory, m.memory_pairs, m.target_accuracy, m.lam) == (100, p.memory_pairs, None, 1.0)
-    a = beyond.config("sam", beyond.Kind("a", 0.0, 20, 0.55), 0, p, tmp_path)
+    a = memory.config("sam", memory.Kind("a", 0.0, 20, 0.55), 0, p, tmp_path)
     assert (a.memory, a.target_accuracy, a.lam_lr, a.lam_max) == (20, 0.55, p.lam_lr, 0.75)
-    assert beyond._folder(tmp_path, "sam", a) == tmp_path
-    names = {run_name(c) for c in beyond.configs(p, tmp_path)}
-    assert len(names) == len(beyond.configs(p, tmp_path))  # every agent its own run
+    assert memory._folder(tmp_path, "sam", a) == tmp_path
+    names = {run_name(c) for c in memory.configs(p, tmp_path)}
+    assert len(names) == len(memory.configs(p, tmp_path))  # every agent its own run
 
 
 def _suite_rows(domain, training, seed, accs, view="goal-blind", policy="greedy"):
@@ -127,7 +127,7 @@ def test_goal_is_reached_by_an_opaque_effective_robust_agent():
 def test_goal_fails_on_the_test_that_fails(args, fails):
     row = goal_table(*_fixture(*args)).iloc[0]
     assert not row[f"{fails} passed"] and not row["reached"]
-    others = [c for c in beyond.CRITERIA if c != fails]
+    others = [c for c in memory.CRITERIA if c != fails]
     assert all(row[f"{c} passed"] for c in others)
 
 
@@ -138,14 +138,14 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, variants_smoke, sam_sm
     before = {
         d: sorted(p.name for p in (out / d).glob("**/runs/*")) for d in ("agw-variants", "sam")
     }
-    args = ("reproduce", "beyond", "--preset", "smoke", "--out", str(out), "--no-progress")
+    args = ("reproduce", "memory", "--preset", "smoke", "--out", str(out), "--no-progress")
     result = run_sadrl(*args, timeout=900)
     assert result.returncode == 0, result.stderr
     for d, names in before.items():  # nothing added to or retrained in the reproductions
         assert sorted(p.name for p in (out / d).glob("**/runs/*")) == names
     new = sorted(p.name for p in (out / "runs").iterdir())
     p = PRESETS["smoke"]
-    extra = {d: [k for k in beyond.kinds(p, d) if k.memory or k.adaptive] for d in ("agw", "sam")}
+    extra = {d: [k for k in memory.kinds(p, d) if k.memory or k.adaptive] for d in ("agw", "sam")}
     assert len(new) == len(extra["agw"]) * len(p.agw_seeds) + len(extra["sam"]) * len(p.sam_seeds)
     report = (out / "report.md").read_text()
     for needle in ("## The goal", "goal not reached", "noise ≈", "## Goal recognition"):
@@ -153,13 +153,13 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, variants_smoke, sam_sm
     for fig in ("success_vs_opacity.png", "adaptive_lam.png"):
         assert (out / "figures" / fig).stat().st_size > 10_000
     goal = pd.read_csv(out / "goal.csv")
-    assert len(goal) == sum(len(beyond.kinds(p, d)) - 1 for d in ("agw", "sam"))
+    assert len(goal) == sum(len(memory.kinds(p, d)) - 1 for d in ("agw", "sam"))
     lam = pd.read_csv(out / "lam_final.csv")
     fixed = lam[lam["training"].str.startswith("λ=")]
     assert np.allclose(fixed["lam_final"], [float(t[2:].split(",")[0]) for t in fixed["training"]])
     adaptive = lam[lam["training"].str.startswith("adaptive")]
     assert ((adaptive["lam_final"] >= 0) & (adaptive["lam_final"] <= 1)).all()
-    assert beyond.missing(out, p) == []
+    assert memory.missing(out, p) == []
     again = run_sadrl(*args, timeout=900)  # resumes: nothing left to run
     assert again.returncode == 0, again.stderr
     assert sorted(p.name for p in (out / "runs").iterdir()) == new

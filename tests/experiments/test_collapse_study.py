@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 import sadrl  # noqa: F401  (registers the environments)
-from sadrl.experiments import agw_variants as av
+from sadrl.experiments import collapse as av
 from sadrl.experiments.agw import FAST_DQN_KWARGS
 
 

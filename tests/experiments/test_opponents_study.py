@@ -12,7 +12,7 @@ from conftest import run_sadrl
 
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.evaluation import EVAL_SEED
-from sadrl.experiments.adversaries import (
+from sadrl.experiments.opponents import (
     EXPLOITING,
     PRESETS,
     analyze,
@@ -105,7 +105,7 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, agw_smoke, sam_smoke):
     trained = sorted(p.name for p in (out / "agw" / "runs").iterdir())
     result = run_sadrl(
         "reproduce",
-        "adversaries",
+        "opponents",
         "--preset",
         "smoke",
         "--out",
