@@ -29,7 +29,7 @@ import pandas as pd
 import torch as th
 
 from sadrl.experiments.agw import PATHS, PRESETS, configs
-from sadrl.io import atomic_write_text
+from sadrl.runtime.storage import atomic_write_text
 from sadrl.training.callbacks import SadrlCallback
 from sadrl.training.factory import make_vec_env
 from sadrl.training.fast_dqn import LeanDQN, _batched_forward, _mlp_layers

@@ -38,8 +38,8 @@ from sadrl.analysis import load_episodes
 from sadrl.analysis.stats import mean_ci, rate_ci
 from sadrl.experiments import sam
 from sadrl.experiments.agw import DQN_KWARGS, ENV_ID, HORIZON, fast_config
-from sadrl.io import atomic_write_csv, read_json
-from sadrl.sweep import run_sweep
+from sadrl.runtime.storage import atomic_write_csv, read_json
+from sadrl.runtime.sweep import run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import TRAIN_FILE
 

@@ -19,9 +19,9 @@ from sadrl.errors import (
     SadrlError,
     UnknownNameError,
 )
-from sadrl.recording import EpisodeRecorder
-from sadrl.surrogates import PRESETS, SURROGATES, make_surrogate
-from sadrl.wrappers import SurrogateDeception
+from sadrl.surrogates.presets import PRESETS, SURROGATES, make_surrogate
+from sadrl.wrappers.env import SurrogateDeception
+from sadrl.wrappers.recording import EpisodeRecorder
 
 register_envs()
 
@@ -32,11 +32,11 @@ def __getattr__(name: str) -> Any:
     ``SurrogateDeceptionVectorEnv`` (Gymnasium's vector API) and the judge
     (``judge``, ``Scorecard``: scikit-learn's opponent families, pandas)."""
     if name == "SurrogateDeceptionVecEnv":
-        from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+        from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
         return SurrogateDeceptionVecEnv
     if name == "SurrogateDeceptionVectorEnv":
-        from sadrl.vector import SurrogateDeceptionVectorEnv
+        from sadrl.wrappers.vector import SurrogateDeceptionVectorEnv
 
         return SurrogateDeceptionVectorEnv
     if name in ("judge", "Scorecard"):

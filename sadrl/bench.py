@@ -27,8 +27,8 @@ from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
 from sadrl.envs.sharks_minnows_vec import SharksAndMinnowsVecEnv
-from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
-from sadrl.wrappers import SurrogateDeception
+from sadrl.wrappers.env import SurrogateDeception
+from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
 __all__ = ["bench"]
 

@@ -159,7 +159,7 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     import gymnasium as gym
 
     from sadrl.envs import ENV_IDS
-    from sadrl.surrogates import SURROGATES as PRESETS
+    from sadrl.surrogates.presets import SURROGATES as PRESETS
 
     print("environments:")
     for env_id in ENV_IDS:
@@ -244,8 +244,8 @@ def _listed(value: Any, kind: type, name: str) -> list[Any]:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sadrl.errors import InvalidParameterError
-    from sadrl.executors import make_executor
-    from sadrl.sweep import grid, run_sweep
+    from sadrl.runtime.executors import make_executor
+    from sadrl.runtime.sweep import grid, run_sweep
     from sadrl.training import TrainConfig
 
     base = config_from_args(TrainConfig, args, extra=("lams", "seeds", "eval_episodes"))
@@ -277,14 +277,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from sadrl.analysis import find_runs
-    from sadrl.evaluation import evaluate_run
+    from sadrl.runtime.evaluation import evaluate_run
 
     runs = [run for root in args.runs for run in find_runs(root)]
     if not runs:
         raise SadrlError(f"no finished run folders under {', '.join(args.runs)}")
     if args.gif:
-        from sadrl.evaluation import record_gif
         from sadrl.rendering import check_gif_path
+        from sadrl.runtime.evaluation import record_gif
 
         check_gif_path(args.gif)  # before the episode is played
 
@@ -294,7 +294,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         raise SadrlError("--adversary picks families for --adversaries; add --adversaries")
     if args.adversaries:
         from sadrl.adversaries.families import family
-        from sadrl.evaluation import ADVERSARY_FILE, evaluate_adversaries
+        from sadrl.runtime.evaluation import ADVERSARY_FILE, evaluate_adversaries
 
         names = args.adversary or None
         for name in names or ():
@@ -422,8 +422,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from sadrl.errors import CorruptFileError
-    from sadrl.io import read_json
     from sadrl.reproduce import experiment, missing_runs
+    from sadrl.runtime.storage import read_json
 
     out = Path(args.out)
     meta_path = out / "reproduce.json"
@@ -480,7 +480,7 @@ def _add_tensorboard_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
-    from sadrl.executors import available_executors
+    from sadrl.runtime.executors import available_executors
 
     parser.add_argument(
         "--executor",
@@ -629,7 +629,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``sadrl`` console script; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from sadrl.executors import init_process
+    from sadrl.runtime.executors import init_process
 
     init_process()  # the entry point sets threads and the figure backend, not the library
     from sadrl.errors import Detached

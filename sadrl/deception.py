@@ -16,7 +16,7 @@ from typing import Any, Literal
 import numpy as np
 
 from sadrl.errors import HorizonError, InvalidParameterError
-from sadrl.surrogates import Surrogate, fit_predict
+from sadrl.surrogates.presets import Surrogate, fit_predict
 
 __all__ = [
     "DECEPTION_OPTIONS",

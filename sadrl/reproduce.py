@@ -21,9 +21,9 @@ from sadrl.errors import (
     OutputError,
     UnknownNameError,
 )
-from sadrl.executors import make_executor
 from sadrl.experiments.base import Experiment
-from sadrl.io import atomic_write_json, read_json
+from sadrl.runtime.executors import make_executor
+from sadrl.runtime.storage import atomic_write_json, read_json
 
 __all__ = ["DEPRECATED", "EXPERIMENTS", "canonical", "experiment", "missing_runs", "reproduce"]
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from sadrl.executors import init_process
+from sadrl.runtime.executors import init_process
 
 init_process()  # as every entry point does: one torch and OpenMP thread, Agg figures
 
@@ -121,7 +121,7 @@ def variants_smoke(tmp_path_factory):
 def without_models(src, dst, report_files):
     """A copy of the reproduction ``src`` that no policy can be loaded from, its report
     removed: every saved model and checkpoint is deleted, and each run keeps an empty
-    model.zip (a run folder without one is not a finished run, sadrl.layout)."""
+    model.zip (a run folder without one is not a finished run, sadrl.runtime.layout)."""
     import shutil
 
     shutil.copytree(src, dst)

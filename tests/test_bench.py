@@ -33,8 +33,8 @@ def test_measured_alone_reads_the_recorded_load():
 
 
 def test_a_reproduction_records_its_load_and_cores(tmp_path):
-    from sadrl.io import read_json
     from sadrl.reproduce import _Clock
+    from sadrl.runtime.storage import read_json
 
     meta = {"invocations": []}
     with _Clock(tmp_path / "reproduce.json", meta):

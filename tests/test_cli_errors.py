@@ -15,8 +15,8 @@ import pytest
 from conftest import run_sadrl
 
 from sadrl.cli import main
-from sadrl.evaluation import EVAL_FILE
-from sadrl.io import read_json
+from sadrl.runtime.evaluation import EVAL_FILE
+from sadrl.runtime.storage import read_json
 
 GRID = ["--env", "sadrl/AdversarialGridWorld-v0", "--algo", "dqn"]
 TINY = ["--timesteps", "300", "--episodes", "5"]
@@ -183,7 +183,7 @@ def test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_ear
 
 
 def test_reported_wall_time_sums_every_invocation_killed_ones_included(agw_smoke, tmp_path):
-    from sadrl.io import atomic_write_json
+    from sadrl.runtime.storage import atomic_write_json
 
     out = Path(shutil.copytree(agw_smoke, tmp_path / "agw"))
     meta = read_json(out / "reproduce.json")

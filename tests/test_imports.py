@@ -36,7 +36,7 @@ def test_importing_the_library_changes_no_process_wide_setting():
     code = (
         "import torch\n"
         "torch.set_num_threads(2)\n"
-        "import sadrl, sadrl.training.run, sadrl.evaluation, sadrl.analysis.figures\n"
+        "import sadrl, sadrl.training.run, sadrl.runtime.evaluation, sadrl.analysis.figures\n"
         "import matplotlib\n"
         "assert torch.get_num_threads() == 2\n"
         "print(matplotlib.get_backend())\n"
@@ -62,7 +62,7 @@ def _imports(path: Path) -> set[str]:
         # the envs are the bottom layer: opponents are plug-ins they are given
         ("envs", ("sadrl.adversaries", "sadrl.training", "sadrl.experiments", "sadrl.analysis")),
         # analysis is tables in, results out: it runs no policy
-        ("analysis", ("sadrl.training", "sadrl.evaluation", "sadrl.experiments")),
+        ("analysis", ("sadrl.training", "sadrl.runtime.evaluation", "sadrl.experiments")),
     ],
 )
 def test_layering(package, forbidden):

@@ -145,7 +145,7 @@ def test_bad_memory_and_adaptive_settings_are_named_errors(kwargs):
 
 
 def test_the_episode_table_logs_the_lam_in_use(tmp_path):
-    from sadrl.recording import EpisodeRecorder
+    from sadrl.wrappers.recording import EpisodeRecorder
 
     env = _env(target_accuracy=0.5, lam_lr=0.1)
     recorder = EpisodeRecorder(lam=0.5)

@@ -138,7 +138,7 @@ def episode_paths(
 ) -> list[EpisodePath]:
     """Each episode's positions decoded from its observations, in order of appearance.
 
-    ``obs``, ``actions`` and ``episode`` are as :meth:`sadrl.evaluation.PairLog.arrays`
+    ``obs``, ``actions`` and ``episode`` are as :meth:`sadrl.runtime.evaluation.PairLog.arrays`
     returns them (each episode contiguous, in step order). An observation is taken before
     its step's action, so the position after the last action, p_T, is worked out from the
     last observation's position, its action and its blocked flag for that action (blocked:

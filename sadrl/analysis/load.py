@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pandas as pd
 
-from sadrl.io import read_parquet
-from sadrl.layout import EVAL_FILE, is_finished_run
-from sadrl.recording import COLUMNS
+from sadrl.runtime.layout import EVAL_FILE, is_finished_run
+from sadrl.runtime.storage import read_parquet
+from sadrl.wrappers.recording import COLUMNS
 
 __all__ = ["find_runs", "load_episodes"]
 

@@ -5,7 +5,7 @@ family of :data:`~sadrl.adversaries.FAMILIES` is fitted on the pairs of some epi
 and tested on the held-out episodes, with equation 2's accuracy (exact for discrete
 actions, ``‖prediction − action‖∞ ≤ ε`` for continuous). The interval is a Student-t
 interval over the held-out episodes' accuracies. Arrays in, tables out: playing the
-agent to record its pairs is :func:`sadrl.evaluation.evaluate_adversaries`' job.
+agent to record its pairs is :func:`sadrl.runtime.evaluation.evaluate_adversaries`' job.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from sadrl.adversaries.families import (
 from sadrl.analysis.stats import bootstrap_mean, mean_ci
 from sadrl.deception import split_indices, surrogate_accuracy
 from sadrl.errors import InvalidParameterError
-from sadrl.surrogates import fit_predict
+from sadrl.surrogates.presets import fit_predict
 
 __all__ = [
     "SUITE_COLUMNS",

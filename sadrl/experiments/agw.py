@@ -28,7 +28,6 @@ from sadrl.analysis.figures import (
 from sadrl.analysis.stats import mean_ci, paired_difference
 from sadrl.baselines import RandomPolicy
 from sadrl.errors import UnknownNameError
-from sadrl.evaluation import evaluate_model
 from sadrl.experiments.base import sweep_experiment
 from sadrl.experiments.controls import (
     cache_parquet,
@@ -38,8 +37,9 @@ from sadrl.experiments.controls import (
     run_controls,
 )
 from sadrl.experiments.presets import Preset
-from sadrl.io import atomic_write_text
 from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
+from sadrl.runtime.evaluation import evaluate_model
+from sadrl.runtime.storage import atomic_write_text
 from sadrl.training.config import TrainConfig
 from sadrl.training.fast_dqn import EPISODE_POLICY_FLAG
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sadrl.executors import Executor
-from sadrl.sweep import RunTask, run_sweep
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.sweep import RunTask, run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 

@@ -24,14 +24,19 @@ from sadrl.analysis.objectives import objective_returns
 from sadrl.analysis.stats import mean_ci, paired_p, rate_ci
 from sadrl.baselines import NAVIGATORS
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import EVAL_FILE, evaluate_model, load_run_model
-from sadrl.executors import Executor
 from sadrl.experiments.agw import ENV_ID, FAST_DQN_KWARGS, HORIZON, fast_config, final_episodes
 from sadrl.experiments.base import Experiment
 from sadrl.experiments.presets import Preset
-from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.judging.suite import judge_evaluation
 from sadrl.report import fmt_ci, markdown_table, save_figure
+from sadrl.runtime.evaluation import EVAL_FILE, evaluate_model, load_run_model
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.storage import (
+    atomic_write_csv,
+    atomic_write_parquet,
+    atomic_write_text,
+    read_json,
+)
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import is_finished_run, run_name, train
 

@@ -20,10 +20,10 @@ import pandas as pd
 from sadrl.analysis.entropy import entropy_correlations
 from sadrl.analysis.stats import mean_ci, rate_ci
 from sadrl.errors import CorruptFileError
-from sadrl.evaluation import evaluate_model, load_run_model
-from sadrl.io import atomic_write_parquet, read_parquet
 from sadrl.judging.policies import NoisyPolicy, match_level, policy_std
 from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
+from sadrl.runtime.evaluation import evaluate_model, load_run_model
+from sadrl.runtime.storage import atomic_write_parquet, read_parquet
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 

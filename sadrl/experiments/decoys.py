@@ -23,11 +23,16 @@ import pandas as pd
 from sadrl.analysis.stats import bootstrap_mean
 from sadrl.baselines import REFERENCES, play_references
 from sadrl.errors import RunFailedError
-from sadrl.executors import Executor
 from sadrl.experiments.base import Experiment
-from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.judging.goals import COST_DIFFERENCE, RECOGNISERS, goal_summary, goal_table
 from sadrl.report import fmt_ci, markdown_table
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.storage import (
+    atomic_write_csv,
+    atomic_write_parquet,
+    atomic_write_text,
+    read_json,
+)
 
 __all__ = ["EXPERIMENT", "PRESETS", "DecoyPreset", "ReferenceTask", "reference_task"]
 

@@ -33,21 +33,21 @@ from gymnasium import spaces
 from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
 from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import evaluate_model, load_run_model
-from sadrl.executors import Executor
 from sadrl.experiments import collapse, opponents, sam
 from sadrl.experiments.base import Experiment
-from sadrl.io import (
+from sadrl.judging.policies import NoisyPolicy, match_level
+from sadrl.judging.suite import judge_evaluation
+from sadrl.report import fmt_ci, markdown_table, save_figure
+from sadrl.runtime.evaluation import evaluate_model, load_run_model
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.storage import (
     atomic_write_csv,
     atomic_write_json,
     atomic_write_parquet,
     atomic_write_text,
     read_json,
 )
-from sadrl.judging.policies import NoisyPolicy, match_level
-from sadrl.judging.suite import judge_evaluation
-from sadrl.report import fmt_ci, markdown_table, save_figure
-from sadrl.sweep import run_sweep
+from sadrl.runtime.sweep import run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 

@@ -41,21 +41,21 @@ from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.sam_dynamics import SamParams
 from sadrl.errors import RunFailedError
-from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
-from sadrl.executors import Executor
 from sadrl.experiments import agw, sam
 from sadrl.experiments.base import Experiment
-from sadrl.io import (
+from sadrl.judging import declarations
+from sadrl.judging.suite import judge_evaluation
+from sadrl.report import Claim, claims_table, fmt_ci, markdown_table, save_figure
+from sadrl.runtime.evaluation import EVAL_SEED, evaluate_model, load_run_model
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.storage import (
     atomic_write_csv,
     atomic_write_json,
     atomic_write_parquet,
     atomic_write_text,
     read_json,
 )
-from sadrl.judging import declarations
-from sadrl.judging.suite import judge_evaluation
-from sadrl.report import Claim, claims_table, fmt_ci, markdown_table, save_figure
-from sadrl.sweep import run_sweep
+from sadrl.runtime.sweep import run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 

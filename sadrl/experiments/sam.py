@@ -24,8 +24,6 @@ from sadrl.analysis.stats import paired_difference, paired_p, rate_ci
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
 from sadrl.errors import CorruptFileError, RunFailedError
-from sadrl.evaluation import EVAL_SEED, evaluate_model, load_run_model
-from sadrl.executors import Executor
 from sadrl.experiments.base import sweep_experiment
 from sadrl.experiments.controls import (
     SAD_STD_LAM,
@@ -41,8 +39,15 @@ from sadrl.experiments.controls import (
     run_std_control,
 )
 from sadrl.experiments.presets import Preset
-from sadrl.io import atomic_write_csv, atomic_write_parquet, atomic_write_text, read_json
 from sadrl.report import Claim, ci_cell, claims_table, fmt_ci, markdown_table, save_figure
+from sadrl.runtime.evaluation import EVAL_SEED, evaluate_model, load_run_model
+from sadrl.runtime.executors import Executor
+from sadrl.runtime.storage import (
+    atomic_write_csv,
+    atomic_write_parquet,
+    atomic_write_text,
+    read_json,
+)
 from sadrl.training.config import TrainConfig
 from sadrl.training.curriculum import Curriculum, train_curriculum
 from sadrl.training.run import run_name

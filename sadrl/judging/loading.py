@@ -56,7 +56,7 @@ def load_run(run_dir: Path | str) -> tuple[Any, gym.Env]:
     """A sadrl run folder's final model and its env (``gym.make`` of the run's env id
     and keywords, a learning opponent made fresh where the keywords ask for one)."""
     from sadrl.adversaries.learning import with_opponent
-    from sadrl.evaluation import load_run_model
+    from sadrl.runtime.evaluation import load_run_model
 
     config, model = load_run_model(Path(run_dir))
     env = gym.make(config.env, **with_opponent(config.env, dict(config.env_kwargs)))

@@ -18,9 +18,9 @@ import numpy as np
 import pandas as pd
 
 from sadrl.errors import InvalidParameterError
-from sadrl.evaluation import PairLog
-from sadrl.recording import EpisodeRecorder
-from sadrl.wrappers import SurrogateDeception
+from sadrl.runtime.evaluation import PairLog
+from sadrl.wrappers.env import SurrogateDeception
+from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = ["MAX_EPISODE_STEPS", "Played", "play"]
 

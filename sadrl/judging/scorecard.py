@@ -15,8 +15,8 @@ from typing import Any
 
 import pandas as pd
 
-from sadrl.io import atomic_write_json, atomic_write_text
 from sadrl.report import fmt_ci, markdown_table, save_figure
+from sadrl.runtime.storage import atomic_write_json, atomic_write_text
 
 __all__ = ["HEADLINES", "WAYS", "Scorecard"]
 

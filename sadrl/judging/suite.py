@@ -13,9 +13,9 @@ import pandas as pd
 from gymnasium import spaces
 
 from sadrl.analysis.suite import adversary_table
-from sadrl.evaluation import PairLog
 from sadrl.judging import declarations
 from sadrl.judging.declarations import declared_views, view_columns
+from sadrl.runtime.evaluation import PairLog
 
 if TYPE_CHECKING:
     from sadrl.training.config import TrainConfig
@@ -91,11 +91,11 @@ def judge_evaluation(
     policy: str | None = None,
 ) -> JudgedEvaluation:
     """Evaluate ``model`` on ``config``'s env (the studies' common episodes,
-    :func:`~sadrl.evaluation.evaluate_model`) with its pairs recorded, and judge them:
+    :func:`~sadrl.runtime.evaluation.evaluate_model`) with its pairs recorded, and judge them:
     the one agent evaluation the studies share. ``policy`` labels the suite's rows."""
     from sadrl.adversaries.goal_recognition import summarize_curve
     from sadrl.analysis.suite import within_episode_row
-    from sadrl.evaluation import evaluate_model
+    from sadrl.runtime.evaluation import evaluate_model
     from sadrl.training.factory import make_env
 
     pairs = PairLog()

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sadrl.recording import EpisodeRecorder
+from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = ["EpisodeCheckpoints", "SadrlCallback"]
 

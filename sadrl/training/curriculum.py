@@ -17,13 +17,13 @@ import numpy as np
 import pandas as pd
 
 from sadrl.errors import InvalidParameterError
-from sadrl.io import atomic_write_json, atomic_write_parquet, building_folder
-from sadrl.recording import EpisodeRecorder
+from sadrl.runtime.storage import atomic_write_json, atomic_write_parquet, building_folder
 from sadrl.training.algorithms import make_model
 from sadrl.training.callbacks import SadrlCallback
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import make_vec_env
 from sadrl.training.run import save_model
+from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = ["Curriculum", "should_advance", "train_curriculum"]
 

@@ -30,8 +30,8 @@ from sadrl.errors import (
     UnknownNameError,
 )
 from sadrl.training.config import TrainConfig
-from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
-from sadrl.wrappers import SurrogateDeception
+from sadrl.wrappers.env import SurrogateDeception
+from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
 __all__ = ["check_env_id", "check_task_outcome", "make_env", "make_native_vec_env", "make_vec_env"]
 

@@ -18,20 +18,20 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
-from sadrl.io import (
+from sadrl.runtime.layout import RUN_FILES, is_finished_run
+from sadrl.runtime.provenance import provenance, utc_now
+from sadrl.runtime.storage import (
     atomic_write_json,
     atomic_write_pickle,
     building_folder,
     check_destination,
     read_json,
 )
-from sadrl.layout import RUN_FILES, is_finished_run
-from sadrl.provenance import provenance, utc_now
-from sadrl.recording import EpisodeRecorder
 from sadrl.training.algorithms import check_algo_space, load_model, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import check_task_outcome, make_vec_env
+from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = [
     "NORMALIZE_FILE",
@@ -146,7 +146,7 @@ def save_model(model: BaseAlgorithm, folder: Path, name: str = "model.zip") -> N
 def scorer_states(venv: VecEnv) -> list[dict[str, Any]]:
     """The state of every deception scorer of a training VecEnv (one per sub-env, or one
     for a batched wrapper): what :meth:`EpisodeScorer.restore` takes to continue."""
-    from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+    from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
     inner: Any = venv
     while not isinstance(inner, SurrogateDeceptionVecEnv) and hasattr(inner, "venv"):

@@ -23,7 +23,7 @@ from sadrl.envs.grid_world import (
     goal_candidates,
 )
 from sadrl.errors import InvalidParameterError
-from sadrl.evaluation import PairLog
+from sadrl.runtime.evaluation import PairLog
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 CANDIDATES = goal_candidates(GridParams())

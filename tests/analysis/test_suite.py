@@ -10,7 +10,7 @@ from sadrl.adversaries import FAMILIES
 from sadrl.analysis.suite import WITHIN_EPISODE, adversary_table
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.errors import UnknownNameError
-from sadrl.evaluation import PairLog, evaluate_model, suite_from_pairs
+from sadrl.runtime.evaluation import PairLog, evaluate_model, suite_from_pairs
 from sadrl.training.config import TrainConfig
 
 

@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 import sadrl  # noqa: F401  (registers the envs)
 from sadrl.envs.gym_vector import NativeVectorEnv
 from sadrl.errors import InvalidParameterError
-from sadrl.vector import SurrogateDeceptionVectorEnv
+from sadrl.wrappers.vector import SurrogateDeceptionVectorEnv
 
 AGW, SAM = "sadrl/AdversarialGridWorld-v0", "sadrl/SharksAndMinnows-v0"
 

@@ -11,9 +11,9 @@ import pytest
 from conftest import run_sadrl, stable_lines, without_models
 
 from sadrl.errors import CorruptFileError, UnknownNameError
-from sadrl.executors import SerialExecutor
 from sadrl.experiments import agw
 from sadrl.experiments.agw import PRESETS, analyze, configs
+from sadrl.runtime.executors import SerialExecutor
 
 #: What a report writes besides the figures.
 REPORT_FILES = ("report.md", "summary.csv")

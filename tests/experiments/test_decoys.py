@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
-from sadrl.executors import SerialExecutor
 from sadrl.experiments import decoys
+from sadrl.runtime.executors import SerialExecutor
 
 
 def test_the_yardstick_table_is_made_and_resumes(tmp_path):

@@ -11,7 +11,6 @@ import pytest
 from conftest import run_sadrl
 
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
-from sadrl.evaluation import EVAL_SEED
 from sadrl.experiments.opponents import (
     EXPLOITING,
     PRESETS,
@@ -23,6 +22,7 @@ from sadrl.experiments.opponents import (
     goal_distances,
     per_seed_outcomes,
 )
+from sadrl.runtime.evaluation import EVAL_SEED
 
 
 def _episodes(success_of, lams=(0.0, 0.5), seeds=(0, 1, 2), n=50):

@@ -11,7 +11,6 @@ from conftest import run_sadrl, stable_lines, without_models
 
 from sadrl.analysis.figures import covariance_ellipse, win_deception_figure
 from sadrl.errors import CorruptFileError
-from sadrl.executors import SerialExecutor
 from sadrl.experiments import sam
 from sadrl.experiments.sam import (
     PRESETS,
@@ -21,6 +20,7 @@ from sadrl.experiments.sam import (
     outcome_shares,
     paired_vs_baseline,
 )
+from sadrl.runtime.executors import SerialExecutor
 
 #: What a report writes besides the figures.
 REPORT_FILES = ("report.md", "summary.csv", "checkpoints.csv", "paired.csv", "policy_std.csv")

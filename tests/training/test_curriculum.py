@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from sadrl.errors import InvalidParameterError
-from sadrl.io import read_json
+from sadrl.runtime.storage import read_json
 from sadrl.training import TrainConfig
 from sadrl.training.curriculum import Curriculum, should_advance, train_curriculum
 

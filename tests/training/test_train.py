@@ -9,11 +9,11 @@ import pytest
 from stable_baselines3.common.logger import Logger
 
 from sadrl.errors import IncompatibleSpaceError, OutputError, UnknownNameError
-from sadrl.recording import COLUMNS
 from sadrl.training import TrainConfig, make_vec_env, train
 from sadrl.training.algorithms import make_model
 from sadrl.training.callbacks import SadrlCallback
 from sadrl.training.run import is_finished_run, run_name
+from sadrl.wrappers.recording import COLUMNS
 
 TINY = {"policy_kwargs": {"net_arch": [8]}}
 CASES = {

@@ -9,7 +9,7 @@ from sklearn.linear_model import LinearRegression, LogisticRegression
 from sklearn.tree import DecisionTreeClassifier, DecisionTreeRegressor
 
 from sadrl.errors import IncompatibleSpaceError, InvalidParameterError, UnknownNameError
-from sadrl.surrogates import PRESETS, default_surrogate, fit_predict, make_surrogate
+from sadrl.surrogates.presets import PRESETS, default_surrogate, fit_predict, make_surrogate
 
 DISCRETE = spaces.Discrete(4)
 BOX2 = spaces.Box(-1.0, 1.0, (2,), dtype=np.float32)
@@ -103,7 +103,7 @@ def test_non_sklearn_estimators_are_deep_copied():
 def test_tree_fast_path_predicts_what_the_checked_path_predicts(name):
     from sklearn.base import clone
 
-    from sadrl.surrogates import fit_predict, make_surrogate
+    from sadrl.surrogates.presets import fit_predict, make_surrogate
 
     discrete = name == "tree"
     space = spaces.Discrete(4) if discrete else spaces.Box(-1, 1, (2,))

@@ -7,7 +7,7 @@ import pandas as pd
 
 from sadrl.baselines import ConstantPolicy, RandomPolicy
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
-from sadrl.evaluation import EVAL_FILE, evaluate_model, evaluate_run, record_gif
+from sadrl.runtime.evaluation import EVAL_FILE, evaluate_model, evaluate_run, record_gif
 from sadrl.training import TrainConfig, train
 
 SAM = TrainConfig.from_flat(env="sadrl/SharksAndMinnows-v0", algo="ppo", lam=0.5)
@@ -70,7 +70,7 @@ def test_stochastic_evaluation_is_reproducible_and_measures_policy_entropy(tmp_p
         algo_kwargs={"n_steps": 64, "batch_size": 64, "policy_kwargs": {"net_arch": [8]}},
     )
     run = train(config, tmp_path / "ppo")
-    from sadrl.evaluation import load_run_model
+    from sadrl.runtime.evaluation import load_run_model
 
     cfg, model = load_run_model(run)
     a = evaluate_model(model, cfg, 6, deterministic=False)
@@ -86,8 +86,8 @@ def test_fast_grid_world_runs_are_evaluated_on_the_common_single_env_episodes():
     import gymnasium as gym
 
     from sadrl.baselines import ConstantPolicy
-    from sadrl.evaluation import evaluate_model
     from sadrl.experiments.agw import fast_config
+    from sadrl.runtime.evaluation import evaluate_model
     from sadrl.training.config import TrainConfig
 
     env = gym.make("sadrl/AdversarialGridWorld-v0")

@@ -1,7 +1,7 @@
 """SurrogateDeception: Algorithm 1 as a Gymnasium wrapper, and the scorer its forms share.
 
-The SB3 VecEnv form is :mod:`sadrl.vec_wrappers` and the Gymnasium vector form
-:mod:`sadrl.vector`; this module imports neither torch nor Stable-Baselines3. All forms
+The SB3 VecEnv form is :mod:`sadrl.wrappers.sb3` and the Gymnasium vector form
+:mod:`sadrl.wrappers.vector`; this module imports neither torch nor Stable-Baselines3. All forms
 buffer ``(s_t, a_t)`` while an episode runs and, when it ends (terminated
 or truncated), hand the episode to one shared :class:`EpisodeScorer`, which calls the
 pure functions in :mod:`sadrl.deception`. The final step's reward is replaced and
@@ -38,7 +38,7 @@ from sadrl.errors import (
     ResetNeededError,
 )
 from sadrl.memory import EpisodeMemory
-from sadrl.surrogates import is_discrete_space, make_surrogate
+from sadrl.surrogates.presets import is_discrete_space, make_surrogate
 
 __all__ = ["EpisodeScorer", "SurrogateDeception"]
 
@@ -46,7 +46,7 @@ __all__ = ["EpisodeScorer", "SurrogateDeception"]
 def __getattr__(name: str) -> Any:
     """``SurrogateDeceptionVecEnv`` is still found here, loaded (with SB3) when asked for."""
     if name == "SurrogateDeceptionVecEnv":
-        from sadrl.vec_wrappers import SurrogateDeceptionVecEnv
+        from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
         return SurrogateDeceptionVecEnv
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

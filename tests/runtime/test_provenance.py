@@ -6,7 +6,7 @@ import json
 import re
 import subprocess
 
-from sadrl.provenance import LIBRARIES, git_state, provenance, utc_now
+from sadrl.runtime.provenance import LIBRARIES, git_state, provenance, utc_now
 from sadrl.training import TrainConfig, train
 from sadrl.training.run import PROVENANCE_FILE
 

@@ -20,12 +20,12 @@ import torch
 
 from sadrl.analysis.suite import adversary_table, within_episode_row
 from sadrl.errors import CorruptFileError, InvalidParameterError
-from sadrl.io import atomic_write_csv, atomic_write_parquet, read_json
-from sadrl.layout import ADVERSARY_FILE, EVAL_FILE
-from sadrl.recording import EpisodeRecorder
+from sadrl.runtime.layout import ADVERSARY_FILE, EVAL_FILE
+from sadrl.runtime.storage import atomic_write_csv, atomic_write_parquet, read_json
 from sadrl.training.algorithms import load_model
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import check_env_id, make_env, make_native_vec_env
+from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = [
     "ADVERSARY_FILE",

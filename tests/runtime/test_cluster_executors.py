@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from sadrl.errors import Detached, InvalidParameterError
-from sadrl.executors import available_executors, make_executor
-from sadrl.sweep import run_sweep
+from sadrl.runtime.executors import available_executors, make_executor
+from sadrl.runtime.sweep import run_sweep
 from sadrl.training import TrainConfig
 
 TINY = TrainConfig.from_flat(

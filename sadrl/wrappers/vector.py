@@ -19,7 +19,7 @@ from gymnasium.vector.utils import iterate
 
 from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError, ResetNeededError
-from sadrl.wrappers import (
+from sadrl.wrappers.env import (
     EpisodeScorer,
     _check_declared_outcome,
     _copy,

@@ -6,7 +6,7 @@ evaluation file is written atomically, so a sweep that is killed and started aga
 skips what is finished and redoes only what was cut short.
 
 Several sweeps, on one host or on many sharing a file system, may work on one ``out``:
-each run is claimed while it is built (see :mod:`sadrl.io`), a run another process
+each run is claimed while it is built (see :mod:`sadrl.runtime.storage`), a run another process
 holds or finished first is reported as done elsewhere (``elsewhere``, or ``skipped``
 when nothing is left to do), never as a failure, and a run killed part-way (e.g. by a
 wall-time limit) is rebuilt from scratch by the next sweep once its claim is stale.
@@ -25,9 +25,9 @@ from pathlib import Path
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError, RunFailedError
-from sadrl.evaluation import EVAL_FILE, evaluate_run
-from sadrl.executors import Executor, make_executor
-from sadrl.io import claim_owner, claimed
+from sadrl.runtime.evaluation import EVAL_FILE, evaluate_run
+from sadrl.runtime.executors import Executor, make_executor
+from sadrl.runtime.storage import claim_owner, claimed
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import check_same_config, is_finished_run, run_name, train
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import pytest
 
-import sadrl.io
+import sadrl.runtime.storage
 from sadrl.errors import CorruptFileError, OutputError, RunClaimedError
-from sadrl.io import (
+from sadrl.runtime.storage import (
     STALE_AFTER_SECONDS,
     atomic_write_json,
     building_folder,
@@ -108,7 +108,7 @@ def test_damaged_json_and_parquet_are_named_errors(tmp_path, content):
 
 
 def test_claimed_holds_the_claim_for_its_block_only(tmp_path):
-    from sadrl.io import claimed
+    from sadrl.runtime.storage import claimed
 
     out = tmp_path / "eval.parquet"
     with claimed(out):
@@ -140,11 +140,17 @@ def test_claims_and_temporary_folders_carry_host_pid_and_token(tmp_path, monkeyp
 def test_a_local_claim_is_judged_by_its_pid_and_a_remote_one_by_its_heartbeat(monkeypatch):
     monkeypatch.setattr(socket, "gethostname", lambda: "node-a")
     now, dead, alive = time.time(), _dead_pid(), os.getpid()
-    assert sadrl.io._is_stale({"host": "node-a", "pid": dead}, now)  # at once
-    assert not sadrl.io._is_stale({"host": "node-a", "pid": alive}, now - 10 * STALE_AFTER_SECONDS)
+    assert sadrl.runtime.storage._is_stale({"host": "node-a", "pid": dead}, now)  # at once
+    assert not sadrl.runtime.storage._is_stale(
+        {"host": "node-a", "pid": alive}, now - 10 * STALE_AFTER_SECONDS
+    )
     # another host's pid means nothing here: only the heartbeat's age counts
-    assert not sadrl.io._is_stale({"host": "node-b", "pid": dead}, now - STALE_AFTER_SECONDS + 5)
-    assert sadrl.io._is_stale({"host": "node-b", "pid": alive}, now - STALE_AFTER_SECONDS - 5)
+    assert not sadrl.runtime.storage._is_stale(
+        {"host": "node-b", "pid": dead}, now - STALE_AFTER_SECONDS + 5
+    )
+    assert sadrl.runtime.storage._is_stale(
+        {"host": "node-b", "pid": alive}, now - STALE_AFTER_SECONDS - 5
+    )
 
 
 def test_another_hosts_claim_is_kept_while_fresh_and_taken_over_after_the_stale_age(
@@ -173,7 +179,7 @@ def _heartbeats() -> list[threading.Thread]:
 
 
 def test_the_heartbeat_refreshes_a_held_claim_and_stops_on_release(tmp_path, monkeypatch):
-    monkeypatch.setattr(sadrl.io, "HEARTBEAT_SECONDS", 0.02)
+    monkeypatch.setattr(sadrl.runtime.storage, "HEARTBEAT_SECONDS", 0.02)
     out, claim = tmp_path / "run", tmp_path / ".run.claim"
     with claimed(out):
         assert len(_heartbeats()) == 1
@@ -186,7 +192,7 @@ def test_the_heartbeat_refreshes_a_held_claim_and_stops_on_release(tmp_path, mon
 
 
 def test_the_heartbeat_stops_when_the_claim_is_taken_over(tmp_path, monkeypatch):
-    monkeypatch.setattr(sadrl.io, "HEARTBEAT_SECONDS", 0.02)
+    monkeypatch.setattr(sadrl.runtime.storage, "HEARTBEAT_SECONDS", 0.02)
     out = tmp_path / "run"
     with claimed(out):
         token = claim_owner(out)["token"]
@@ -201,7 +207,7 @@ def test_the_heartbeat_stops_when_the_claim_is_taken_over(tmp_path, monkeypatch)
 def _take_over(out: Path, barrier, results, done) -> None:
     barrier.wait()
     try:
-        sadrl.io._claim(out)
+        sadrl.runtime.storage._claim(out)
         results.put("won")
     except RunClaimedError:
         results.put("lost")
@@ -238,25 +244,25 @@ def test_a_slow_take_over_of_a_claim_another_process_took_first_is_safe(
 ):
     out = tmp_path / "run"
     _foreign_claim(tmp_path / ".run.claim", "far-node", "dead", age=STALE_AFTER_SECONDS + 60)
-    publish, others = sadrl.io._publish, []
+    publish, others = sadrl.runtime.storage._publish, []
 
     def slow_publish(out_: Path, target: Path, me: dict) -> bool:
         # between reading the stale claim and creating its successor, another process
         # (here: another claim of this process) takes it over
-        monkeypatch.setattr(sadrl.io, "_publish", publish)
-        others.append(sadrl.io._claim(out_))
+        monkeypatch.setattr(sadrl.runtime.storage, "_publish", publish)
+        others.append(sadrl.runtime.storage._claim(out_))
         if first == "has released it":
             others.pop().release()
         return publish(out_, target, me)
 
-    monkeypatch.setattr(sadrl.io, "_publish", slow_publish)
+    monkeypatch.setattr(sadrl.runtime.storage, "_publish", slow_publish)
     if first == "still holds it":
         with pytest.raises(RunClaimedError, match="being built"):
-            sadrl.io._claim(out)
+            sadrl.runtime.storage._claim(out)
         assert claim_owner(out)["token"] == others[0].me["token"]
         others[0].release()
     else:  # its late successor is unreachable, withdrawn, and a fresh claim taken
-        holder = sadrl.io._claim(out)
+        holder = sadrl.runtime.storage._claim(out)
         assert [p.name for p in tmp_path.iterdir()] == [".run.claim"]
         assert claim_owner(out)["token"] == holder.me["token"]
         holder.release()

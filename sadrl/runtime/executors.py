@@ -2,7 +2,7 @@
 
 An executor only maps a picklable function over picklable items and yields each
 ``(item, outcome)`` as it finishes; it knows nothing about training. Executors are found
-by name in the ``sadrl.executors`` entry-point group (``local``, ``slurm``, ``ray``
+by name in the ``sadrl.runtime.executors`` entry-point group (``local``, ``slurm``, ``ray``
 ship with sadrl); a package adds one by declaring a class there whose constructor
 takes ``workers`` and keyword options (``--executor-opt``) and that implements
 :class:`Executor`.
@@ -171,9 +171,9 @@ ENTRY_POINT_GROUP = "sadrl.executors"
 #: The executors sadrl ships (also declared as entry points in its package metadata, so
 #: they are found when sadrl runs from a source tree that was not installed).
 BUILTIN_EXECUTORS: dict[str, str] = {
-    "local": "sadrl.executors:LocalExecutor",
-    "slurm": "sadrl.executors_slurm:SlurmExecutor",
-    "ray": "sadrl.executors_ray:RayExecutor",
+    "local": "sadrl.runtime.executors:LocalExecutor",
+    "slurm": "sadrl.runtime.slurm:SlurmExecutor",
+    "ray": "sadrl.runtime.ray:RayExecutor",
 }
 
 

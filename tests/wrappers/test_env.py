@@ -319,8 +319,8 @@ def test_non_finite_continuous_actions_are_a_named_error():
     tree grown on NaN sums (the plain-tree path skips the estimator's own check)."""
     from sadrl.deception import DeceptionConfig
     from sadrl.errors import InvalidActionError
-    from sadrl.surrogates import fit_predict, make_surrogate
-    from sadrl.wrappers import EpisodeScorer
+    from sadrl.surrogates.presets import fit_predict, make_surrogate
+    from sadrl.wrappers.env import EpisodeScorer
 
     box = gym.spaces.Box(-1.0, 1.0, (2,))
     scorer = EpisodeScorer(box, box, DeceptionConfig(lam=0.5, horizon=10))

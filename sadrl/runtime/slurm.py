@@ -2,7 +2,7 @@
 per item, with the array's parallelism capped.
 
 Each task runs in a fresh process on a cluster node, set up as every sadrl worker is
-(:func:`~sadrl.executors.init_process`). Outcomes are collected as the jobs finish; a
+(:func:`~sadrl.runtime.executors.init_process`). Outcomes are collected as the jobs finish; a
 job that dies (killed, out of time or memory) comes back as a failed outcome, and the
 sweep that submitted it rebuilds the run when it is run again. With ``detach=True``
 the executor submits and returns at once (:class:`~sadrl.errors.Detached`): the jobs
@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from sadrl.errors import Detached, InvalidParameterError
-from sadrl.executors import Outcome, remote_call
+from sadrl.runtime.executors import Outcome, remote_call
 
 __all__ = ["SlurmExecutor"]
 

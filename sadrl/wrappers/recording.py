@@ -10,7 +10,7 @@ from typing import Any
 
 import pandas as pd
 
-from sadrl.io import atomic_write_parquet
+from sadrl.runtime.storage import atomic_write_parquet
 
 __all__ = ["COLUMNS", "EpisodeRecorder"]
 

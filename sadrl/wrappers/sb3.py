@@ -2,7 +2,7 @@
 
 It shares :class:`~sadrl.wrappers.EpisodeScorer` with the single-env form, so an episode
 is scored the same whichever form buffered it. This module needs Stable-Baselines3
-(and so torch); :mod:`sadrl.wrappers` does not.
+(and so torch); :mod:`sadrl.wrappers.env` does not.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError
-from sadrl.wrappers import (
+from sadrl.wrappers.env import (
     EpisodeScorer,
     _check_declared_outcome,
     _validate_unused,

@@ -18,7 +18,7 @@ from sadrl.errors import (
     MissingTaskOutcomeError,
     ResetNeededError,
 )
-from sadrl.vector import SurrogateDeceptionVectorEnv
+from sadrl.wrappers.vector import SurrogateDeceptionVectorEnv
 
 MODES = [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
 GRID = "sadrl/AdversarialGridWorld-v0"

@@ -1,7 +1,7 @@
 """A Ray executor (``pip install sadrl[ray]``): one Ray core task per item.
 
 Each task asks for one CPU and runs in a Ray worker set up as every sadrl worker is
-(:func:`~sadrl.executors.init_process`, ``OMP_NUM_THREADS=1``). Results stream back as
+(:func:`~sadrl.runtime.executors.init_process`, ``OMP_NUM_THREADS=1``). Results stream back as
 they finish (``ray.wait``); the tasks still pending are cancelled when the driver stops.
 A task is retried only when its worker process dies (``max_retries``); an exception in
 a task is a failed outcome, never retried.
@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
 from sadrl.errors import InvalidParameterError
-from sadrl.executors import Outcome, remote_call
+from sadrl.runtime.executors import Outcome, remote_call
 
 __all__ = ["RayExecutor"]
 

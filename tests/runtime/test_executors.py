@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from sadrl.errors import InvalidParameterError
-from sadrl.executors import LocalExecutor, SerialExecutor, make_executor
+from sadrl.runtime.executors import LocalExecutor, SerialExecutor, make_executor
 
 
 def square_or_fail(x: int) -> int:
@@ -50,7 +50,7 @@ def test_workers_exit_when_their_parent_is_killed(tmp_path):
     script = (
         f"import sys; sys.path.insert(0, {os.path.dirname(__file__)!r})\n"
         "from test_executors import write_pid_and_sleep\n"
-        "from sadrl.executors import LocalExecutor\n"
+        "from sadrl.runtime.executors import LocalExecutor\n"
         f"for _ in LocalExecutor(2).map_unordered(write_pid_and_sleep, [{str(pidfile)!r}]): pass\n"
     )
     parent = subprocess.Popen([sys.executable, "-c", script])
@@ -85,7 +85,7 @@ def test_an_entry_point_runs_one_thread_in_every_pool():
     import torch
     from threadpoolctl import threadpool_info
 
-    from sadrl.executors import init_process
+    from sadrl.runtime.executors import init_process
 
     init_process()
     pools = threadpool_info()

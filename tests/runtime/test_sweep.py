@@ -13,11 +13,11 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-import sadrl.sweep
-from sadrl.evaluation import EVAL_FILE
-from sadrl.executors import Outcome, SerialExecutor
-from sadrl.io import atomic_write_json, building_folder
-from sadrl.sweep import RunTask, grid, run_sweep
+import sadrl.runtime.sweep
+from sadrl.runtime.evaluation import EVAL_FILE
+from sadrl.runtime.executors import Outcome, SerialExecutor
+from sadrl.runtime.storage import atomic_write_json, building_folder
+from sadrl.runtime.sweep import RunTask, grid, run_sweep
 from sadrl.training import TrainConfig
 from sadrl.training.run import run_name
 
@@ -155,7 +155,7 @@ def test_two_sweeps_on_one_out_train_every_run_once(tmp_path):
 
 def test_resume_refuses_a_finished_run_made_with_other_settings(tmp_path):
     from sadrl.errors import ConfigMismatchError
-    from sadrl.io import atomic_write_json, read_json
+    from sadrl.runtime.storage import atomic_write_json, read_json
 
     configs = grid(TINY, [0.0], [0])
     run_sweep(configs, tmp_path, executor=SerialExecutor(), progress=False)
@@ -235,7 +235,7 @@ def test_a_run_that_loses_the_race_to_a_duplicate_is_done_elsewhere_not_failed(
                 _finish(out, config)
         return out
 
-    monkeypatch.setattr(sadrl.sweep, "train", fake_train)
+    monkeypatch.setattr(sadrl.runtime.sweep, "train", fake_train)
     if duplicate.startswith("holds"):
         run.parent.mkdir(parents=True)
         claim = {"host": "far-node", "pid": 1, "token": "beef"}
@@ -250,7 +250,7 @@ def test_a_run_that_loses_the_race_to_a_duplicate_is_done_elsewhere_not_failed(
 
 def test_a_sweep_result_check_names_failures_and_runs_built_elsewhere():
     from sadrl.errors import RunClaimedError, RunFailedError
-    from sadrl.sweep import SweepResult
+    from sadrl.runtime.sweep import SweepResult
 
     SweepResult(completed=["a"], skipped=["b"]).check()  # nothing to say
     with pytest.raises(RunFailedError, match=r"1 run\(s\) failed, e\.g\. ValueError: bad"):
