@@ -16,14 +16,15 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from sadrl.envs.grid_decoys import candidate_sets, draw_decoys, separable
 from sadrl.envs.opponent import OPPONENT_MOVED
-from sadrl.envs.streams import Draws
+from sadrl.envs.streams import Draws, pick_columns
 from sadrl.errors import InvalidParameterError
 
 __all__ = [
@@ -130,7 +131,7 @@ class GridParams:
             raise InvalidParameterError(
                 f"unknown observer_rule {self.observer_rule!r}; choose from {OBSERVER_RULES}"
             )
-        if self.decoys and not _separable(self):
+        if self.decoys and not separable(goal_candidates(self), self.decoys, self.decoy_separation):
             raise InvalidParameterError(
                 f"no {self.decoys + 1} goal candidates lie pairwise at distance >= "
                 f"decoy_separation={self.decoy_separation} on this grid"
@@ -166,26 +167,6 @@ def goal_candidates(params: GridParams) -> list[Cell]:
         for x in range(params.width)
         if x + y >= params.min_goal_distance
     ]
-
-
-def _candidate_distances(params: GridParams) -> np.ndarray:
-    """Manhattan distances between the goal candidates (n, n)."""
-    cells = np.array(goal_candidates(params), dtype=np.int64)
-    return np.abs(cells[:, None, :] - cells[None, :, :]).sum(axis=2)
-
-
-def _separable(params: GridParams) -> bool:
-    """Whether K + 1 pairwise separated candidates exist (greedy from each candidate)."""
-    far = _candidate_distances(params) >= params.decoy_separation
-    for first in range(len(far)):
-        chosen, ok = [first], far[first].copy()
-        while len(chosen) <= params.decoys and ok.any():
-            nxt = int(np.flatnonzero(ok)[0])
-            chosen.append(nxt)
-            ok &= far[nxt]
-        if len(chosen) == params.decoys + 1:
-            return True
-    return False
 
 
 def goal_blind_columns(params: GridParams) -> tuple[int, ...]:
@@ -281,43 +262,6 @@ def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window:
     return np.argmax(scores.reshape(len(rows), 4), axis=1)
 
 
-def _pick(
-    groups: Sequence[tuple[np.ndarray, np.ndarray]], draws: Draws
-) -> list[tuple[np.ndarray, np.ndarray]]:
-    """For each group (arenas ``rows``, a ``mask`` (k, m)): a uniformly random True column
-    per row, drawn as ``cells[integers(len(cells))]`` over the row's True columns in
-    order (no draw for a row with none), and whether the row had one.
-
-    The groups' arenas are distinct, so one ``integers`` call draws for them all: an
-    arena's draw is the same whichever call makes it, and a call costs about the same
-    for few arenas as for many.
-    """
-    # The True cells of all the groups' rows laid end to end: a row's k-th is the k-th
-    # after those before the row's first cell.
-    trues = np.flatnonzero(np.concatenate([mask.reshape(-1) for _, mask in groups]))
-    spans, offset = [], 0
-    for _, mask in groups:  # each row's first cell and the next row's
-        spans.append(np.arange(offset, offset + mask.size + 1, mask.shape[1]))
-        offset += mask.size
-    starts = np.concatenate([span[:-1] for span in spans])
-    before = np.searchsorted(trues, starts)
-    counts = np.searchsorted(trues, np.concatenate([span[1:] for span in spans]))
-    counts -= before
-    rows = np.concatenate([g[0] for g in groups])
-    ok = counts > 0
-    if ok.all():
-        col = trues.take(before + draws.integers(rows, counts)) - starts
-    else:
-        col = np.zeros(len(rows), dtype=np.int64)  # a row with none gives column 0
-        col[ok] = trues.take(before[ok] + draws.integers(rows[ok], counts[ok])) - starts[ok]
-    picks, start = [], 0
-    for _, mask in groups:
-        end = start + len(mask)
-        picks.append((col[start:end], ok[start:end]))
-        start = end
-    return picks
-
-
 def _free_cells(
     batch: GridBatch, rows: np.ndarray, at: np.ndarray, goals: np.ndarray | None, t: _Tables
 ) -> np.ndarray:
@@ -385,7 +329,7 @@ def _observer_cells(
     out[block] = cells
     if len(rand) or len(bad):
         ours = None if goals is None else goals[rand]
-        (col, ok), (side, side_ok) = _pick(
+        (col, ok), (side, side_ok) = pick_columns(
             [(rows[rand], _free_cells(batch, rows[rand], at[rand], ours, t)), (rows[bad], free)],
             draws,
         )
@@ -534,70 +478,16 @@ def reset_arenas(
     """Start new episodes in arenas ``rows``: navigator at the start, no obstacles, a goal
     drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array); returns
     the drawn indices into ``candidates``. With ``params.decoys`` the goal and its decoys
-    are drawn as :func:`_draw_decoys` says (no further draw without decoys)."""
+    are drawn as :func:`~sadrl.envs.grid_decoys.draw_decoys` says (no further draw
+    without decoys)."""
     batch.nav[rows] = START
     drawn = draws.integers(rows, np.full(len(rows), len(candidates), dtype=np.int64))
     if params is not None and params.decoys:
-        drawn = _draw_decoys(batch, rows, candidates, drawn, params, draws)
+        drawn = draw_decoys(batch, rows, candidates, drawn, params, draws)
     batch.goal[rows] = candidates.take(drawn, axis=0)
     batch.blocked[rows] = batch.empty
     batch.steps[rows] = 0
     return drawn
-
-
-#: How many times a decoy draw that ran out of separated candidates starts again.
-_DECOY_ATTEMPTS = 1000
-
-
-def _draw_decoys(
-    batch: GridBatch,
-    rows: np.ndarray,
-    candidates: np.ndarray,
-    first: np.ndarray,
-    params: GridParams,
-    draws: Draws,
-) -> np.ndarray:
-    """Draw each arena's K + 1 candidates (the first already drawn, each next one
-    uniformly among those separated from all drawn so far; an arena that runs out starts
-    again), then the real goal's position among them uniformly; the others, in draw
-    order, are the decoys. Returns the real goals' indices into ``candidates``."""
-    far = _candidate_distances(params) >= params.decoy_separation
-    k = params.decoys
-    picks = np.empty((len(rows), k + 1), dtype=np.int64)
-    picks[:, 0] = first
-    todo = np.arange(len(rows))
-    for _ in range(_DECOY_ATTEMPTS):
-        failed = np.zeros(len(todo), dtype=bool)
-        for j in range(1, k + 1):
-            mask = np.logical_and.reduce(far[picks[todo, :j]], axis=1)  # (m, n)
-            [(col, ok)] = _pick([(rows[todo], mask)], draws)
-            picks[todo, j] = col
-            failed |= ~ok
-            if failed.any():
-                break
-        if not failed.any():
-            break
-        todo = todo[failed]  # these start again from a fresh first candidate
-        picks[todo, 0] = draws.integers(
-            rows[todo], np.full(len(todo), len(candidates), dtype=np.int64)
-        )
-    else:
-        raise InvalidParameterError("could not draw separated decoys; lower decoy_separation")
-    real = draws.integers(rows, np.full(len(rows), k + 1, dtype=np.int64))
-    goal = picks[np.arange(len(rows)), real]
-    others = picks[np.arange(k + 1)[None, :] != real[:, None]].reshape(len(rows), k)
-    batch.decoys[rows] = candidates.take(others, axis=0)
-    return goal
-
-
-def candidate_sets(batch: GridBatch, rows: np.ndarray | None = None) -> np.ndarray:
-    """Each arena's candidates, the real goal and its decoys, sorted by (x, y) so that
-    their order never tells which is real: (N, K + 1, 2)."""
-    goal = batch.goal if rows is None else batch.goal[rows]
-    decoys = batch.decoys if rows is None else batch.decoys[rows]
-    cells = np.concatenate([goal[:, None, :], decoys], axis=1)
-    order = np.lexsort((cells[:, :, 1], cells[:, :, 0]), axis=1)
-    return np.take_along_axis(cells, order[:, :, None], axis=1)
 
 
 @functools.lru_cache(maxsize=64)

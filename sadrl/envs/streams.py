@@ -17,7 +17,7 @@ from gymnasium.utils.seeding import np_random
 
 from sadrl.errors import InvalidParameterError
 
-__all__ = ["ArenaStreams", "Draws"]
+__all__ = ["ArenaStreams", "Draws", "pick_columns"]
 
 
 class Draws:
@@ -362,3 +362,40 @@ class ArenaStreams:
             "uinteger": int(self.uinteger[i]),
         }
         return gen
+
+
+def pick_columns(
+    groups: Sequence[tuple[np.ndarray, np.ndarray]], draws: Draws
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """For each group (arenas ``rows``, a ``mask`` (k, m)): a uniformly random True column
+    per row, drawn as ``cells[integers(len(cells))]`` over the row's True columns in
+    order (no draw for a row with none), and whether the row had one.
+
+    The groups' arenas are distinct, so one ``integers`` call draws for them all: an
+    arena's draw is the same whichever call makes it, and a call costs about the same
+    for few arenas as for many.
+    """
+    # The True cells of all the groups' rows laid end to end: a row's k-th is the k-th
+    # after those before the row's first cell.
+    trues = np.flatnonzero(np.concatenate([mask.reshape(-1) for _, mask in groups]))
+    spans, offset = [], 0
+    for _, mask in groups:  # each row's first cell and the next row's
+        spans.append(np.arange(offset, offset + mask.size + 1, mask.shape[1]))
+        offset += mask.size
+    starts = np.concatenate([span[:-1] for span in spans])
+    before = np.searchsorted(trues, starts)
+    counts = np.searchsorted(trues, np.concatenate([span[1:] for span in spans]))
+    counts -= before
+    rows = np.concatenate([g[0] for g in groups])
+    ok = counts > 0
+    if ok.all():
+        col = trues.take(before + draws.integers(rows, counts)) - starts
+    else:
+        col = np.zeros(len(rows), dtype=np.int64)  # a row with none gives column 0
+        col[ok] = trues.take(before[ok] + draws.integers(rows[ok], counts[ok])) - starts[ok]
+    picks, start = [], 0
+    for _, mask in groups:
+        end = start + len(mask)
+        picks.append((col[start:end], ok[start:end]))
+        start = end
+    return picks
