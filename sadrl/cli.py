@@ -334,9 +334,11 @@ def _cmd_judge(args: argparse.Namespace) -> int:
     from sadrl.adversaries.families import family
     from sadrl.judging import judge
     from sadrl.judging.loading import load_model_file, load_run
+    from sadrl.judging.scorecard import prepare_out
 
     for name in args.families or ():
         family(name)  # unknown names fail before anything is played
+    prepare_out(args.out)  # an unwritable --out fails before anything is played
     target = Path(args.target)
     if target.is_dir():
         if args.env is not None or args.algo is not None:

@@ -15,10 +15,11 @@ from typing import Any
 
 import pandas as pd
 
+from sadrl.errors import OutputError
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.runtime.storage import atomic_write_json, atomic_write_text
 
-__all__ = ["HEADLINES", "WAYS", "Scorecard"]
+__all__ = ["HEADLINES", "WAYS", "Scorecard", "prepare_out"]
 
 #: The three ways a policy is played, in the scorecard's order.
 WAYS: tuple[str, ...] = ("mode", "sampled", "noise_matched")
@@ -192,12 +193,23 @@ class Scorecard:
         """Write ``scorecard.json``, ``scorecard.md`` and ``figures/accuracy.png``."""
         from sadrl.judging.figures import accuracy_figure
 
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = prepare_out(out)
         atomic_write_json(out / "scorecard.json", self.to_dict())
         atomic_write_text(out / "scorecard.md", self.to_markdown())
         save_figure(accuracy_figure(self), out / "figures" / "accuracy.png")
         return out
+
+
+def prepare_out(out: Path | str) -> Path:
+    """The scorecard's folder, made if missing; one that cannot be is an
+    :class:`~sadrl.errors.OutputError`."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "figures").mkdir(exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot write the scorecard to {out}: {err.strerror or err}") from None
+    return out
 
 
 def _ci(entry: dict[str, Any]) -> str:

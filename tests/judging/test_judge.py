@@ -241,3 +241,14 @@ def test_the_judge_measures_deceptive_goal_reaching_on_the_decoy_env():
     assert set(cd["p_real"]) == {"0.1", "0.25", "0.5", "0.75", "0.9"}
     assert "Deceptive goal-reaching" in card.to_markdown()
     assert card.view_columns is not None and max(card.view_columns) < 13
+
+
+def test_cli_an_unwritable_out_is_one_line_before_anything_is_played(
+    cartpole_ppo, tmp_path, capsys
+):
+    path = tmp_path / "cartpole.zip"
+    cartpole_ppo.save(path)
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    argv = ["judge", str(path), "--env", "CartPole-v1", "--out", str(blocker / "card")]
+    assert "cannot write the scorecard" in _one_line_error(capsys, argv)
