@@ -13,7 +13,16 @@ import pandas as pd
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["Claim", "ci_cell", "claims_table", "fmt_ci", "markdown_table", "save_figure"]
+__all__ = [
+    "Claim",
+    "ci_cell",
+    "claims_table",
+    "fmt_ci",
+    "fmt_p",
+    "machine_line",
+    "markdown_table",
+    "save_figure",
+]
 
 
 @dataclass(frozen=True)
@@ -40,6 +49,32 @@ def fmt_ci(mean: float, lo: float, hi: float, digits: int = 3) -> str:
 def ci_cell(row: pd.Series, column: str, digits: int = 3) -> str:
     """:func:`fmt_ci` of ``column`` and its ``_lo``/``_hi`` companions in a summary row."""
     return fmt_ci(row[column], row[f"{column}_lo"], row[f"{column}_hi"], digits)
+
+
+def fmt_p(p: float) -> str:
+    """A p value to two significant digits; ``—`` where there is none (NaN)."""
+    return "—" if p is None or np.isnan(p) else f"{p:.2g}"
+
+
+def machine_line(out: Path, seconds: float) -> str:
+    """The report's wall-time line, read from ``out/reproduce.json``: minutes summed over
+    every invocation, the cores and the highest 1-minute load recorded, and whether that
+    was alone (load at most the cores) or beside other work. Never a hard-coded machine."""
+    import json
+
+    meta = out / "reproduce.json"
+    runs = json.loads(meta.read_text())["invocations"] if meta.is_file() else []
+    cpus = max([r.get("cpus") or 0 for r in runs] or [0])
+    loads = [r["load_max"] for r in runs if r.get("load_max") is not None]
+    line = f"- Wall time: {seconds / 60:.1f} min, every invocation summed"
+    if not cpus:
+        return line + " (no machine recorded)."
+    line += f", on {cpus} CPU cores"
+    if loads:
+        load = max(loads)
+        alone = "alone" if load <= cpus else "beside other work"
+        line += f" (highest 1-minute load {load:.1f}: {alone})"
+    return line + "."
 
 
 def markdown_table(frame: pd.DataFrame) -> str:

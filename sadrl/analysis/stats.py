@@ -15,10 +15,13 @@ from scipy import stats
 
 __all__ = [
     "CATEGORIES",
+    "FINAL_FRACTION",
     "bootstrap_mean",
     "categorize",
     "cluster_bootstrap_ci",
+    "final_episodes",
     "mean_ci",
+    "paired_by_seed",
     "paired_difference",
     "paired_p",
     "per_run_means",
@@ -182,6 +185,55 @@ def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float]:
         "p_welch": welch_p(a.dropna(), b.dropna()),
         "n_pairs": len(both),
     }
+
+
+def paired_by_seed(
+    frame: pd.DataFrame,
+    value: str,
+    *,
+    by: str,
+    baseline: object,
+    seed: str = "seed",
+) -> pd.DataFrame:
+    """Each level of ``by`` against ``baseline``, paired by ``seed``: one row per level
+    with ``by``, the mean difference level − baseline of ``value``, its 95 % t-interval
+    (``lo``, ``hi``), the paired ``p``, Welch's ``p_welch`` and ``n_pairs``.
+
+    ``frame`` holds one row per (level, seed); a seed missing on either side leaves the
+    pair out. Empty when the baseline is absent. The studies' one "λ (or kind) against
+    the baseline" comparison.
+    """
+    wide = frame.pivot_table(index=seed, columns=by, values=value)
+    if baseline not in wide:
+        return pd.DataFrame(columns=[by, "difference", "lo", "hi", "p", "p_welch", "n_pairs"])
+    rows = []
+    for level in [c for c in wide.columns if c != baseline]:
+        d = paired_difference(wide[level], wide[baseline])
+        rows.append(
+            {
+                by: level,
+                "difference": d["difference"],
+                "lo": d["lo"],
+                "hi": d["hi"],
+                "p": d["p_paired"],
+                "p_welch": d["p_welch"],
+                "n_pairs": d["n_pairs"],
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+#: "final" in every report: the last 10 % of each run's training episodes
+FINAL_FRACTION = 0.1
+
+
+def final_episodes(
+    frame: pd.DataFrame, fraction: float = FINAL_FRACTION, *, run: str = "run_id"
+) -> pd.DataFrame:
+    """Each run's last ``fraction`` of training episodes (episodes numbered from 0): the
+    one definition of a report's "final"."""
+    last = frame.groupby(run)["episode"].transform("max")
+    return frame[frame["episode"] >= (1 - fraction) * (last + 1)]
 
 
 def rate_ci(

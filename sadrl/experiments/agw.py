@@ -156,14 +156,50 @@ PATHS: dict[str, TrainingPath] = {
 
 def _study(name: str, path: str, note: str) -> Preset:
     """The paper preset trained on another :data:`PATHS` entry."""
-    return Preset(name, PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, note, path=path)
+    return Preset(
+        name=name,
+        lams=PAPER_LAMS,
+        seeds=(0, 1, 2, 3, 4),
+        episodes=3000,
+        eval_episodes=300,
+        note=note,
+        path=path,
+    )
 
 
 PRESETS: dict[str, Preset] = {
-    "smoke": Preset("smoke", (0.0, 0.8, 1.0), (0, 1), 120, 20, "what the test suite runs"),
-    "demo": Preset("demo", (0.0, 0.5, 0.8, 1.0), (0, 1), 600, 100, "make demo: a few minutes"),
-    "quick": Preset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "all nine λ, 3 seeds"),
-    "paper": Preset("paper", PAPER_LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper's scale"),
+    "smoke": Preset(
+        name="smoke",
+        lams=(0.0, 0.8, 1.0),
+        seeds=(0, 1),
+        episodes=120,
+        eval_episodes=20,
+        note="what the test suite runs",
+    ),
+    "demo": Preset(
+        name="demo",
+        lams=(0.0, 0.5, 0.8, 1.0),
+        seeds=(0, 1),
+        episodes=600,
+        eval_episodes=100,
+        note="make demo: a few minutes",
+    ),
+    "quick": Preset(
+        name="quick",
+        lams=PAPER_LAMS,
+        seeds=(0, 1, 2),
+        episodes=1500,
+        eval_episodes=100,
+        note="all nine λ, 3 seeds",
+    ),
+    "paper": Preset(
+        name="paper",
+        lams=PAPER_LAMS,
+        seeds=(0, 1, 2, 3, 4),
+        episodes=3000,
+        eval_episodes=300,
+        note="the paper's scale",
+    ),
     # the paper preset on other paths: a different result at λ >= 0.8 on the fast one
     # (BENCHMARKS.md, "The grid world's training paths")
     "paper-fast": _study("paper-fast", "fast", "the paper preset on the fast path (16 arenas)"),

@@ -144,7 +144,7 @@ VARIANTS: tuple[Variant, ...] = (
 _BY_NAME = {v.name: v for v in VARIANTS}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class VariantsPreset(Preset):
     """A :class:`Preset` of the study, plus the episodes the scripted navigators play."""
 
@@ -153,13 +153,30 @@ class VariantsPreset(Preset):
 
 PRESETS: dict[str, VariantsPreset] = {
     "smoke": VariantsPreset(
-        "smoke", (0.0, 0.8), (0, 1), 40, 10, "what the test suite runs", reference_episodes=20
+        name="smoke",
+        lams=(0.0, 0.8),
+        seeds=(0, 1),
+        episodes=40,
+        eval_episodes=10,
+        note="what the test suite runs",
+        reference_episodes=20,
     ),
     "quick": VariantsPreset(
-        "quick", LAMS, (0, 1), 1000, 100, "2 seeds, 1000 episodes", reference_episodes=200
+        name="quick",
+        lams=LAMS,
+        seeds=(0, 1),
+        episodes=1000,
+        eval_episodes=100,
+        note="2 seeds, 1000 episodes",
+        reference_episodes=200,
     ),
     "paper": VariantsPreset(
-        "paper", LAMS, (0, 1, 2, 3, 4), 3000, 300, "the paper preset's budget, 5 seeds"
+        name="paper",
+        lams=LAMS,
+        seeds=(0, 1, 2, 3, 4),
+        episodes=3000,
+        eval_episodes=300,
+        note="the paper preset's budget, 5 seeds",
     ),
 }
 

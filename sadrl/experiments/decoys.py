@@ -24,6 +24,7 @@ from sadrl.analysis.stats import bootstrap_mean
 from sadrl.baselines import REFERENCES, play_references
 from sadrl.errors import RunFailedError
 from sadrl.experiments.base import Experiment
+from sadrl.experiments.presets import StudyPreset
 from sadrl.judging.goals import COST_DIFFERENCE, RECOGNISERS, goal_summary, goal_table
 from sadrl.report import fmt_ci, markdown_table
 from sadrl.runtime.executors import Executor
@@ -42,26 +43,24 @@ PLANNER = "π_d4"
 
 
 @dataclass(frozen=True, kw_only=True)
-class DecoyPreset:
+class DecoyPreset(StudyPreset):
     """One scale: numbers of decoys, separations, episodes per reference."""
 
-    name: str
     decoys: tuple[int, ...]
     separations: tuple[int, ...]
     episodes: int
-    description: str
 
 
 PRESETS: dict[str, DecoyPreset] = {
     "smoke": DecoyPreset(
-        name="smoke", decoys=(1, 2), separations=(6,), episodes=24, description="tests"
+        name="smoke", decoys=(1, 2), separations=(6,), episodes=24, note="tests"
     ),
     "paper": DecoyPreset(
         name="paper",
         decoys=(1, 2, 3),
         separations=(4, 6, 8),
         episodes=1000,
-        description="the yardstick of the methods study",
+        note="the yardstick of the methods study",
     ),
 }
 

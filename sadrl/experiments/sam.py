@@ -95,7 +95,7 @@ STAGES: tuple[tuple[str, dict[str, Any]], ...] = (
 )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SamPreset(Preset):
     """A SaM scale: adds the curriculum's per-stage cap and the checkpoint count."""
 
@@ -105,11 +105,49 @@ class SamPreset(Preset):
 
 
 PRESETS: dict[str, SamPreset] = {
-    "smoke": SamPreset("smoke", (0.0, 0.5), (0, 1), 64, 16, "tests", 64, 32, 2),
-    "demo": SamPreset("demo", PAPER_LAMS, (0, 1), 600, 100, "a few minutes", 400, 100, 3),
-    "quick": SamPreset("quick", PAPER_LAMS, (0, 1, 2), 1500, 100, "3 seeds", 1500, 200, 7),
+    "smoke": SamPreset(
+        name="smoke",
+        lams=(0.0, 0.5),
+        seeds=(0, 1),
+        episodes=64,
+        eval_episodes=16,
+        note="tests",
+        stage_max_episodes=64,
+        stage_window=32,
+        checkpoints=2,
+    ),
+    "demo": SamPreset(
+        name="demo",
+        lams=PAPER_LAMS,
+        seeds=(0, 1),
+        episodes=600,
+        eval_episodes=100,
+        note="a few minutes",
+        stage_max_episodes=400,
+        stage_window=100,
+        checkpoints=3,
+    ),
+    "quick": SamPreset(
+        name="quick",
+        lams=PAPER_LAMS,
+        seeds=(0, 1, 2),
+        episodes=1500,
+        eval_episodes=100,
+        note="3 seeds",
+        stage_max_episodes=1500,
+        stage_window=200,
+        checkpoints=7,
+    ),
     "paper": SamPreset(
-        "paper", PAPER_LAMS, (0, 1, 2, 3, 4), 5000, 300, "the paper's scale", 3000, 200, 7
+        name="paper",
+        lams=PAPER_LAMS,
+        seeds=(0, 1, 2, 3, 4),
+        episodes=5000,
+        eval_episodes=300,
+        note="the paper's scale",
+        stage_max_episodes=3000,
+        stage_window=200,
+        checkpoints=7,
     ),
 }
 

@@ -210,3 +210,31 @@ def test_paired_difference_pairs_by_index_and_drops_incomplete_pairs():
     assert d["p_welch"] == pytest.approx(stats.ttest_ind(a, b[:4], equal_var=False).pvalue)
     half = stats.t.ppf(0.975, 3) * diff.std(ddof=1) / 2
     assert (d["lo"], d["hi"]) == pytest.approx((diff.mean() - half, diff.mean() + half))
+
+
+def test_paired_by_seed_hand_computed_and_skips_unpaired_seeds():
+    from sadrl.analysis.stats import paired_by_seed
+
+    frame = pd.DataFrame(
+        {
+            "lam": [0.0, 0.0, 0.0, 0.5, 0.5, 0.5, 0.8],
+            "seed": [0, 1, 2, 0, 1, 2, 0],
+            "win": [0.5, 0.6, 0.7, 0.6, 0.8, 0.7, 0.9],
+        }
+    )
+    out = paired_by_seed(frame, "win", by="lam", baseline=0.0).set_index("lam")
+    assert out.loc[0.5, "difference"] == pytest.approx((0.1 + 0.2 + 0.0) / 3)
+    assert out.loc[0.5, "n_pairs"] == 3
+    assert out.loc[0.5, "lo"] < out.loc[0.5, "difference"] < out.loc[0.5, "hi"]
+    assert out.loc[0.8, "n_pairs"] == 1 and np.isnan(out.loc[0.8, "p"])
+    assert paired_by_seed(frame, "win", by="lam", baseline=0.3).empty
+
+
+def test_final_episodes_is_the_last_tenth_of_each_run():
+    from sadrl.analysis.stats import final_episodes
+
+    frame = pd.DataFrame(
+        {"run_id": ["a"] * 20 + ["b"] * 10, "episode": list(range(20)) + list(range(10))}
+    )
+    final = final_episodes(frame)
+    assert final.groupby("run_id")["episode"].apply(list).to_dict() == {"a": [18, 19], "b": [9]}

@@ -9,9 +9,7 @@ from sadrl.runtime.executors import SerialExecutor
 
 
 def test_the_yardstick_table_is_made_and_resumes(tmp_path):
-    preset = decoys.DecoyPreset(
-        name="tiny", decoys=(1,), separations=(6,), episodes=8, description="test"
-    )
+    preset = decoys.DecoyPreset(name="tiny", decoys=(1,), separations=(6,), episodes=8, note="test")
     assert decoys.run(tmp_path, preset, executor=SerialExecutor(), progress=False) == len(
         decoys.REFERENCES
     )
