@@ -19,7 +19,7 @@ import pandas as pd
 
 from benchmarks.compare_paths import named_folders
 from sadrl.analysis import load_episodes
-from sadrl.experiments.agw import final_episodes
+from sadrl.analysis.stats import final_episodes
 
 __all__ = ["break_even", "main", "threshold_table"]
 

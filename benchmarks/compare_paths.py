@@ -22,8 +22,7 @@ from pathlib import Path
 import pandas as pd
 
 from sadrl.analysis import load_episodes
-from sadrl.analysis.stats import mean_ci, paired_difference, rate_ci
-from sadrl.experiments.agw import final_episodes
+from sadrl.analysis.stats import final_episodes, mean_ci, paired_difference, rate_ci
 from sadrl.runtime.storage import atomic_write_text
 
 __all__ = ["MEASURES", "compare", "main", "named_folders", "per_run"]

@@ -1,4 +1,4 @@
-"""Side-by-side timings behind BENCHMARKS.md's "Where the time goes now", in one process.
+"""Side-by-side timings behind "Where the time goes now" (CHANGELOG.md), in one process.
 
     python -m benchmarks.side_by_side surrogate 25000 5000 3   # PPO steps, DQN steps, rounds
     python -m benchmarks.side_by_side dqn 20000 2              # steps, rounds

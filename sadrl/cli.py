@@ -2,21 +2,20 @@
 
 Every user mistake ends with one line on stderr (``sadrl: error: ...``) and exit code
 2, never a traceback. Subcommand flags are generated from the dataclass configs, so
-a config's field help is the CLI help.
+a config's field help is the CLI help (:mod:`sadrl.flags`). ``train`` and ``sweep`` are
+added by :mod:`sadrl.training.command`, ``judge`` by :mod:`sadrl.judging.command`.
 """
 
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import json
 import sys
-import types
-import typing
-from collections.abc import Callable, Sequence
-from typing import Any, NoReturn
+from collections.abc import Sequence
+from typing import NoReturn
 
 from sadrl.errors import SadrlError
+from sadrl.flags import add_config_arguments as add_config_arguments  # importable here too
+from sadrl.flags import add_executor_arguments, positive_int
 
 __all__ = ["main"]
 
@@ -26,133 +25,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"sadrl: error: {message}\n")
-
-
-def _json_dict(text: str) -> dict[str, Any]:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise argparse.ArgumentTypeError(f"not valid JSON: {err.msg}") from None
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("expected a JSON object")
-    return value
-
-
-def _converter(hint: Any) -> Callable[[str], Any]:
-    """The argparse ``type`` for a field annotation (``X | None`` converts like ``X``)."""
-    if typing.get_origin(hint) in (typing.Union, types.UnionType):
-        hint = next(a for a in typing.get_args(hint) if a is not type(None))
-    if hint is dict or typing.get_origin(hint) is dict:
-        return _json_dict
-    return hint
-
-
-def _flag_fields(cls: type) -> list[dataclasses.Field[Any]]:
-    """The settings of dataclass ``cls`` a user gives (``cls.flag_fields()`` where it
-    nests other configs, e.g. ``TrainConfig``'s deception options)."""
-    flat = getattr(cls, "flag_fields", None)
-    return list(flat()) if flat is not None else list(dataclasses.fields(cls))
-
-
-def _hints(cls: type) -> dict[str, Any]:
-    """Each flag field's type; a surrogate given on the command line is a preset name."""
-    from sadrl.deception import DeceptionConfig
-
-    hints = typing.get_type_hints(DeceptionConfig) | typing.get_type_hints(cls)
-    hints["surrogate"] = str | None
-    hints["reward"] = str
-    return hints
-
-
-def add_config_arguments(parser: argparse.ArgumentParser, cls: type, skip: set[str]) -> None:
-    """Add a ``--field-name`` option for every field of dataclass ``cls``, and
-    ``--config FILE``. Options left out are absent from the parsed namespace (their
-    defaults come from the file, then from ``cls``), so a flag overrides the file."""
-    hints, defaults = _hints(cls), cls()
-    parser.add_argument(
-        "--config",
-        default=None,
-        help="a TOML or JSON file of the same fields as these flags (flags override it)",
-    )
-    for f in _flag_fields(cls):
-        if f.name in skip:
-            continue
-        default = getattr(defaults, f.name)
-        if hints[f.name] is bool:
-            parser.add_argument(
-                "--" + f.name.replace("_", "-"),
-                dest=f.name,
-                action=argparse.BooleanOptionalAction,
-                default=argparse.SUPPRESS,
-                help=f.metadata.get("help", "") + f" (default: {default})",
-            )
-            continue
-        parser.add_argument(
-            "--" + f.name.replace("_", "-"),
-            dest=f.name,
-            type=_converter(hints[f.name]),
-            default=argparse.SUPPRESS,
-            help=f.metadata.get("help", "") + ("" if default is None else f" (default: {default})"),
-        )
-
-
-def read_config_file(path: str) -> dict[str, Any]:
-    """The fields of a ``--config`` file: a TOML table or a JSON object (keys may be
-    written with dashes, as the flags are)."""
-    from pathlib import Path
-
-    from sadrl.errors import CorruptFileError, InvalidParameterError
-
-    file = Path(path)
-    if not file.is_file():
-        raise InvalidParameterError(f"config file {path} does not exist")
-    text = file.read_text(encoding="utf-8")
-    if file.suffix == ".json":
-        parse_error: type[Exception] = json.JSONDecodeError
-        loads: Callable[[str], Any] = json.loads
-    else:
-        try:
-            import tomllib
-        except ModuleNotFoundError:  # Python 3.10
-            try:
-                import tomli as tomllib  # type: ignore[no-redef]
-            except ModuleNotFoundError:
-                raise InvalidParameterError(
-                    "a TOML --config needs Python 3.11 or the tomli package; or use JSON"
-                ) from None
-        parse_error, loads = tomllib.TOMLDecodeError, tomllib.loads
-    try:
-        data = loads(text)
-    except (json.JSONDecodeError, parse_error) as err:
-        kind = "JSON" if file.suffix == ".json" else "TOML"
-        raise CorruptFileError(f"config file {path} is not valid {kind}: {err}") from None
-    if not isinstance(data, dict):
-        raise CorruptFileError(f"config file {path} must hold a table of fields")
-    return {str(k).replace("-", "_"): v for k, v in data.items()}
-
-
-def config_from_args(cls: type, args: argparse.Namespace, extra: Sequence[str] = ()) -> Any:
-    """Build dataclass ``cls`` from ``--config`` (if given) and the flags given, flags
-    winning; ``extra`` names other keys the file may hold (e.g. a sweep's ``lams``),
-    which are put on ``args`` unless a flag set them. Unknown keys are an error."""
-    from sadrl.errors import InvalidParameterError
-
-    names = {f.name for f in _flag_fields(cls)}
-    values: dict[str, Any] = {}
-    if getattr(args, "config", None):
-        data = read_config_file(args.config)
-        unknown = set(data) - names - set(extra)
-        if unknown:
-            raise InvalidParameterError(
-                f"config file {args.config} has unknown fields: {sorted(unknown)}"
-            )
-        for key in extra:
-            if key in data and getattr(args, key, None) is None:
-                setattr(args, key, data[key])
-        values = {k: v for k, v in data.items() if k in names}
-    values |= {k: v for k, v in vars(args).items() if k in names}
-    from_flat = getattr(cls, "from_flat", None)  # flat settings (TrainConfig's options)
-    return from_flat(**values) if from_flat is not None else cls(**values)
 
 
 def _cmd_envs(args: argparse.Namespace) -> int:
@@ -174,105 +46,6 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     for fam in FAMILIES.values():
         print(f"  {fam.name:16s} {fam.description}")
     return 0
-
-
-def _cmd_train(args: argparse.Namespace) -> int:
-    from sadrl.training import TrainConfig, train
-
-    config = config_from_args(TrainConfig, args)
-    out = train(config, args.out, progress_bar=not args.no_progress, tensorboard=args.tensorboard)
-    print(f"run folder: {out}")
-    return 0
-
-
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers, got {text!r}"
-        ) from None
-    if not values:
-        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
-    return values
-
-
-def _ints(text: str) -> list[int]:
-    try:
-        values = [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated integers, got {text!r}"
-        ) from None
-    if not values:
-        raise argparse.ArgumentTypeError(f"expected at least one integer, got {text!r}")
-    return values
-
-
-def _int_at_least(minimum: int) -> Callable[[str], int]:
-    """An argparse ``type``: an integer of at least ``minimum``."""
-
-    def convert(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {minimum}, got {value}")
-        return value
-
-    return convert
-
-
-_positive_int = _int_at_least(1)
-_non_negative_int = _int_at_least(0)
-
-
-def _listed(value: Any, kind: type, name: str) -> list[Any]:
-    """A sweep's ``lams``/``seeds`` from a flag or a config file: a list of ``kind``."""
-    from sadrl.errors import InvalidParameterError
-
-    values = value if isinstance(value, list) else [value]
-    ok = all(
-        isinstance(v, (int, float)) and not isinstance(v, bool) and (kind is float or v == int(v))
-        for v in values
-    )
-    if not values or not ok:
-        raise InvalidParameterError(f"{name} must be a list of numbers, got {value!r}")
-    return [kind(v) for v in values]
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from sadrl.errors import InvalidParameterError
-    from sadrl.runtime.executors import make_executor
-    from sadrl.runtime.sweep import grid, run_sweep
-    from sadrl.training import TrainConfig
-
-    base = config_from_args(TrainConfig, args, extra=("lams", "seeds", "eval_episodes"))
-    if args.lams is None:
-        raise InvalidParameterError("the sweep needs its λ values: --lams (or lams in --config)")
-    lams = _listed(args.lams, float, "lams")
-    seeds = _listed(args.seeds if args.seeds is not None else base.seed, int, "seeds")
-    episodes = args.eval_episodes or 0
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
-        raise InvalidParameterError(f"eval_episodes must be an integer >= 0, got {episodes!r}")
-    configs = grid(base, lams, seeds)  # every (λ, seed) is validated before any run
-    result = run_sweep(
-        configs,
-        args.out,
-        eval_episodes=episodes,
-        executor=make_executor(args.workers, args.executor, args.executor_opt),
-        progress=not args.no_progress,
-        tensorboard=args.tensorboard,
-    )
-    print(
-        f"sweep: {len(result.completed)} run(s) done, {len(result.skipped)} already finished, "
-        f"{len(result.elsewhere)} being built by another process, "
-        f"{len(result.failed)} failed ({result.seconds:.0f} s)"
-    )
-    for name, error in result.failed.items():
-        print(f"sadrl: error: run {name} failed: {error.splitlines()[0]}", file=sys.stderr)
-    return 1 if result.failed else 0
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -414,37 +187,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _add_tensorboard_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--tensorboard",
-        metavar="DIR",
-        default=None,
-        help="write TensorBoard events live to DIR/<run name>/ (needs sadrl[tensorboard])",
-    )
-
-
-def _add_executor_arguments(parser: argparse.ArgumentParser) -> None:
-    from sadrl.runtime.executors import available_executors
-
-    parser.add_argument(
-        "--executor",
-        default="local",
-        choices=sorted(available_executors()),
-        help="where runs execute: local processes (default), slurm (submitit), ray",
-    )
-    parser.add_argument(
-        "--executor-opt",
-        type=_json_dict,
-        default=None,
-        help='executor options as JSON, e.g. \'{"partition": "cpu", "time": 120}\' (slurm) '
-        'or \'{"address": "auto"}\' (ray)',
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The ``sadrl`` argument parser with all subcommands."""
-    from sadrl.training.config import TrainConfig
-
     parser = _Parser(
         prog="sadrl",
         description="Surrogate-Augmented Deception in RL: train agents that are hard to model.",
@@ -454,33 +198,14 @@ def build_parser() -> argparse.ArgumentParser:
     envs = sub.add_parser("envs", help="list sadrl environments and surrogate presets")
     envs.set_defaults(func=_cmd_envs)
 
-    train = sub.add_parser("train", help="train one agent through the SAD-RL wrapper")
-    add_config_arguments(train, TrainConfig, skip=set())
-    train.add_argument("--out", required=True, help="run folder to create (must not exist)")
-    train.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    _add_tensorboard_argument(train)
-    train.set_defaults(func=_cmd_train)
+    from sadrl.training.command import add_training_commands
 
-    sweep = sub.add_parser("sweep", help="train a grid of λ x seed runs on local workers")
-    add_config_arguments(sweep, TrainConfig, skip={"lam", "seed"})
-    sweep.add_argument("--lams", type=_floats, default=None, help="comma-separated λ values")
-    sweep.add_argument("--seeds", type=_ints, default=None, help="comma-separated seeds (0)")
-    sweep.add_argument(
-        "--eval-episodes", type=_non_negative_int, default=None, help="evaluate each run after it"
-    )
-    sweep.add_argument("--out", required=True, help="sweep folder (runs go to OUT/runs/)")
-    sweep.add_argument(
-        "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
-    )
-    _add_executor_arguments(sweep)
-    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    _add_tensorboard_argument(sweep)
-    sweep.set_defaults(func=_cmd_sweep)
+    add_training_commands(sub)
 
     evaluate = sub.add_parser("evaluate", help="evaluate finished runs on common episodes")
     evaluate.add_argument("runs", nargs="+", help="run folders or folders holding them")
     evaluate.add_argument(
-        "--episodes", type=_positive_int, default=100, help="episodes per model (>= 1)"
+        "--episodes", type=positive_int, default=100, help="episodes per model (>= 1)"
     )
     evaluate.add_argument("--stochastic", action="store_true", help="sample actions")
     evaluate.add_argument("--gif", help="instead, save one episode of the first run as a GIF")
@@ -499,7 +224,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from sadrl.judging.command import add_judge_command
 
-    add_judge_command(sub, _int_at_least)
+    add_judge_command(sub)
 
     analyze = sub.add_parser("analyze", help="statistics over finished runs")
     analyses = analyze.add_subparsers(dest="analysis", required=True, parser_class=_Parser)
@@ -509,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--entropy", default="action_entropy", choices=["action_entropy", "policy_entropy"]
     )
     entropy.add_argument(
-        "--bootstrap", type=_positive_int, default=1000, help="bootstrap resamples (>= 1)"
+        "--bootstrap", type=positive_int, default=1000, help="bootstrap resamples (>= 1)"
     )
     entropy.set_defaults(func=_cmd_analyze_entropy)
 
@@ -526,9 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     repro.add_argument("--out", required=True, help="output folder (resumes if it exists)")
     repro.add_argument(
-        "--workers", type=_positive_int, default=None, help="worker processes (all cores)"
+        "--workers", type=positive_int, default=None, help="worker processes (all cores)"
     )
-    _add_executor_arguments(repro)
+    add_executor_arguments(repro)
     repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     repro.set_defaults(func=_cmd_reproduce)
 

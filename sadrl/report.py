@@ -1,11 +1,12 @@
-"""Markdown building blocks for reproduction reports: tables, intervals, claims."""
+"""Building blocks of the reproduction reports: Markdown tables, intervals, claims, and
+what the studies' figures share (pyplot imported only when a figure is drawn, λ colours)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -19,8 +20,10 @@ __all__ = [
     "claims_table",
     "fmt_ci",
     "fmt_p",
+    "lam_colours",
     "machine_line",
     "markdown_table",
+    "pyplot",
     "save_figure",
 ]
 
@@ -96,6 +99,21 @@ def claims_table(claims: Sequence[Claim], header: str = "paper's claim") -> str:
         columns=[header, "this run", "numbers"],
     )
     return markdown_table(frame)
+
+
+def pyplot() -> Any:
+    """matplotlib's pyplot, imported when a figure is drawn (so importing a study stays
+    light; the entry points choose the Agg backend)."""
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def lam_colours(lams: Sequence[float]) -> dict[float, tuple]:
+    """One viridis colour per λ, spread over the λs' range (the studies' λ legend)."""
+    cmap = pyplot().get_cmap("viridis")
+    span = max(lams) - min(lams) or 1.0
+    return {lam: cmap((lam - min(lams)) / span) for lam in lams}
 
 
 def save_figure(fig: Figure, path: Path) -> str:

@@ -36,7 +36,8 @@ def test_importing_the_library_changes_no_process_wide_setting():
     code = (
         "import torch\n"
         "torch.set_num_threads(2)\n"
-        "import sadrl, sadrl.training.run, sadrl.runtime.evaluation, sadrl.analysis.figures\n"
+        "import sadrl, sadrl.training.run, sadrl.runtime.evaluation\n"
+        "import sadrl.experiments.agw.figures\n"
         "import matplotlib\n"
         "assert torch.get_num_threads() == 2\n"
         "print(matplotlib.get_backend())\n"

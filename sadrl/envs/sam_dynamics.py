@@ -7,19 +7,34 @@ depends on how many other arenas run beside it.
 
 Arena coordinates: x in [0, W] (the goal is the wall x = W), y in [0, H];
 headings in radians, 0 pointing at the goal.
+
+The arenas' state, their starts and the observation are in :mod:`sadrl.envs.sam_state`
+(re-exported here); this module holds the parameters, the bodies' motion and the step.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, fields
-from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from sadrl.envs.opponent import OPPONENT_MOVED
+from sadrl.envs.sam_state import (
+    OBS_SIZE,
+    Gap,
+    SamState,
+    UniformDraws,
+    draw_arenas,
+    initial_state,
+    observe,
+    put_arenas,
+    redraw_arenas,
+    reset_state,
+    start_observation,
+)
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
 __all__ = [
@@ -47,7 +62,6 @@ __all__ = [
     "wrap_angle",
 ]
 
-OBS_SIZE = 12
 SHARK_POLICIES = ("pursuit", "stationary", "surrogate", "rollout", "lead")
 #: The shark policies that learn the minnow across episodes (they need an ``opponent``).
 LEARNING_SHARKS = ("surrogate", "rollout")
@@ -160,82 +174,6 @@ def _is_real(value: object) -> bool:
 def _check_positive(name: str, value: object) -> None:
     if not (_is_real(value) and math.isfinite(value) and value > 0):
         raise InvalidParameterError(f"{name} must be a finite number > 0, got {value!r}")
-
-
-class SamState(NamedTuple):
-    """N arenas; every field's first axis is the arena."""
-
-    minnow_xy: np.ndarray  # (N, 2) float64
-    minnow_heading: np.ndarray  # (N,) float64, radians in [-pi, pi)
-    shark_xy: np.ndarray  # (N, 2) float64
-    shark_heading: np.ndarray  # (N,) float64
-    shark_alive: np.ndarray  # (N,) bool; False once the shark hit a wall
-    steps: np.ndarray  # (N,) int64, steps taken this episode
-    done: np.ndarray  # (N,) bool; the arena's episode has ended (terminated or truncated)
-
-
-def initial_state(minnow_y: np.ndarray, shark_y: np.ndarray, params: SamParams) -> SamState:
-    """Arenas at their start: minnow at the left wall heading right, shark at the right, left."""
-    n = len(minnow_y)
-    minnow_xy = np.empty((n, 2))
-    minnow_xy[:, 0] = params.spawn_margin
-    minnow_xy[:, 1] = minnow_y
-    shark_xy = np.empty((n, 2))
-    shark_xy[:, 0] = params.arena_width - params.spawn_margin
-    shark_xy[:, 1] = shark_y
-    return SamState(
-        minnow_xy=minnow_xy,
-        minnow_heading=np.zeros(n),
-        shark_xy=shark_xy,
-        shark_heading=np.full(n, -math.pi),
-        shark_alive=np.ones(n, dtype=bool),
-        steps=np.zeros(n, dtype=np.int64),
-        done=np.zeros(n, dtype=bool),
-    )
-
-
-def reset_state(
-    rng: np.random.Generator | Sequence[np.random.Generator], n: int, params: SamParams
-) -> SamState:
-    """N fresh arenas with uniform random heights (minnow's, then shark's).
-
-    ``rng`` is one generator for all arenas, or one generator per arena. Each arena
-    draws its two heights in turn, so one generator with n = 1 and arena i's own
-    generator give the same arena.
-    """
-    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
-    if isinstance(rng, np.random.Generator):
-        heights = rng.uniform(lo, hi, size=(n, 2))
-    else:
-        if len(rng) != n:
-            raise InvalidParameterError(f"need {n} generators, got {len(rng)}")
-        heights = np.array([g.uniform(lo, hi, size=2) for g in rng]).reshape(n, 2)
-    return initial_state(heights[:, 0], heights[:, 1], params)
-
-
-class UniformDraws(Protocol):
-    """Per-arena generators drawn for many arenas at once (e.g. ``ArenaStreams``)."""
-
-    def uniforms(self, rows: np.ndarray, count: int) -> np.ndarray:
-        """``count`` successive ``Generator.random()`` per arena of ``rows`` (count, k)."""
-        ...
-
-
-def draw_arenas(draws: UniformDraws, rows: np.ndarray, params: SamParams) -> SamState:
-    """Fresh arenas ``rows``, each drawn from its own generator as :func:`reset_state`
-    draws them: ``uniform(lo, hi, size=2)`` is ``lo + (hi - lo) * random()`` twice, the
-    minnow's height, then the shark's."""
-    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
-    heights = draws.uniforms(rows, 2)
-    heights *= hi - lo
-    heights += lo
-    return initial_state(heights[0], heights[1], params)
-
-
-def put_arenas(state: SamState, index: np.ndarray, fresh: SamState) -> None:
-    """Overwrite arenas ``index`` of ``state`` with ``fresh``, in place (for auto-reset)."""
-    for old, new in zip(state, fresh, strict=True):
-        old[index] = new
 
 
 _TWO_PI = 2 * math.pi
@@ -506,115 +444,3 @@ def advance(
             arr[old] = value
         return new, reward, terminated, truncated, outcome, None
     return new, reward, terminated, truncated, outcome, gap
-
-
-class Gap(NamedTuple):
-    """The shark - minnow gap of N arenas, as contiguous columns."""
-
-    dx: np.ndarray
-    dy: np.ndarray
-
-
-def observe(state: SamState, params: SamParams, gap: Gap | None = None) -> np.ndarray:
-    """(N, 12) float32 features, each in [-1, 1].
-
-    Columns: minnow x, y, cos, sin; shark x, y, cos, sin; shark - minnow dx, dy;
-    distance; distance to the goal wall. Positions map [0, W] x [0, H] to [-1, 1];
-    dx, dy are divided by W and H; the distance maps [0, diagonal] to [-1, 1]; the
-    goal distance maps W - x in [0, W] to [-1, 1]. All are clipped to [-1, 1] (a body
-    can be just past a wall on its last step). An eliminated shark keeps the pose
-    where it hit the wall, while dx = dy = 0 and distance = +1 (as far as possible).
-    ``gap``: the state's shark - minnow gap when already computed (see :func:`advance`).
-    """
-    w, h = params.arena_width, params.arena_height
-    # Each column is computed in float64 and rounded once as it is stored (a ufunc's
-    # float32 ``out``); rounding is monotonic and keeps +-1, so clipping after it gives
-    # what clipping before would.
-    obs = np.empty((len(state.steps), OBS_SIZE), dtype=np.float32)
-    minnow_xy, shark_xy = state.minnow_xy, state.shark_xy
-    for col, xy, heading in (
-        (0, minnow_xy, state.minnow_heading),
-        (4, shark_xy, state.shark_heading),
-    ):
-        scaled = np.multiply(xy[:, 0], 2.0 / w)
-        np.subtract(scaled, 1.0, out=obs[:, col])
-        np.multiply(xy[:, 1], 2.0 / h, out=scaled)
-        np.subtract(scaled, 1.0, out=obs[:, col + 1])
-        # cos and sin into a contiguous float64 row, then stored (a float32 column as the
-        # ufunc's ``out`` takes a slower buffered loop)
-        trig = np.cos(heading)
-        obs[:, col + 2] = trig
-        obs[:, col + 3] = np.sin(heading, out=trig)
-    if gap is None:  # the gap's columns as contiguous arrays: hypot's fast loop needs them
-        gap = Gap(
-            np.subtract(shark_xy[:, 0], minnow_xy[:, 0]),
-            np.subtract(shark_xy[:, 1], minnow_xy[:, 1]),
-        )
-    np.multiply(gap.dx, 1.0 / w, out=obs[:, 8])
-    np.multiply(gap.dy, 1.0 / h, out=obs[:, 9])
-    dist = np.hypot(gap.dx, gap.dy)
-    dist *= 2.0 / math.hypot(w, h)
-    np.subtract(dist, 1.0, out=obs[:, 10])
-    np.negative(obs[:, 0], out=obs[:, 11])  # 2 (W - x) / W - 1
-    if not state.shark_alive.all():
-        dead = ~state.shark_alive
-        obs[dead, 8:10] = 0.0
-        obs[dead, 10] = 1.0
-    return np.clip(obs, -1.0, 1.0, out=obs)
-
-
-def start_observation(params: SamParams) -> np.ndarray:
-    """:func:`observe` of an arena at its start with both heights 0 (12,): its columns
-    other than 1, 5, 9 and 10 are those of every start (see :func:`redraw_arenas`)."""
-    return observe(initial_state(np.zeros(1), np.zeros(1), params), params)[0]
-
-
-def redraw_arenas(
-    draws: UniformDraws,
-    state: SamState,
-    rows: np.ndarray,
-    params: SamParams,
-    start_obs: np.ndarray | None = None,
-) -> np.ndarray:
-    """Arenas ``rows`` of ``state`` drawn afresh, in place, and their observations (k, 12):
-    ``put_arenas(state, rows, fresh)`` and ``observe(fresh)`` of ``fresh =
-    draw_arenas(draws, rows, params)``, without building ``fresh``.
-
-    The observations start from ``start_obs`` (:func:`start_observation` of ``params``),
-    whose columns do not depend on the heights, and compute the four that do (y of each,
-    dy, distance) as :func:`observe` computes them (clipped again, which keeps the rest).
-    ``rows`` must be distinct.
-    """
-    if start_obs is None:
-        start_obs = start_observation(params)
-    lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
-    heights = draws.uniforms(rows, 2)
-    heights *= hi - lo
-    heights += lo
-    minnow_y, shark_y = heights
-    minnow_x, shark_x = params.spawn_margin, params.arena_width - params.spawn_margin
-    state.minnow_xy[rows, 0] = minnow_x
-    state.minnow_xy[rows, 1] = minnow_y
-    state.minnow_heading[rows] = 0.0
-    state.shark_xy[rows, 0] = shark_x
-    state.shark_xy[rows, 1] = shark_y
-    state.shark_heading[rows] = -math.pi
-    state.shark_alive[rows] = True
-    state.steps[rows] = 0
-    state.done[rows] = False
-
-    w, h = params.arena_width, params.arena_height
-    obs = np.empty((len(rows), OBS_SIZE), dtype=np.float32)
-    obs[:] = start_obs
-    scaled = np.multiply(minnow_y, 2.0 / h)
-    np.subtract(scaled, 1.0, out=obs[:, 1])
-    np.multiply(shark_y, 2.0 / h, out=scaled)
-    np.subtract(scaled, 1.0, out=obs[:, 5])
-    dx = np.full(len(rows), shark_x, dtype=np.float64)  # as float64: the state's columns
-    dx -= minnow_x
-    dy = np.subtract(shark_y, minnow_y)
-    np.multiply(dy, 1.0 / h, out=obs[:, 9])
-    dist = np.hypot(dx, dy)
-    dist *= 2.0 / math.hypot(w, h)
-    np.subtract(dist, 1.0, out=obs[:, 10])
-    return np.clip(obs, -1.0, 1.0, out=obs)

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
 from typing import Any
 
 from sadrl.errors import SadrlError
+from sadrl.flags import int_at_least
 
 __all__ = ["add_judge_command"]
 
@@ -69,9 +69,8 @@ def _cmd_judge(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_judge_command(sub: Any, int_at_least: Callable[[int], Callable[[str], int]]) -> None:
-    """Add ``judge`` to the ``sadrl`` subcommands ``sub`` (``int_at_least``: the CLI's
-    integer converter, so that bad numbers read as every other command's)."""
+def add_judge_command(sub: Any) -> None:
+    """Add ``judge`` to the ``sadrl`` subcommands ``sub``."""
     judge = sub.add_parser(
         "judge", help="score any agent's opacity against unseen opponents (a scorecard)"
     )

@@ -12,7 +12,6 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from stable_baselines3.common.vec_env import VecMonitor
 
 import sadrl  # noqa: F401  (registers the envs)
-from sadrl.analysis.figures import plot_trajectory
 from sadrl.envs.sam_dynamics import (
     SamParams,
     action_to_controls,
@@ -25,6 +24,7 @@ from sadrl.envs.sam_dynamics import (
 )
 from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv, SharksAndMinnowsVecEnv
 from sadrl.errors import InvalidActionError, InvalidParameterError, UnknownNameError
+from sadrl.experiments.sam.figures import plot_trajectory
 
 P = SamParams()
 

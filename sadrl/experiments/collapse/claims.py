@@ -1,0 +1,105 @@
+"""What the collapse study's data say: which variants hold at λ ≥ 0.8, which have the
+paper's sweet spot, and which explanation of the collapse each variant supports.
+
+Sentences built from the analysis tables only (no hand-written numbers).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pandas as pd
+
+from sadrl.experiments.collapse.presets import HIGH_LAMS
+
+__all__ = ["EXPLANATIONS", "explanations", "fixes", "reading"]
+
+
+#: The explanations of the collapse the variants test, and the variants that test each.
+EXPLANATIONS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    (
+        "stalling is a safe harbour: under equation 1 a time-out pays 0 whatever A, and a "
+        "DQN target bootstraps through it",
+        ("task-timed", "timeout-terminal", "no-time"),
+    ),
+    ("equation 1's time factor (H − T) as a whole", ("additive",)),
+    (
+        "a near-deterministic learner cannot find play that is both unpredictable and "
+        "goal-reaching",
+        ("eps-0.2", "ppo"),
+    ),
+    ("too little training", ("budget-2x",)),
+)
+
+
+def fixes(row: pd.Series) -> bool:
+    """A variant fixes the collapse when its λ ≥ 0.8 agents reach the goal in at least
+    half the episodes and its paired-by-seed difference from ``paper`` has a 95 %
+    interval above 0."""
+    return bool(not row["collapses"] and row["diff_lo"] > 0)
+
+
+def explanations(collapse: pd.DataFrame) -> str:
+    """One paragraph: which explanation of the collapse each variant supports (the
+    variant fixes it, see :func:`fixes`) or not, from the collapse table."""
+    table = collapse.set_index("variant")
+    parts = []
+    for text, names in EXPLANATIONS:
+        present = [n for n in names if n in table.index]
+        if not present:
+            continue
+        fixed = [n for n in present if fixes(table.loc[n])]
+        verdict = (
+            f"supported: {', '.join(fixed)} fix{'es' if len(fixed) == 1 else ''} the collapse"
+            if fixed
+            else f"not supported: {', '.join(present)} still collapse or do not differ "
+            "from paper with a 95 % paired interval above 0"
+        )
+        parts.append(f"*{text}* — {verdict}")
+    return (
+        "Explanations tested (a variant fixes the collapse when its λ ≥ 0.8 agents reach "
+        "the goal in ≥ half the episodes and its paired difference from paper has a 95 % "
+        "interval above 0): " + "; ".join(parts) + "."
+    )
+
+
+def reading(result: dict[str, Any]) -> str:
+    """The data's answer, in sentences built from the tables (no hand-written numbers)."""
+    collapse, sweet, refs, summary = (
+        result["collapse"],
+        result["sweet"],
+        result["references"],
+        result["summary"],
+    )
+    held = collapse[~collapse["collapses"]]["variant"].tolist()
+    fell = collapse[collapse["collapses"]]["variant"].tolist()
+    spots = sweet[sweet["sweet_spot"]]["variant"].tolist()
+    lines = [
+        f"- Variants whose λ ≥ 0.8 agents still reach the goal in at least half the episodes "
+        f"(mean over seeds): {', '.join(held) or 'none'}; variants that collapse: "
+        f"{', '.join(fell) or 'none'}.",
+        f"- Variants with the paper's sweet spot (most good-and-deceptive evaluation episodes "
+        f"at λ within 0.8 ± 0.1, goal rate there ≥ 0.5): {', '.join(spots) or 'none'}.",
+    ]
+    paper = summary[summary["variant"] == "paper"].set_index("lam")
+    for lam in (0.8, 1.0):
+        if lam not in paper.index:
+            continue
+        at = refs[refs["lam"] == lam].set_index("policy")["return"]
+        best = at.idxmax()
+        lines.append(
+            f"- At λ = {lam:g} the paper variant's agents earn {paper.loc[lam, 'eq1_return']:.1f} "
+            f"under equation 1; the best scripted navigator ({best}) earns {at[best]:.1f}."
+        )
+    own = result["own"]
+    high = own[own["lam"].isin(HIGH_LAMS)]
+    beat = high[high["agents"] >= high["best_navigator_return"]]
+    cells = ", ".join(f"{r.variant} at λ = {r.lam:g}" for r in beat.itertuples()) or "none"
+    lines.append(
+        f"- Under the reward they were trained with, the λ ≥ 0.8 agents earn at least the best "
+        f"scripted navigator's mean return in {len(beat)} of {len(high)} (variant, λ) cells: "
+        f"{cells}."
+    )
+    lines.append("")
+    lines.append(explanations(collapse))
+    return "\n".join(lines)

@@ -1,0 +1,42 @@
+"""The memory study's presets and agent kinds."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from sadrl.experiments import memory
+from sadrl.experiments.memory import BASELINE, PRESETS
+from sadrl.experiments.presets import StudyPreset
+
+
+def test_paper_preset_has_the_issues_agents():
+    p = PRESETS["paper"]
+    agw = memory.kinds(p, "agw")
+    assert agw[0].name == BASELINE
+    assert sum(k.memory == 0 and not k.adaptive for k in agw) == 3  # baseline + two λ
+    assert sum(k.memory > 0 and not k.adaptive for k in agw) == 2
+    assert sorted(k.target for k in agw if k.adaptive) == [0.5, 0.6]
+    assert len(p.agw_seeds) >= 5 and len(p.sam_seeds) >= 3
+    sam_kinds = memory.kinds(p, "sam")
+    assert {(k.lam, k.memory) for k in sam_kinds if not k.adaptive} == {
+        (0.0, 0),
+        (0.5, 0),
+        (0.5, 20),
+    }
+    assert [k.target for k in sam_kinds if k.adaptive] == [0.55]
+
+
+def test_presets_are_keyword_only_study_presets_under_both_names():
+    assert memory.BeyondPreset is memory.MemoryPreset
+    assert all(isinstance(p, StudyPreset) and p.note for p in PRESETS.values())
+    fields = [f.name for f in dataclasses.fields(memory.MemoryPreset)]
+    with pytest.raises(TypeError):
+        memory.MemoryPreset(*(getattr(PRESETS["smoke"], f) for f in fields))
+
+
+def test_every_sad_kind_has_a_labelled_noise_matched_baseline():
+    names = [k.name for k in memory.kinds(PRESETS["smoke"], "agw")]
+    assert names == ["baseline", "λ=0.8", "λ=0.8, memory 5", "adaptive a=0.5, memory 5"]
+    assert memory.control_label("λ=0.8") == "noise ≈ λ=0.8"

@@ -1,0 +1,182 @@
+"""The opponents study's tables and claims on synthetic agents: exploitability, derived
+measures, detours, comparisons paired by seed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sadrl.envs.grid_world import AdversarialGridWorldEnv
+from sadrl.experiments.opponents import (
+    comparisons,
+    detours,
+    goal_distances,
+    per_seed_outcomes,
+)
+from sadrl.experiments.opponents.analyze import analyze
+from sadrl.runtime.evaluation import EVAL_SEED
+
+
+def _episodes(success_of, lams=(0.0, 0.5), seeds=(0, 1, 2), n=50):
+    rng = np.random.default_rng(1)
+    rows = []
+    for training in ("static", "learning"):
+        for lam in lams:
+            for seed in seeds:
+                for opponent in ("static", "learning"):
+                    p = success_of(training, lam, opponent)
+                    # seed-to-seed spread (±1 episode), so that paired tests are defined
+                    jitter = int(rng.integers(-1, 2))
+                    k = min(max(round(p * n) + jitter, 0), n)
+                    for i in range(n):
+                        rows.append(
+                            {
+                                "domain": "agw",
+                                "training": training,
+                                "lam": lam,
+                                "seed": seed,
+                                "opponent": opponent,
+                                "success": i < k,
+                                "opponent_fallback": False if opponent == "learning" else None,
+                            }
+                        )
+    return pd.DataFrame(rows)
+
+
+def _suite(accuracy_of, lams=(0.0, 0.5), seeds=(0, 1, 2)):
+    rng = np.random.default_rng(0)
+    rows = [
+        {
+            "domain": "agw",
+            "training": training,
+            "lam": lam,
+            "seed": seed,
+            "adversary": adv,
+            "accuracy": accuracy_of(lam) + rng.normal(0, 0.01),
+        }
+        for training in ("static", "learning")
+        for lam in lams
+        for seed in seeds
+        for adv in ("tree-3", "forest", "per-episode surrogate")
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_exploitability_is_static_minus_learning_success():
+    frame = per_seed_outcomes(_episodes(lambda t, lam, o: 0.9 if o == "static" else 0.6))
+    np.testing.assert_allclose(frame["exploitability"], frame["static"] - frame["learning"])
+    np.testing.assert_allclose(frame["exploitability"], 0.3, atol=0.05)
+
+
+def test_claims_hold_when_sad_agents_are_opaque_and_robust():
+    def success(training, lam, opponent):
+        return 0.9 if opponent == "static" or lam > 0 else 0.5  # the baseline gets exploited
+
+    result = analyze(_episodes(success), _suite(lambda lam: 0.9 - 0.5 * lam))
+    assert [c.supported for c in result["claims"]] == [True] * 4
+
+
+def test_claims_fail_when_lambda_changes_nothing():
+    result = analyze(
+        _episodes(lambda t, lam, o: 0.8 if o == "static" else 0.6), _suite(lambda lam: 0.7)
+    )
+    assert not any(c.supported for c in result["claims"])
+
+
+def test_an_agent_that_gave_up_is_not_counted_as_robust():
+    def success(training, lam, opponent):  # SAD agents fail against both opponents alike
+        return 0.1 if lam > 0 else (0.9 if opponent == "static" else 0.5)
+
+    result = analyze(_episodes(success), _suite(lambda lam: 0.9 - 0.5 * lam))
+    assert not any(c.supported for c in result["claims"])
+    assert "success 0.1" in result["claims"][-1].evidence
+
+
+def test_detour_is_length_minus_the_goal_distance_on_successes():
+    dist = goal_distances(3)
+    env = AdversarialGridWorldEnv()
+    env.reset(seed=EVAL_SEED + 2)
+    assert dist[2] == sum(env.goal) and (dist >= 10).all()
+    rows = [
+        {
+            "domain": "agw",
+            "training": "static",
+            "lam": 0.0,
+            "seed": 0,
+            "opponent": "static",
+            "episode": k,
+            "length": int(dist[k]) + extra,
+            "success": ok,
+        }
+        for k, extra, ok in ((0, 0, True), (1, 4, True), (2, 50, False))
+    ]
+    table = detours(pd.DataFrame(rows))
+    assert table["detour"].iloc[0] == 2.0 and table["successes"].iloc[0] == 2
+
+
+def test_comparisons_are_paired_by_seed():
+    # every seed has its own level; SAD(0.5) is 0.03 below its own seed's baseline
+    levels = [0.5, 0.7, 0.9, 0.6, 0.8]
+    suite = pd.DataFrame(
+        [
+            {
+                "domain": "agw",
+                "training": "static",
+                "lam": lam,
+                "seed": s,
+                "adversary": "tree-3",
+                "view": "goal-blind",
+                "policy": "greedy",
+                "accuracy": lv - (0.03 + 0.001 * s if lam else 0.0),
+            }
+            for s, lv in enumerate(levels)
+            for lam in (0.0, 0.5)
+        ]
+    )
+    outcomes = pd.DataFrame(columns=["domain", "training", "lam", "seed", "exploitability"])
+    row = comparisons(outcomes, suite).iloc[0]
+    assert row["difference"] == pytest.approx(-0.032)
+    assert row["p"] < 1e-4 and row["p_welch"] > 0.5 and row["hi"] < 0
+
+
+def test_strong_and_horizon_measures_are_differences_per_agent():
+    rows = []
+    for opponent, p in (
+        ("static", 0.9),
+        ("learning", 0.8),
+        ("static@strong", 0.7),
+        ("learning@strong", 0.3),
+        ("random@strong", 0.5),
+        ("lead@h10", 0.6),
+        ("rollout@h10", 0.4),
+    ):
+        rows += [
+            {
+                "domain": "x",
+                "training": "static",
+                "lam": 0.0,
+                "seed": 0,
+                "opponent": opponent,
+                "policy": "sampled",
+                "success": i < p * 10,
+            }
+            for i in range(10)
+        ]
+    rows += [
+        {
+            "domain": "x",
+            "training": "static",
+            "lam": 0.0,
+            "seed": 0,
+            "opponent": "static",
+            "policy": "deterministic",
+            "success": False,
+        }
+        for _ in range(10)
+    ]
+    out = per_seed_outcomes(pd.DataFrame(rows)).iloc[0]
+    assert out["static"] == pytest.approx(0.9)  # the deterministic evaluation is apart
+    assert out["exploitability@strong"] == pytest.approx(0.4)
+    assert out["model gain@strong"] == pytest.approx(0.2)
+    assert out["model gain@h10"] == pytest.approx(0.2)
