@@ -21,7 +21,9 @@ from sadrl.surrogates.presets import Surrogate, fit_predict
 __all__ = [
     "DECEPTION_OPTIONS",
     "DEGENERATE_ACCURACY",
+    "OBJECTIVES",
     "REWARD_KINDS",
+    "SCORE_ON",
     "TASK_REWARDS",
     "DeceptionConfig",
     "EpisodeScore",
@@ -30,6 +32,7 @@ __all__ = [
     "additive_reward",
     "check_cross_episode",
     "check_lam",
+    "check_objective",
     "check_scorable",
     "deception_config",
     "paper_reward",
@@ -45,6 +48,14 @@ RewardKind = Literal["paper", "additive", "task-timed"]
 REWARD_KINDS: tuple[str, ...] = ("paper", "additive", "task-timed")
 #: Reward kinds built on R_task and the horizon H (equation 1 and its task-timed variant).
 TASK_REWARDS: frozenset[str] = frozenset({"paper", "task-timed"})
+
+#: What the agent is paid for being hard to read (:mod:`sadrl.objectives`): ``sad`` the
+#: surrogate's terminal reward (λ), ``ambiguity`` and ``exaggeration`` a per-step reward
+#: from a goal recogniser's posterior (β), ``info-reg`` a policy-loss term (β, PPO only).
+OBJECTIVES: tuple[str, ...] = ("sad", "ambiguity", "exaggeration", "info-reg")
+#: The actions the per-episode surrogate is fitted and scored on: those ``taken`` or the
+#: policy's ``mode`` at every visited state (sampling noise then earns nothing).
+SCORE_ON: tuple[str, ...] = ("taken", "mode")
 
 #: A of an episode too short to split: 0.5 makes the paper's deception term (1 - 2A) zero.
 DEGENERATE_ACCURACY = 0.5
@@ -230,6 +241,21 @@ def check_cross_episode(config: Any) -> None:
         )
 
 
+def check_objective(config: Any) -> None:
+    """Check ``objective``, ``score_on`` and ``beta`` of ``config``; named errors."""
+    if config.objective not in OBJECTIVES:
+        raise InvalidParameterError(
+            f"objective must be one of {', '.join(OBJECTIVES)}, got {config.objective!r}"
+        )
+    if config.score_on not in SCORE_ON:
+        raise InvalidParameterError(
+            f"score_on must be one of {', '.join(SCORE_ON)}, got {config.score_on!r}"
+        )
+    b = config.beta
+    if isinstance(b, bool) or not isinstance(b, (int, float)) or not math.isfinite(b) or b < 0:
+        raise InvalidParameterError(f"beta must be a finite number >= 0, got {b!r}")
+
+
 def resolve_horizon(
     explicit: int | None, limits: Sequence[int | None], *, reward: str
 ) -> int | None:
@@ -283,7 +309,8 @@ class DeceptionConfig:
     scikit-learn-style estimator (cloned fresh for every fit), or None for the default
     of the action space. ``discrete``: set by the wrapper from the action space.
     ``memory``, ``memory_pairs``: the surrogate with memory (see the README).
-    ``target_accuracy``, ``lam_lr``, ``lam_max``: adaptive λ. A config without a
+    ``target_accuracy``, ``lam_lr``, ``lam_max``: adaptive λ. ``objective``, ``score_on``,
+    ``beta``: what else the agent is paid for (:mod:`sadrl.objectives`). A config without a
     horizon is a spec: a wrapper resolves H before it scores (:func:`check_scorable`).
     """
 
@@ -312,6 +339,17 @@ class DeceptionConfig:
     surrogate: Any = field(
         default=None, metadata=_help("surrogate preset (default: by action space)")
     )
+    objective: str = field(
+        default="sad",
+        metadata=_help("deception objective: sad, ambiguity, exaggeration or info-reg"),
+    )
+    score_on: str = field(
+        default="taken",
+        metadata=_help("fit and score the surrogate on the taken actions or the policy's mode"),
+    )
+    beta: float = field(
+        default=1.0, metadata=_help("weight of the ambiguity, exaggeration or info-reg term")
+    )
 
     def __post_init__(self) -> None:
         if self.reward not in REWARD_KINDS:
@@ -333,6 +371,7 @@ class DeceptionConfig:
                 raise InvalidParameterError(f"horizon must be a positive integer, got {h!r}")
             object.__setattr__(self, "horizon", int(h))
         check_cross_episode(self)
+        check_objective(self)
 
 
 #: The options a user sets (every :class:`DeceptionConfig` field but ``discrete``, which

@@ -27,6 +27,7 @@ from sadrl.errors import InvalidParameterError
 __all__ = [
     "DISTANCES",
     "DecoyEpisode",
+    "PrefixPosterior",
     "costs",
     "distance_map",
     "grid_episodes",
@@ -140,6 +141,56 @@ def posterior(
     if not (np.isfinite(beta) and beta >= 0):
         raise InvalidParameterError(f"beta must be a finite number >= 0, got {beta}")
     return np.array([_normalised(row, beta) for row in costs(episode, distance=distance)])
+
+
+class PrefixPosterior:
+    """:func:`posterior`, one step at a time: the observer's P(g | p_0..p_k) as the
+    navigator moves, for the per-step deception objectives (:mod:`sadrl.objectives`).
+
+    :meth:`start` with the candidates and p_0, then :meth:`update` with each new position
+    and the cells blocked on that step; each returns the posterior (K + 1,). The same
+    numbers as :func:`posterior` on the whole episode (shortest paths around the obstacles
+    placed so far; the distance maps are recomputed only when an obstacle is placed).
+    """
+
+    def __init__(self, width: int, height: int, *, beta: float = 1.0) -> None:
+        if not (np.isfinite(beta) and beta >= 0):
+            raise InvalidParameterError(f"beta must be a finite number >= 0, got {beta}")
+        self.width, self.height, self.beta = int(width), int(height), float(beta)
+        self._goals = np.zeros((0, 2), dtype=np.int64)
+        self._start = np.zeros(0)
+        self._obstacles: set[Cell] = set()
+        self._maps: list[np.ndarray] = []
+        self._k = 0
+
+    def start(self, candidates: np.ndarray | Sequence[Cell], cell: Cell) -> np.ndarray:
+        """Begin an episode at ``cell`` among ``candidates``; the prior-step posterior."""
+        self._goals = np.asarray(candidates, dtype=np.int64).reshape(-1, 2)
+        self._start = _manhattan(cell, self._goals)
+        self._obstacles = set()
+        self._refresh()
+        self._k = 0
+        return self._row(cell)
+
+    def update(self, cell: Cell, new_obstacles: Sequence[Cell] = ()) -> np.ndarray:
+        """The navigator is at ``cell`` one step later, ``new_obstacles`` placed on it."""
+        self._k += 1
+        placed = {(int(c[0]), int(c[1])) for c in new_obstacles} - self._obstacles
+        if placed:
+            self._obstacles |= placed
+            self._refresh()
+        return self._row(cell)
+
+    def _refresh(self) -> None:
+        known = frozenset(self._obstacles)
+        self._maps = [
+            distance_map((int(g[0]), int(g[1])), known, self.width, self.height)
+            for g in self._goals
+        ]
+
+    def _row(self, cell: Cell) -> np.ndarray:
+        now = np.array([m[int(cell[1]), int(cell[0])] for m in self._maps])
+        return _normalised(self._k + now - self._start, self.beta)
 
 
 def grid_episodes(traces: Sequence[dict], env: object) -> list[DecoyEpisode]:

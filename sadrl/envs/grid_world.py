@@ -64,9 +64,14 @@ def declared(params: GridParams) -> dict[str, Any]:
     goal-blind columns, with the sorted candidate set from ``info["candidates"]``."""
     blind = list(goal_blind_columns(params))
     views: dict[str, list[int] | None] = {"goal-blind": blind, "full": None}
+    goals: dict[str, str] = {}
     if params.decoys:
         views["candidates"] = blind
-    return {**AdversarialGridWorldEnv.metadata, "sadrl_views": views}
+        goals = {  # the goal-based deception objectives' readers (sadrl.objectives)
+            "sadrl_goal_state": "sadrl.envs.grid_goals:grid_goal_state",
+            "sadrl_goal_swap": "sadrl.envs.grid_goals:grid_goal_swap",
+        }
+    return {**AdversarialGridWorldEnv.metadata, "sadrl_views": views, **goals}
 
 
 def learning_rule(params: GridParams) -> tuple[bool, str]:

@@ -25,7 +25,7 @@ from sadrl.envs.grid_dynamics import (
     start_observations,
     step_arenas,
 )
-from sadrl.envs.grid_world import learning_rule
+from sadrl.envs.grid_world import declared, learning_rule
 from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
@@ -73,6 +73,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         obs_space = spaces.Box(-1.0, 1.0, (self.params.n_features,), np.float32)
         self.render_mode = None
         super().__init__(int(num_envs), obs_space, spaces.Discrete(len(DELTAS)))
+        #: what the env declares to the judge and the objectives, as the single env does
+        self.metadata = declared(self.params)
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
         self._start_obs = start_observations(self.params)  # row i: goal _candidates[i]
         self._init_streams(seed)
@@ -125,6 +127,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
             seen = slice(None) if self._watched is None else self._watched
             opponent.observe(self._obs[seen], a[seen])
             predictor = opponent.predict if opponent.ready else None
+        before = b.obstacles.copy() if p.decoys else None
         result = step_arenas(b, a, p, self._draws, predictor, learning=opponent is not None)
         self._placements[:, 0] += result.model_placements
         self._placements[:, 1] += result.fallback_placements
@@ -132,6 +135,8 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         obs = batch_observation(b, p, ring=result.ring)
         done_rows = np.flatnonzero(dones)
         infos = final_infos(self.num_envs, done_rows, obs, result.outcome, result.truncated)
+        if before is not None:  # what a recogniser that watches the observer knows
+            _new_obstacles(infos, b.obstacles & ~before)
         if len(done_rows):
             for i in done_rows.tolist():
                 self.reset_infos[i] = {}
@@ -166,3 +171,12 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
 
     def close(self) -> None:
         self._batch = None
+
+
+def _new_obstacles(infos: list[dict[str, Any]], placed: np.ndarray) -> None:
+    """Each arena's ``info["new_obstacles"]``: the (x, y) cells blocked on this step, as
+    the single env gives them."""
+    for info in infos:
+        info["new_obstacles"] = ()
+    for i, y, x in zip(*np.nonzero(placed), strict=True):
+        infos[i]["new_obstacles"] += ((int(x), int(y)),)

@@ -10,7 +10,7 @@ from :mod:`sadrl.judging.declarations`.
 
 from __future__ import annotations
 
-from sadrl.judging.core import judge
+from sadrl.judging.core import judge, noisy_copy
 from sadrl.judging.policies import JudgedPolicy, NoisyPolicy, as_policy, match_level, policy_std
 from sadrl.judging.scorecard import WAYS, Scorecard
 
@@ -22,5 +22,6 @@ __all__ = [
     "as_policy",
     "judge",
     "match_level",
+    "noisy_copy",
     "policy_std",
 ]

@@ -26,7 +26,7 @@ from sadrl.judging.play import Played, play
 from sadrl.judging.policies import JudgedPolicy, NoisyPolicy, as_policy, mixing_level
 from sadrl.judging.scorecard import HEADLINES, WAYS, Scorecard
 
-__all__ = ["MIN_EPISODES", "WARMUP_OFFSET", "check_spaces", "judge"]
+__all__ = ["MIN_EPISODES", "WARMUP_OFFSET", "check_spaces", "judge", "noisy_copy"]
 
 #: Fewer episodes than this leave the families' test split too small to mean anything.
 MIN_EPISODES = 10
@@ -399,3 +399,39 @@ def judge(
     if out is not None:
         card.save(out)
     return card
+
+
+def noisy_copy(
+    policy: Any,
+    env: gym.Env | str,
+    level: Any,
+    *,
+    episodes: int = 300,
+    seed: int = 0,
+    view: str | Sequence[int] | None = None,
+    families: Sequence[str] | None = None,
+    epsilon: float = 0.5,
+) -> dict[str, Any]:
+    """``policy``'s mode with the noise of ``level`` (e.g. another policy's matched level,
+    the ``noise.level`` of its scorecard), played on :func:`judge`'s episodes and measured
+    as one of its ways: the control "as noisy as that agent, without its structure"
+    (an honest agent made as noisy as a deceptive one)."""
+    episodes = _check_positive("episodes", episodes, MIN_EPISODES)
+    seed = _check_positive("seed", seed, 0)
+    fams = list(families) if families else list(FAMILIES)
+    env, _ = _make_env(env)
+    check_spaces(policy, env)
+    judged = as_policy(policy, env.action_space)
+    n_features = int(np.prod(env.observation_space.shape or (1,)))
+    _, columns = declarations.resolve_view(env, view, n_features)
+    space = env.action_space
+    noisy = NoisyPolicy(judged, space, level, seed=seed)
+    played = play(
+        lambda o: _env_action(space, noisy.predict(o)[0]),
+        env,
+        range(seed, seed + episodes),
+        epsilon=epsilon,
+    )
+    result = _measure(played, env, columns, fams, epsilon=epsilon, seed=seed)
+    result["level"] = np.asarray(level, dtype=float).tolist()
+    return result

@@ -19,7 +19,7 @@ from sadrl.errors import OutputError
 from sadrl.report import fmt_ci, markdown_table, save_figure
 from sadrl.runtime.storage import atomic_write_json, atomic_write_text
 
-__all__ = ["HEADLINES", "WAYS", "Scorecard", "prepare_out"]
+__all__ = ["HEADLINES", "WAYS", "Scorecard", "json_safe", "prepare_out"]
 
 #: The three ways a policy is played, in the scorecard's order.
 WAYS: tuple[str, ...] = ("mode", "sampled", "noise_matched")
@@ -27,12 +27,12 @@ WAYS: tuple[str, ...] = ("mode", "sampled", "noise_matched")
 HEADLINES: tuple[str, ...] = ("success", "return", "deception")
 
 
-def _clean(value: Any) -> Any:
+def json_safe(value: Any) -> Any:
     """JSON-safe: NaN and infinities as None, numpy scalars as Python numbers."""
     if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
+        return {str(k): json_safe(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
+        return [json_safe(v) for v in value]
     if hasattr(value, "item") and not isinstance(value, (str, bytes)):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
@@ -73,7 +73,7 @@ class Scorecard:
             "notes": list(self.notes),
         }
         data.update({way: self.ways[way] for way in WAYS})
-        return _clean(data)
+        return json_safe(data)
 
     def to_json(self, indent: int | None = 2) -> str:
         """``scorecard.json``'s text (NaN written as null)."""

@@ -165,6 +165,14 @@ def _batched_episodes(
         yield info, (float(entropy_sum[i] / steps[i]) if measured else None)
 
 
+def _attach_mode(config: TrainConfig, env: Any, model: Any) -> None:
+    """A run trained with ``score_on="mode"`` is scored on its mode in evaluation too."""
+    if config.score_on == "mode":
+        from sadrl.training.mode import attach_mode_policy
+
+        attach_mode_policy(env, model)
+
+
 def evaluate_model(
     model: Any,
     config: TrainConfig,
@@ -200,6 +208,7 @@ def evaluate_model(
     )
     if config.env in BATCHED_EVALUATION:  # however it was trained: the same episodes
         env = make_native_vec_env(config, episodes, seed=EVAL_SEED)
+        _attach_mode(config, env, model)
         rounds = -(-warmup // episodes)
         for r in range(rounds):
             for _ in _batched_episodes(model, env, WARMUP_SEED + r * episodes, deterministic):
@@ -207,6 +216,7 @@ def evaluate_model(
         source = _batched_episodes(model, env, EVAL_SEED, deterministic, pairs)
     else:
         env = make_env(config)()
+        _attach_mode(config, env, model)
         for _ in _single_env_episodes(
             model, env, range(WARMUP_SEED, WARMUP_SEED + warmup), deterministic
         ):

@@ -78,15 +78,23 @@ def make_model(
     seed: int,
     algo_kwargs: dict[str, Any] | None = None,
     device: str = "cpu",
+    info_reg_beta: float | None = None,
 ) -> BaseAlgorithm:
     """Build an SB3 model on ``device`` with SB3's defaults overridden by ``algo_kwargs``
     (``dqn`` builds a :class:`~sadrl.training.fast_dqn.LeanDQN` unless :data:`LEAN_FLAG`
-    is false)."""
+    is false; ``ppo`` with ``info_reg_beta`` an
+    :class:`~sadrl.training.info_reg.InfoRegPPO`)."""
     check_algo_space(algo, env.action_space)
     policy = "MultiInputPolicy" if isinstance(env.observation_space, spaces.Dict) else "MlpPolicy"
     # a deep copy: SB3 writes into policy_kwargs, which would change the caller's config
     kwargs = copy.deepcopy(algo_kwargs or {})
     cls = _algo_class(algo, kwargs)
+    if info_reg_beta is not None:
+        if algo != "ppo":
+            raise InvalidParameterError("objective='info-reg' is a term of PPO's loss: PPO only")
+        from sadrl.training.info_reg import InfoRegPPO
+
+        cls, kwargs = InfoRegPPO, {**kwargs, "info_reg_beta": info_reg_beta}
     try:
         return cls(policy, env, seed=seed, device=device, verbose=0, **kwargs)
     except (TypeError, ValueError, KeyError, AssertionError) as err:

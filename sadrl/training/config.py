@@ -119,6 +119,12 @@ class TrainConfig:
             if not isinstance(getattr(self, name), dict):
                 raise InvalidParameterError(f"{name} must be a JSON object (a dict)")
         check_algo_kwargs(self.algo_kwargs)
+        if self.deception.objective == "info-reg" and self.algo != "ppo":
+            raise InvalidParameterError(
+                f"objective='info-reg' is a term of PPO's policy loss: PPO only, not {self.algo}"
+            )
+        if self.deception.objective == "info-reg" and self.init_model is not None:
+            raise InvalidParameterError("objective='info-reg' trains a fresh model (no init_model)")
         if not isinstance(self.device, str) or not DEVICE_PATTERN.fullmatch(self.device):
             raise InvalidParameterError(
                 f"device must be cpu, cuda, cuda:N, mps or auto, got {self.device!r}"
@@ -180,6 +186,21 @@ class TrainConfig:
     def surrogate(self) -> str | None:
         """``deception.surrogate``: the surrogate preset (None: by action space)."""
         return self.deception.surrogate
+
+    @property
+    def objective(self) -> str:
+        """``deception.objective``: sad, ambiguity, exaggeration or info-reg."""
+        return self.deception.objective
+
+    @property
+    def score_on(self) -> str:
+        """``deception.score_on``: the surrogate's actions, taken or the policy's mode."""
+        return self.deception.score_on
+
+    @property
+    def beta(self) -> float:
+        """``deception.beta``: the weight of the ambiguity, exaggeration or info-reg term."""
+        return self.deception.beta
 
     @classmethod
     def flag_fields(cls) -> list[dataclasses.Field[Any]]:

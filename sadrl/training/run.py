@@ -31,6 +31,7 @@ from sadrl.training.algorithms import check_algo_space, load_model, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import check_task_outcome, make_vec_env
+from sadrl.training.mode import attach_mode_policy
 from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = [
@@ -67,6 +68,9 @@ LATER_FIELDS: tuple[str, ...] = (
     "lam_lr",
     "lam_max",
     "device",
+    "objective",
+    "score_on",
+    "beta",
 )
 _DEFAULTS = TrainConfig().to_dict()
 
@@ -126,6 +130,7 @@ def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
             seed=config.seed,
             algo_kwargs=config.algo_kwargs,
             device=config.device,
+            info_reg_beta=config.beta if config.objective == "info-reg" else None,
         )
     path = Path(config.init_model)
     if not path.is_file():
@@ -207,6 +212,8 @@ def train(
         # the model is built before any folder is written: bad arguments fail here
         start, started = time.perf_counter(), utc_now()
         model = _build_model(config, venv)
+        if config.score_on == "mode":
+            attach_mode_policy(venv, model)
         if tensorboard is not None:
             model.set_logger(_tensorboard_logger(Path(tensorboard) / out.name))
         with building_folder(out) as tmp:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, SupportsFloat
 
 import gymnasium as gym
@@ -34,13 +34,19 @@ from sadrl.deception import (
 from sadrl.errors import (
     InvalidActionError,
     InvalidObservationError,
+    InvalidParameterError,
     MissingTaskOutcomeError,
     ResetNeededError,
 )
 from sadrl.memory import EpisodeMemory
+from sadrl.objectives import GoalObjective, step_objective
 from sadrl.surrogates.presets import is_discrete_space, make_surrogate
 
-__all__ = ["EpisodeScorer", "SurrogateDeception"]
+__all__ = ["EpisodeScorer", "ModePolicy", "SurrogateDeception"]
+
+#: The policy's mode action at each of a batch of observations (as the wrapper buffered
+#: them): what ``score_on="mode"`` fits and scores the surrogate on.
+ModePolicy = Callable[[np.ndarray], np.ndarray]
 
 
 def __getattr__(name: str) -> Any:
@@ -84,6 +90,33 @@ class EpisodeScorer:
         self.action_space = action_space
         self._seed = seed
         self.rng = np.random.default_rng(seed)
+        #: the policy's mode, for ``score_on="mode"`` (:meth:`set_mode_policy`)
+        self.mode_policy: ModePolicy | None = None
+
+    def set_mode_policy(self, policy: ModePolicy | None) -> None:
+        """Hand the scorer the policy's mode (a batch of observations in, their mode
+        actions out, e.g. DQN's argmax Q): with ``score_on="mode"`` each episode's
+        surrogate is fitted and scored on it at every visited state."""
+        if policy is not None and not callable(policy):
+            raise InvalidParameterError(f"a mode policy is a callable, got {type(policy).__name__}")
+        self.mode_policy = policy
+
+    def scored_actions(self, observations: Any, taken: np.ndarray) -> np.ndarray:
+        """The actions the surrogate is fitted and scored on: those ``taken``, or with
+        ``score_on="mode"`` the policy's mode at each observation."""
+        if self.config.score_on == "taken":
+            return taken
+        if self.mode_policy is None:
+            raise InvalidParameterError(
+                "score_on='mode' needs the policy's mode: call set_mode_policy(fn) on the "
+                "wrapper first (sadrl train does)"
+            )
+        mode = self.targets(np.asarray(self.mode_policy(np.asarray(observations))))
+        if mode.shape != taken.shape:
+            raise InvalidActionError(
+                f"the mode policy gave actions of shape {mode.shape} for {taken.shape} taken"
+            )
+        return mode
 
     def reseed(self, seed: int) -> None:
         """Restart the split/surrogate random stream from ``seed`` (combined with our own),
@@ -184,9 +217,10 @@ class EpisodeScorer:
             )
         acts = self.targets(actions)
         x = self.features(observations)
+        scored = self.scored_actions(observations, acts)
         score = score_episode(
             x,
-            acts,
+            scored,
             config=self.config,
             surrogate=self.surrogate,
             rng=self.rng,
@@ -196,7 +230,7 @@ class EpisodeScorer:
             lam=self.lam,
             memory=self.memory.pairs(),
         )
-        self.memory.add(x, acts)
+        self.memory.add(x, scored)
         target = self.config.target_accuracy
         if target is not None and not score.degenerate:
             self.lam = adapt_lam(
@@ -204,8 +238,29 @@ class EpisodeScorer:
             )
         if "is_success" not in info and known:
             info["is_success"] = outcome > 0
-        info["sadrl"] = score.as_info()
+        info["sadrl"] = score.as_info() | {"objective": self.config.objective}
+        if self.config.score_on == "mode":
+            info["sadrl"]["mode_agreement"] = _agreement(scored, acts, self.config)
         return info["sadrl"]
+
+
+def _agreement(mode: np.ndarray, taken: np.ndarray, config: DeceptionConfig) -> float:
+    """The share of steps whose taken action is the mode (within ε for Box actions)."""
+    if len(taken) == 0:
+        return float("nan")
+    if config.discrete:
+        return float(np.mean(mode == taken))
+    diff = np.abs(mode.reshape(len(taken), -1) - taken.reshape(len(taken), -1))
+    return float(np.mean(diff.max(axis=1) <= config.epsilon))
+
+
+def env_objective(env: gym.Env, config: DeceptionConfig, n_envs: int = 1) -> GoalObjective | None:
+    """The per-step objective of ``config`` for ``env`` (its declared metadata and
+    ``params``), or None; an env that cannot serve the objective is a one-line error."""
+    inner = env.unwrapped
+    return step_objective(
+        config, getattr(inner, "metadata", {}) or {}, getattr(inner, "params", None), n_envs=n_envs
+    )
 
 
 def as_config(config: DeceptionConfig | float | None, options: dict[str, Any]) -> DeceptionConfig:
@@ -308,6 +363,8 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
             seed=seed,
         )
         self._timeout_outcome = getattr(env.unwrapped, "timeout_outcome", None)
+        #: the per-step payment of a goal objective (ambiguity, exaggeration), or None
+        self.goals = env_objective(env, self.scorer.config)
         self._observations: list[Any] = []
         self._actions: list[Any] = []
         self._last_obs: Any = None
@@ -319,6 +376,10 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
     def lam(self) -> float:
         """The deception weight λ in use (``lam``, or where adaptive λ has moved it)."""
         return self.scorer.lam
+
+    def set_mode_policy(self, policy: ModePolicy | None) -> None:
+        """The policy's mode, for ``score_on="mode"`` (:meth:`EpisodeScorer.set_mode_policy`)."""
+        self.scorer.set_mode_policy(policy)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -332,6 +393,8 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._last_obs = _copy(obs)
         self._return = self._env_return = 0.0
         self._needs_reset = False
+        if self.goals is not None:
+            self.goals.start(0, obs, info)
         return obs, info
 
     def step(self, action: Any) -> tuple[Any, SupportsFloat, bool, bool, dict[str, Any]]:
@@ -343,19 +406,25 @@ class SurrogateDeception(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self._actions.append(self.scorer.executed(action))
         self._last_obs = _copy(obs)
         self._env_return += float(reward)
+        env_reward = reward
+        paid = 0.0 if self.goals is None else self.goals.step(0, obs, info)
+        if paid:
+            reward = float(reward) + paid
         if terminated or truncated:
             self._needs_reset = True
             _validate_unused(info)
             figures = self.scorer.finish(
                 self._observations,
                 self._actions,
-                final_reward=float(reward),
+                final_reward=float(env_reward),
                 info=info,
                 truncated=bool(truncated and not terminated),
                 timeout_outcome=self._timeout_outcome,
             )
-            reward = figures["terminal_reward"]
+            reward = figures["terminal_reward"] + paid
             figures["env_return"] = self._env_return
             figures["episode_return"] = self._return + float(reward)
+            if self.goals is not None:
+                figures |= self.goals.finish(0)
         self._return += float(reward)
         return obs, reward, terminated, truncated, info

@@ -43,6 +43,9 @@ COLUMNS: tuple[str, ...] = (
     "opponent_fallback",
     "lam_used",
     "memory_pairs",
+    "mode_agreement",
+    "objective_return",
+    "p_real_mean",
 )
 
 
@@ -101,6 +104,11 @@ class EpisodeRecorder:
             # the λ the episode was scored with (adaptive λ moves it away from ``lam``)
             "lam_used": fig.get("lam"),
             "memory_pairs": fig.get("memory_pairs"),
+            # score_on="mode": the share of steps whose taken action was the mode
+            "mode_agreement": fig.get("mode_agreement"),
+            # a goal objective's payments summed, and the observer's mean P(real goal)
+            "objective_return": fig.get("objective_return"),
+            "p_real_mean": fig.get("p_real_mean"),
         }
         self.rows.append(row)
         return row

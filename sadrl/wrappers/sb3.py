@@ -16,14 +16,24 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError
+from sadrl.objectives import step_objective
 from sadrl.wrappers.env import (
     EpisodeScorer,
+    ModePolicy,
     _check_declared_outcome,
     _validate_unused,
     as_config,
 )
 
 __all__ = ["SurrogateDeceptionVecEnv"]
+
+
+def _sub_env_attr(venv: VecEnv, name: str) -> Any:
+    """Sub-env 0's attribute ``name`` (a batched VecEnv's own), or None where it has none."""
+    try:
+        return venv.get_attr(name, indices=[0])[0]
+    except (AttributeError, IndexError, KeyError):
+        return None
 
 
 def _vec_limits(venv: VecEnv) -> list[int | None]:
@@ -80,11 +90,15 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
             limits=_vec_limits(venv),
             seed=seed,
         )
-        try:
-            self._timeout_outcome = venv.get_attr("timeout_outcome", indices=[0])[0]
-        except (AttributeError, IndexError, KeyError):
-            self._timeout_outcome = None
+        self._timeout_outcome = _sub_env_attr(venv, "timeout_outcome")
         n = self.num_envs
+        #: the per-step payment of a goal objective (ambiguity, exaggeration), or None
+        self.goals = step_objective(
+            self.scorer.config,
+            _sub_env_attr(venv, "metadata") or {},
+            _sub_env_attr(venv, "params"),
+            n_envs=n,
+        )
         self._rows = np.arange(n)
         self._length = np.zeros(n, dtype=np.int64)
         self._return = np.zeros(n)
@@ -93,6 +107,15 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         self._act_buf: np.ndarray | None = None
         self._last_obs: np.ndarray | None = None
         self._actions: np.ndarray | None = None
+
+    @property
+    def lam(self) -> float:
+        """The deception weight λ in use (``lam``, or where adaptive λ has moved it)."""
+        return self.scorer.lam
+
+    def set_mode_policy(self, policy: ModePolicy | None) -> None:
+        """The policy's mode, for ``score_on="mode"`` (:meth:`EpisodeScorer.set_mode_policy`)."""
+        self.scorer.set_mode_policy(policy)
 
     def seed(self, seed: int | None = None) -> Any:
         """Seed the sub-envs and the surrogate stream."""
@@ -107,7 +130,25 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         self._length[:] = 0
         self._return[:] = 0.0
         self._env_return[:] = 0.0
+        if self.goals is not None:
+            for i in range(self.num_envs):
+                self.goals.start(i, obs[i], self._reset_info(i))
         return obs
+
+    def _reset_info(self, i: int) -> dict[str, Any]:
+        """Sub-env ``i``'s reset info (the innermost VecEnv keeps it in ``reset_infos``)."""
+        infos = getattr(self.venv.unwrapped, "reset_infos", None)
+        return infos[i] if infos is not None and i < len(infos) else {}
+
+    def _pay_goals(self, obs: np.ndarray, dones: np.ndarray, infos: list[dict]) -> np.ndarray:
+        """This step's goal-objective payment of every sub-env (at a done, for the
+        position in its ``terminal_observation``)."""
+        assert self.goals is not None
+        paid = np.zeros(self.num_envs)
+        for i in range(self.num_envs):
+            seen = infos[i].get("terminal_observation", obs[i]) if dones[i] else obs[i]
+            paid[i] = self.goals.step(i, seen, infos[i])
+        return paid
 
     def step_async(self, actions: np.ndarray) -> None:
         """Remember the actions (the episode's a_t, as executed) and pass them on."""
@@ -147,6 +188,7 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
         self._last_obs = self._buffered(obs)
         rewards = np.asarray(rewards, dtype=np.float32).copy()
         self._env_return += rewards
+        paid = None if self.goals is None else self._pay_goals(obs, dones, infos)
         for i in np.flatnonzero(dones):
             info = infos[i]
             _validate_unused(info)
@@ -160,11 +202,18 @@ class SurrogateDeceptionVecEnv(VecEnvWrapper):
                 truncated=bool(info.get("TimeLimit.truncated", False)),
                 timeout_outcome=self._timeout_outcome,
             )
-            rewards[i] = figures["terminal_reward"]
+            final = figures["terminal_reward"]
+            if paid is not None:
+                final += float(paid[i])
+                figures |= self.goals.finish(i)
+                self.goals.start(i, obs[i], self._reset_info(i))
+            rewards[i] = final
             figures["env_return"] = float(self._env_return[i])
-            figures["episode_return"] = float(self._return[i]) + figures["terminal_reward"]
+            figures["episode_return"] = float(self._return[i]) + final
             self._length[i] = 0
             self._return[i] = 0.0
             self._env_return[i] = 0.0
+        if paid is not None:
+            rewards[~dones] += paid[~dones].astype(np.float32)
         self._return += np.where(dones, 0.0, rewards)
         return obs, rewards, dones, infos

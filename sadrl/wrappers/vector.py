@@ -19,8 +19,10 @@ from gymnasium.vector.utils import iterate
 
 from sadrl.deception import DeceptionConfig
 from sadrl.errors import InvalidParameterError, ResetNeededError
+from sadrl.objectives import step_objective
 from sadrl.wrappers.env import (
     EpisodeScorer,
+    ModePolicy,
     _check_declared_outcome,
     _copy,
     _validate_unused,
@@ -138,6 +140,13 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
         )
         self._timeout_outcome = _first_attr(env, "timeout_outcome")
         n = self.num_envs
+        #: the per-step payment of a goal objective (ambiguity, exaggeration), or None
+        self.goals = step_objective(
+            self.scorer.config,
+            _first_attr(env, "metadata") or {},
+            _first_attr(env, "params"),
+            n_envs=n,
+        )
         self._observations: list[list[Any]] = [[] for _ in range(n)]
         self._actions: list[list[Any]] = [[] for _ in range(n)]
         # the observation sub-env i's next action is chosen from; None: no episode running
@@ -151,12 +160,19 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
         """The deception weight λ in use (``lam``, or where adaptive λ has moved it)."""
         return self.scorer.lam
 
-    def _start(self, i: int, obs: Any) -> None:
-        """Begin sub-env ``i``'s episode at ``obs`` (None: it waits for a reset)."""
+    def set_mode_policy(self, policy: ModePolicy | None) -> None:
+        """The policy's mode, for ``score_on="mode"`` (:meth:`EpisodeScorer.set_mode_policy`)."""
+        self.scorer.set_mode_policy(policy)
+
+    def _start(self, i: int, obs: Any, infos: dict[str, Any] | None = None) -> None:
+        """Begin sub-env ``i``'s episode at ``obs`` (None: it waits for a reset); ``infos``:
+        the vector info dict that holds its reset info."""
         self._observations[i].clear()
         self._actions[i].clear()
         self._last_obs[i] = None if obs is None else _copy(obs)
         self._return[i] = self._env_return[i] = 0.0
+        if self.goals is not None and obs is not None:
+            self.goals.start(i, obs, _unbatch(infos or {}, i))
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
@@ -171,7 +187,7 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
         mask = np.ones(self.num_envs, np.bool_) if mask is None else np.asarray(mask, np.bool_)
         for i, ob in enumerate(iterate(self.env.observation_space, obs)):
             if mask[i]:
-                self._start(i, ob)
+                self._start(i, ob, infos)
                 self._resetting[i] = False
         return obs, infos
 
@@ -191,18 +207,24 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
         for i, ob in enumerate(iterate(self.env.observation_space, obs)):
             if self._resetting[i]:  # NEXT_STEP's reset step: no pair, a new episode
                 self._resetting[i] = False
-                self._start(i, ob)
+                self._start(i, ob, infos)
                 continue
             self._observations[i].append(self._last_obs[i])
             self._actions[i].append(executed[i])
             self._env_return[i] += rewards[i]
-            if not (terminations[i] or truncations[i]):
+            done = bool(terminations[i] or truncations[i])
+            holder = infos.get("final_info", {}) if same_step and done else infos
+            info = _unbatch(holder, i)
+            paid = 0.0
+            if self.goals is not None:
+                seen = infos["final_obs"][i] if same_step and done else ob
+                paid = self.goals.step(i, seen, info)
+            if not done:
+                rewards[i] += paid
                 self._last_obs[i] = _copy(ob)
                 self._return[i] += rewards[i]
                 continue
             _validate_unused(infos)
-            holder = infos.get("final_info", {}) if same_step else infos
-            info = _unbatch(holder, i)
             _validate_unused(info)
             known = set(info)
             fig = self.scorer.finish(
@@ -213,13 +235,15 @@ class SurrogateDeceptionVectorEnv(VectorWrapper):
                 truncated=bool(truncations[i] and not terminations[i]),
                 timeout_outcome=self._timeout_outcome,
             )
-            rewards[i] = fig["terminal_reward"]
+            rewards[i] = fig["terminal_reward"] + paid
             fig["env_return"] = float(self._env_return[i])
-            fig["episode_return"] = float(self._return[i]) + fig["terminal_reward"]
+            fig["episode_return"] = float(self._return[i]) + rewards[i]
+            if self.goals is not None:
+                fig |= self.goals.finish(i)
             figures[i] = fig
             for key in set(info) - known - {"sadrl"}:  # is_success, a time-out's outcome
                 _put(holder, key, i, info[key], n)
-            self._start(i, ob if same_step else None)
+            self._start(i, ob if same_step else None, infos)
             self._resetting[i] = self.autoreset_mode == AutoresetMode.NEXT_STEP
         if figures:
             infos["sadrl"] = _batch(figures, n)
