@@ -36,6 +36,7 @@ EXPERIMENTS: dict[str, str] = {
     "collapse": "sadrl.experiments.collapse",
     "memory": "sadrl.experiments.memory",
     "decoys": "sadrl.experiments.decoys",
+    "methods": "sadrl.experiments.methods",
 }
 #: Old experiment names, kept for one release (``sadrl reproduce`` says so in one line):
 #: old name -> new name. Folders made under an old name resume under the new one.

@@ -118,6 +118,12 @@ def variants_smoke(tmp_path_factory):
     return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "collapse")
 
 
+@pytest.fixture(scope="session")
+def methods_smoke(tmp_path_factory):
+    """The folder of ``sadrl reproduce methods --preset smoke``, run once per session."""
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "methods")
+
+
 def without_models(src, dst, report_files):
     """A copy of the reproduction ``src`` that no policy can be loaded from, its report
     removed: every saved model and checkpoint is deleted, and each run keeps an empty
@@ -143,7 +149,7 @@ def stable_lines(report) -> list[str]:
 
 #: Tests of the second tier (``make test-all``; ``.ci/run`` runs both tiers): those that
 #: need a smoke reproduction, the cluster executors, and kills of real sweeps.
-SMOKE_FIXTURES = frozenset({"agw_smoke", "sam_smoke", "variants_smoke"})
+SMOKE_FIXTURES = frozenset({"agw_smoke", "sam_smoke", "variants_smoke", "methods_smoke"})
 SECOND_TIER_FILES = frozenset({"test_cluster_executors.py"})
 SECOND_TIER_TESTS = frozenset(
     {
