@@ -62,12 +62,14 @@ def draw_decoys(
     for _ in range(DECOY_ATTEMPTS):
         failed = np.zeros(len(todo), dtype=bool)
         for j in range(1, k + 1):
-            mask = np.logical_and.reduce(far[picks[todo, :j]], axis=1)  # (m, n)
-            [(col, ok)] = pick_columns([(rows[todo], mask)], draws)
-            picks[todo, j] = col
-            failed |= ~ok
-            if failed.any():
+            going = np.flatnonzero(~failed)  # an arena stops drawing at its first failure
+            if not len(going):
                 break
+            at = todo[going]
+            mask = np.logical_and.reduce(far[picks[at, :j]], axis=1)  # (m, n)
+            [(col, ok)] = pick_columns([(rows[at], mask)], draws)
+            picks[at, j] = col
+            failed[going] = ~ok
         if not failed.any():
             break
         todo = todo[failed]  # these start again from a fresh first candidate

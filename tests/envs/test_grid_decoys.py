@@ -147,3 +147,16 @@ def test_impossible_separation_is_an_error():
         GridParams(decoys=3, decoy_separation=17)
     with pytest.raises(InvalidParameterError):
         GridParams(decoys=-1)
+
+
+def test_batched_decoy_draws_replay_the_single_env_when_some_arenas_redraw():
+    """K = 3 at separation 6 often fails a draw part-way: the arenas that did not fail
+    must go on drawing their remaining decoys (a batch once left them unset)."""
+    n = 64
+    batched = AdversarialGridWorldVecEnv(n, seed=list(range(100, 100 + n)), decoys=3)
+    obs = batched.reset()
+    for i in range(n):
+        single = gym.make("sadrl/AdversarialGridWorld-v0", decoys=3)
+        first, info = single.reset(seed=100 + i)
+        assert np.array_equal(first, obs[i])
+        assert tuple(batched.reset_infos[i]["candidates"]) == tuple(info["candidates"])
