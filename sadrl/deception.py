@@ -1,4 +1,5 @@
-"""The SAD-RL reward as pure functions: the split, equation 2's accuracy, equation 1.
+"""The SAD-RL scorer as pure functions: the split, equation 2's accuracy, the config;
+the rewards it pays live in :mod:`sadrl.rewards` (re-exported here).
 
 Nothing here knows about Gymnasium or Stable-Baselines3. The single-env wrapper and
 the VecEnv wrapper both call :func:`score_episode`, so there is one implementation of
@@ -11,11 +12,20 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 from sadrl.errors import HorizonError, InvalidParameterError
+from sadrl.rewards import (
+    REWARD_KINDS,
+    TASK_REWARDS,
+    RewardKind,
+    additive_reward,
+    paper_reward,
+    task_timed_reward,
+    terminal_reward,
+)
 from sadrl.surrogates.presets import Surrogate, fit_predict
 
 __all__ = [
@@ -44,10 +54,6 @@ __all__ = [
     "terminal_reward",
 ]
 
-RewardKind = Literal["paper", "additive", "task-timed"]
-REWARD_KINDS: tuple[str, ...] = ("paper", "additive", "task-timed")
-#: Reward kinds built on R_task and the horizon H (equation 1 and its task-timed variant).
-TASK_REWARDS: frozenset[str] = frozenset({"paper", "task-timed"})
 
 #: What the agent is paid for being hard to read (:mod:`sadrl.objectives`): ``sad`` the
 #: surrogate's terminal reward (λ), ``ambiguity`` and ``exaggeration`` a per-step reward
@@ -102,54 +108,6 @@ def surrogate_accuracy(
         diff = np.abs(predicted.reshape(len(actual), -1) - actual.reshape(len(actual), -1))
         hits = diff.max(axis=1) <= epsilon
     return np.count_nonzero(hits) / len(actual)
-
-
-def paper_reward(
-    task_outcome: float, accuracy: float, lam: float, horizon: int, length: int
-) -> float:
-    """Equation 1: ``[(1 - lam) * R_task + lam * (1 - 2A)] * (H - T)``.
-
-    An episode that runs to its horizon (``T == H``) gets 0, exactly as the formula says.
-    """
-    return ((1.0 - lam) * task_outcome + lam * (1.0 - 2.0 * accuracy)) * (horizon - length)
-
-
-def task_timed_reward(
-    task_outcome: float, accuracy: float, lam: float, horizon: int, length: int
-) -> float:
-    """Equation 1 with the time factor on the task term only:
-    ``(1 - lam) * R_task * (H - T) + lam * (1 - 2A) * H``.
-
-    Under equation 1 an episode that runs to H scores 0 whatever its accuracy, so
-    stalling hides predictability; here the deception term is paid in full whatever T.
-    """
-    return (1.0 - lam) * task_outcome * (horizon - length) + lam * (1.0 - 2.0 * accuracy) * horizon
-
-
-def additive_reward(final_reward: float, accuracy: float, lam: float) -> float:
-    """Algorithm 1, line 17: ``r_T - lam * A`` for any environment."""
-    return final_reward - lam * accuracy
-
-
-def terminal_reward(
-    kind: str,
-    *,
-    task_outcome: float,
-    final_reward: float,
-    accuracy: float,
-    lam: float,
-    horizon: int | None,
-    length: int,
-) -> float:
-    """The terminal reward of reward kind ``kind`` (one of :data:`REWARD_KINDS`)."""
-    if kind == "additive":
-        return additive_reward(final_reward, accuracy, lam)
-    if kind not in TASK_REWARDS:
-        raise InvalidParameterError(f"reward must be one of {REWARD_KINDS}, got {kind!r}")
-    if horizon is None:
-        raise InvalidParameterError(f"reward={kind!r} needs the horizon H")
-    fn = paper_reward if kind == "paper" else task_timed_reward
-    return fn(task_outcome, accuracy, lam, horizon, length)
 
 
 #: Up to this many joint bins, :func:`action_entropy` counts with ``np.bincount``.
