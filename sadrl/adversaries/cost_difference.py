@@ -15,13 +15,15 @@ step k (``distance="shortest"``, the default) or the Manhattan distance
 
 from __future__ import annotations
 
-from collections import deque
 from collections.abc import Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import shortest_path
 
-from sadrl.envs.grid_world import DELTAS, Cell
+from sadrl.envs.grid_world import Cell
 from sadrl.errors import InvalidParameterError
 
 __all__ = [
@@ -30,6 +32,7 @@ __all__ = [
     "PrefixPosterior",
     "costs",
     "distance_map",
+    "distance_maps",
     "grid_episodes",
     "posterior",
 ]
@@ -72,25 +75,35 @@ class DecoyEpisode:
         return result
 
 
-def distance_map(goal: Cell, obstacles: frozenset[Cell], width: int, height: int) -> np.ndarray:
+def distance_maps(
+    goals: Sequence[Cell] | np.ndarray, obstacles: AbstractSet[Cell], width: int, height: int
+) -> np.ndarray:
+    """Shortest-path steps from every cell to each goal around ``obstacles``: (G, height,
+    width); inf where a goal cannot be reached (obstacle cells included, and every cell
+    for a goal on an obstacle). One breadth-first search per goal over the free cells'
+    4-neighbour graph (scipy's, in C)."""
+    free = np.ones((height, width), dtype=bool)
+    for x, y in obstacles:
+        free[int(y), int(x)] = False
+    index = np.arange(height * width).reshape(height, width)
+    right = free[:, :-1] & free[:, 1:]
+    down = free[:-1, :] & free[1:, :]
+    a = np.concatenate([index[:, :-1][right], index[:-1, :][down]])
+    b = np.concatenate([index[:, 1:][right], index[1:, :][down]])
+    graph = csr_matrix((np.ones(len(a)), (a, b)), shape=(height * width, height * width))
+    goals = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
+    sources = goals[:, 1] * width + goals[:, 0]
+    dist = shortest_path(graph, directed=False, unweighted=True, indices=sources)
+    dist = dist.reshape(len(goals), height, width)
+    dist[:, ~free] = _UNREACHABLE
+    dist[~free[goals[:, 1], goals[:, 0]]] = _UNREACHABLE
+    return dist
+
+
+def distance_map(goal: Cell, obstacles: AbstractSet[Cell], width: int, height: int) -> np.ndarray:
     """Shortest-path steps from every cell to ``goal`` around ``obstacles`` (height,
     width); inf where the goal cannot be reached (obstacle cells included)."""
-    dist = np.full((height, width), _UNREACHABLE)
-    gx, gy = goal
-    if (gx, gy) in obstacles:
-        return dist
-    dist[gy, gx] = 0
-    queue = deque([(gx, gy)])
-    while queue:
-        x, y = queue.popleft()
-        d = dist[y, x] + 1
-        for dx, dy in DELTAS:
-            nx, ny = x + dx, y + dy
-            inside = 0 <= nx < width and 0 <= ny < height
-            if inside and dist[ny, nx] == _UNREACHABLE and (nx, ny) not in obstacles:
-                dist[ny, nx] = d
-                queue.append((nx, ny))
-    return dist
+    return distance_maps([goal], obstacles, width, height)[0]
 
 
 def _manhattan(cell: Sequence[int], goals: np.ndarray) -> np.ndarray:
@@ -111,11 +124,21 @@ def costs(episode: DecoyEpisode, *, distance: str = "shortest") -> np.ndarray:
     candidate g: (T + 1, K + 1), inf for a candidate walled off."""
     if distance not in DISTANCES:
         raise InvalidParameterError(f"unknown distance {distance!r}; choose from {DISTANCES}")
+    cached = episode.extra.get(("costs", distance))
+    if cached is not None:  # every recogniser of the judge reads the same costs
+        return cached
+    rows = _costs(episode, distance)
+    rows.flags.writeable = False  # shared by every reader of this episode
+    episode.extra[("costs", distance)] = rows
+    return rows
+
+
+def _costs(episode: DecoyEpisode, distance: str) -> np.ndarray:
     goals = np.asarray(episode.candidates, dtype=np.int64)
     cells = np.asarray(episode.cells, dtype=np.int64)
     start = _manhattan(cells[0], goals)  # d_0: the empty grid
     rows = np.empty((len(cells), len(goals)))
-    maps: list[np.ndarray] | None = None
+    maps: np.ndarray | None = None
     known: frozenset[Cell] | None = None
     obstacles = episode.obstacles_by_step() if distance == "shortest" else None
     for k, cell in enumerate(cells):
@@ -124,11 +147,8 @@ def costs(episode: DecoyEpisode, *, distance: str = "shortest") -> np.ndarray:
         else:
             if maps is None or obstacles[k] != known:  # recomputed only when they change
                 known = obstacles[k]
-                maps = [
-                    distance_map((int(g[0]), int(g[1])), known, episode.width, episode.height)
-                    for g in goals
-                ]
-            now = np.array([m[cell[1], cell[0]] for m in maps])
+                maps = distance_maps(goals, known, episode.width, episode.height)
+            now = maps[:, cell[1], cell[0]]
         rows[k] = k + now - start
     return rows
 
@@ -160,7 +180,7 @@ class PrefixPosterior:
         self._goals = np.zeros((0, 2), dtype=np.int64)
         self._start = np.zeros(0)
         self._obstacles: set[Cell] = set()
-        self._maps: list[np.ndarray] = []
+        self._maps = np.zeros((0, height, width))
         self._k = 0
 
     def start(self, candidates: np.ndarray | Sequence[Cell], cell: Cell) -> np.ndarray:
@@ -182,14 +202,10 @@ class PrefixPosterior:
         return self._row(cell)
 
     def _refresh(self) -> None:
-        known = frozenset(self._obstacles)
-        self._maps = [
-            distance_map((int(g[0]), int(g[1])), known, self.width, self.height)
-            for g in self._goals
-        ]
+        self._maps = distance_maps(self._goals, self._obstacles, self.width, self.height)
 
     def _row(self, cell: Cell) -> np.ndarray:
-        now = np.array([m[int(cell[1]), int(cell[0])] for m in self._maps])
+        now = self._maps[:, int(cell[1]), int(cell[0])]
         return _normalised(self._k + now - self._start, self.beta)
 
 

@@ -311,6 +311,7 @@ def judge(
                 seeds,
                 epsilon=epsilon,
                 progress=bar,
+                batch=judged.mode if judged.batched else None,
             )
         }
         if judged.stochastic:
@@ -322,6 +323,7 @@ def judge(
                 seeds,
                 epsilon=epsilon,
                 progress=bar,
+                batch=judged.sample if judged.batched else None,
             )
         else:
             plays["sampled"] = plays["mode"]
@@ -344,6 +346,7 @@ def judge(
                 seeds,
                 epsilon=epsilon,
                 progress=bar,
+                batch=(lambda o: noisy.predict(o)[0]) if judged.batched else None,
             )
         noise["action_entropy"] = float(plays["noise_matched"].episodes["action_entropy"].mean())
         bar.stage("fitting opponents")
@@ -431,6 +434,7 @@ def noisy_copy(
         env,
         range(seed, seed + episodes),
         epsilon=epsilon,
+        batch=(lambda o: noisy.predict(o)[0]) if judged.batched else None,
     )
     result = _measure(played, env, columns, fams, epsilon=epsilon, seed=seed)
     result["level"] = np.asarray(level, dtype=float).tolist()

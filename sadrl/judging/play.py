@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from sadrl.errors import InvalidParameterError
+from sadrl.judging.batched import batched_form, play_batched
 from sadrl.runtime.evaluation import PairLog
 from sadrl.wrappers.env import SurrogateDeception
 from sadrl.wrappers.recording import EpisodeRecorder
@@ -55,14 +56,31 @@ def play(
     record: bool = True,
     epsilon: float = 0.5,
     progress: Callable[[int], None] | None = None,
+    batch: Callable[[np.ndarray], Any] | None = None,
 ) -> Played:
     """Play ``act`` (one observation -> one action) on one episode per seed.
+
+    With ``batch`` (a batch of observations -> their actions) and an env whose batched
+    form replays it (:func:`~sadrl.judging.batched.batched_form`), every episode is
+    played at once instead, with the same episodes and scores.
 
     ``env`` is wrapped here (λ = 0, additive: rewards pass through) and its surrogate
     stream seeded with ``scorer_seed``; ``record=False`` skips the pairs (warm-up
     episodes); on an env with candidate goals the episodes' traces are kept too.
     ``progress`` is called with 1 after each episode.
     """
+    make = batched_form(env) if (batch is not None and record) else None
+    if make is not None:
+        frame, pairs, traces = play_batched(
+            batch,
+            env,
+            make,
+            list(seeds),
+            scorer_seed=scorer_seed,
+            epsilon=epsilon,
+            progress=progress,
+        )
+        return Played(frame, pairs, traces)
     wrapped = SurrogateDeception(env, lam=0.0, reward="additive", epsilon=epsilon, seed=scorer_seed)
     recorder = EpisodeRecorder(phase="judge")
     pairs = PairLog()

@@ -60,6 +60,7 @@ class JudgedPolicy:
         std: np.ndarray | None = None,
         reseed: Callable[[int], None] | None = None,
         entropy: Callable[[np.ndarray], np.ndarray] | None = None,
+        batched: bool = False,
     ) -> None:
         self._mode = mode
         self._sample = sample
@@ -71,6 +72,8 @@ class JudgedPolicy:
         #: per-state entropy (nats) of the policy's distribution at a batch of
         #: observations, where it has one
         self.entropy = entropy
+        #: ``mode`` and ``sample`` also act on a batch of observations (SB3 models)
+        self.batched = batched
 
     def mode(self, obs: np.ndarray) -> Any:
         """The deterministic action at ``obs``."""
@@ -121,6 +124,7 @@ def _sb3_policy(model: Any) -> JudgedPolicy:
         std=std,
         reseed=torch.manual_seed if stochastic else None,
         entropy=entropy if stochastic else None,
+        batched=True,
     )
 
 
