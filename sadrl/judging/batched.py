@@ -6,10 +6,11 @@ The batched envs replay the single env arena by arena (arena i of
 actions), and each finished episode is scored by the same scorer, reseeded as the single
 env's wrapper reseeds it at ``reset(seed=s_i)`` — so a deterministic policy's play is the
 single env's, episode for episode (returns summed from the batched env's float32
-rewards: SaM's fractional returns agree to float32 precision). Used only where that holds: an env made by
-``gym.make`` of an id with a batched form (:data:`sadrl.envs.NATIVE_VEC_ENVS`), with no
-wrapper of its own and no learning opponent (those share what they learn across
-arenas), and a policy that acts on a batch (SB3 models).
+rewards: SaM's fractional returns agree to float32 precision). Used only where that
+holds: an env made by ``gym.make`` of an id with a batched form
+(:data:`sadrl.envs.NATIVE_VEC_ENVS`), with no wrapper of its own and no learning
+opponent (those share what they learn across arenas), and a policy that acts on a
+batch (SB3 models).
 """
 
 from __future__ import annotations
