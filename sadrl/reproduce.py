@@ -22,10 +22,18 @@ from sadrl.errors import (
     UnknownNameError,
 )
 from sadrl.experiments.base import Experiment
-from sadrl.runtime.executors import make_executor
+from sadrl.runtime.executors import Executor, make_executor
 from sadrl.runtime.storage import atomic_write_json, read_json
 
-__all__ = ["DEPRECATED", "EXPERIMENTS", "canonical", "experiment", "missing_runs", "reproduce"]
+__all__ = [
+    "DEPRECATED",
+    "EXPERIMENTS",
+    "canonical",
+    "experiment",
+    "missing_runs",
+    "reproduce",
+    "reproduce_part",
+]
 
 #: experiment name -> module path (a module whose ``EXPERIMENT`` is an
 #: :class:`~sadrl.experiments.base.Experiment`)
@@ -37,6 +45,7 @@ EXPERIMENTS: dict[str, str] = {
     "memory": "sadrl.experiments.memory",
     "decoys": "sadrl.experiments.decoys",
     "methods": "sadrl.experiments.methods",
+    "all": "sadrl.experiments.all",
 }
 #: Old experiment names, kept for one release (``sadrl reproduce`` says so in one line):
 #: old name -> new name. Folders made under an old name resume under the new one.
@@ -175,6 +184,31 @@ def reproduce(
         raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.presets)}")
     pool = make_executor(workers, executor, executor_options)
     out = Path(out).absolute() if executor != "local" else Path(out)
+    return _reproduce_into(name, preset, out, pool, progress, command)[0]
+
+
+def reproduce_part(
+    name: str,
+    preset: str,
+    out: Path,
+    *,
+    executor: Executor,
+    progress: bool = True,
+    command: str | None = None,
+) -> int:
+    """Run (or resume) experiment ``name`` at ``preset`` into ``out`` as a reproduction of
+    its own (its ``reproduce.json``, report and figures) on ``executor``: one part of a
+    composite reproduction (``sadrl reproduce all``). Returns the runs completed."""
+    exp = experiment(canonical(name))
+    if preset not in exp.presets:
+        raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.presets)}")
+    return _reproduce_into(canonical(name), preset, out, executor, progress, command)[1]
+
+
+def _reproduce_into(
+    name: str, preset: str, out: Path, pool: Executor, progress: bool, command: str | None
+) -> tuple[Path, int]:
+    exp = experiment(name)
     meta = _check_out(out, name, preset)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -190,4 +224,4 @@ def reproduce(
         total = sum(i["seconds"] for i in meta["invocations"])
         report = exp.write_report(out, p, total, command)
         clock.save(finished=True)
-    return report
+    return report, completed

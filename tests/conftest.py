@@ -124,6 +124,12 @@ def methods_smoke(tmp_path_factory):
     return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "methods")
 
 
+@pytest.fixture(scope="session")
+def all_smoke(tmp_path_factory):
+    """The folder of ``sadrl reproduce all --preset smoke``, run once per session."""
+    return _reproduce_smoke(tmp_path_factory.mktemp("smoke"), "all")
+
+
 def without_models(src, dst, report_files):
     """A copy of the reproduction ``src`` that no policy can be loaded from, its report
     removed: every saved model and checkpoint is deleted, and each run keeps an empty
@@ -149,7 +155,9 @@ def stable_lines(report) -> list[str]:
 
 #: Tests of the second tier (``make test-all``; ``.ci/run`` runs both tiers): those that
 #: need a smoke reproduction, the cluster executors, and kills of real sweeps.
-SMOKE_FIXTURES = frozenset({"agw_smoke", "sam_smoke", "variants_smoke", "methods_smoke"})
+SMOKE_FIXTURES = frozenset(
+    {"agw_smoke", "sam_smoke", "variants_smoke", "methods_smoke", "all_smoke"}
+)
 SECOND_TIER_FILES = frozenset({"test_cluster_executors.py"})
 SECOND_TIER_TESTS = frozenset(
     {
