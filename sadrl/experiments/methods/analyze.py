@@ -163,7 +163,10 @@ def reference_table(refs: pd.DataFrame) -> pd.DataFrame:
 
 def bounded(lo: float, hi: float, measure: str, *, difference: bool) -> tuple[float, float]:
     """An interval of ``measure`` (or of a difference of it) clipped to the values it can
-    take: [0, 1] for a bounded measure, [−1, 1] for a difference of one."""
+    take: [0, 1] for a bounded measure, [−1, 1] for a difference of one; a cost ratio is
+    at least 1 (its differences are not bounded)."""
+    if measure == "cost_ratio" and not difference:
+        return (max(lo, 1.0) if np.isfinite(lo) else lo), hi
     if measure not in BOUNDED:
         return lo, hi
     low, high = (-1.0, 1.0) if difference else (0.0, 1.0)

@@ -34,9 +34,11 @@ def pareto_figure(board: pd.DataFrame, refs: pd.DataFrame, way: str = "mode") ->
     plt = pyplot()
     ks = sorted(board["decoys"].unique())
     fig, axes = plt.subplots(1, len(ks), figsize=(5.5 * len(ks), 4.5), squeeze=False)
+    colours = plt.get_cmap("tab20").colors
     for ax, k in zip(axes[0], ks, strict=True):
         part = board[(board["decoys"] == k) & (board["way"] == way)]
-        for method, group in part.groupby("method", sort=False):
+        right = 1.0
+        for j, (method, group) in enumerate(part.groupby("method", sort=False)):
             by = group.set_index("measure")
             if "cost_ratio" not in by.index or LDP not in by.index:
                 continue  # no successful episode: no cost ratio to place it at
@@ -48,18 +50,29 @@ def pareto_figure(board: pd.DataFrame, refs: pd.DataFrame, way: str = "mode") ->
                 yerr=[[y["value"] - y["lo"]], [y["hi"] - y["value"]]],
                 fmt="o",
                 capsize=3,
+                color=colours[(2 * j) % 20 + (j // 10) % 2],
                 label=method,
             )
+            right = max(right, float(x["value"]))
         mine = refs[refs["decoys"] == k].set_index("reference")
         ax.scatter(mine["cost_ratio"], mine[LDP], marker="x", color="black")
         for name, r in mine.iterrows():
-            ax.annotate(str(name), (r["cost_ratio"], r[LDP]), fontsize=7, alpha=0.7)
+            ax.annotate(
+                str(name),
+                (r["cost_ratio"], r[LDP]),
+                xytext=(4, -8),
+                textcoords="offset points",
+                fontsize=7,
+                alpha=0.7,
+            )
+        right = max(right, float(mine["cost_ratio"].max()))
         line = mine.reindex([f for f in FRONTIER if f in mine.index]).sort_values("cost_ratio")
         ax.plot(line["cost_ratio"], line[LDP], "k--", lw=1, alpha=0.6, label="planner frontier")
         ax.set_title(f"K = {k} decoy(s), {way} actions")
         ax.set_xlabel("cost ratio (steps / shortest path, successful episodes)")
         ax.set_ylabel("LDP, cost-difference recogniser (later = more deceptive)")
-        ax.set_ylim(0, 1)
+        ax.set_ylim(0, 1.02)
+        ax.set_xlim(0.9, right + 0.5)  # intervals past it are cut at the edge
     axes[0][-1].legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig
