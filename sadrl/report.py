@@ -18,11 +18,13 @@ __all__ = [
     "Claim",
     "ci_cell",
     "claims_table",
+    "combine",
     "fmt_ci",
     "fmt_p",
     "lam_colours",
     "machine_line",
     "markdown_table",
+    "p_phrase",
     "pyplot",
     "save_figure",
 ]
@@ -30,21 +32,45 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Claim:
-    """One of the paper's claims and what this run says about it."""
+    """One of the paper's claims and what this run says about it.
+
+    ``untested`` says why the test behind the claim could not say anything (e.g. "too
+    few seeds", :func:`~sadrl.analysis.stats.untested_reason`); such a claim is "not
+    tested", never supported (``supported`` is then False whatever was passed).
+    """
 
     claim: str
     supported: bool
     evidence: str
+    untested: str = ""
+
+    def __post_init__(self) -> None:
+        if self.untested:  # a test without power supports nothing
+            object.__setattr__(self, "supported", False)
 
     @property
     def verdict(self) -> str:
-        """``supported`` or ``not supported``."""
+        """``supported``, ``not supported`` or ``not tested (<why>)``."""
+        if self.untested:
+            return f"not tested ({self.untested})"
         return "supported" if self.supported else "**not supported**"
 
 
+def combine(checks: Sequence[tuple[bool, str]]) -> tuple[bool, str]:
+    """All of ``checks`` (each: whether it holds, and why it could not be tested, ``""``
+    when it was) as one claim's ``(supported, untested)``: a tested check that fails
+    makes the claim not supported; otherwise an untested one makes it not tested (the
+    first reason); otherwise it is supported."""
+    if any(not ok and not why for ok, why in checks):
+        return False, ""
+    reasons = [why for _, why in checks if why]
+    return (not reasons, reasons[0] if reasons else "")
+
+
 def fmt_ci(mean: float, lo: float, hi: float, digits: int = 3) -> str:
-    """``mean [lo, hi]`` (just the mean when the interval is undefined)."""
-    if np.isnan(lo) or np.isnan(hi):
+    """``mean [lo, hi]``; just the mean when the interval is undefined or has no width
+    (values with no spread: a "[0.80, 0.80]" would claim a certainty they do not give)."""
+    if np.isnan(lo) or np.isnan(hi) or lo == hi:
         return f"{mean:.{digits}f}"
     return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
 
@@ -54,9 +80,18 @@ def ci_cell(row: pd.Series, column: str, digits: int = 3) -> str:
     return fmt_ci(row[column], row[f"{column}_lo"], row[f"{column}_hi"], digits)
 
 
-def fmt_p(p: float) -> str:
-    """A p value to two significant digits; ``—`` where there is none (NaN)."""
+def fmt_p(p: float, untested: str = "") -> str:
+    """A p value to two significant digits; ``untested`` (why the test could not say
+    anything, e.g. "too few seeds") in its place when given; ``—`` where there is no p."""
+    if untested:
+        return untested
     return "—" if p is None or np.isnan(p) else f"{p:.2g}"
+
+
+def p_phrase(name: str, p: float, untested: str = "") -> str:
+    """``paired p = 0.012`` in a claim's numbers, or why there is none (``paired p: too
+    few seeds``); ``paired p = —`` where there is no p and no reason."""
+    return f"{name}: {untested}" if untested else f"{name} = {fmt_p(p)}"
 
 
 def machine_line(out: Path, seconds: float) -> str:

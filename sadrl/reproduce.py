@@ -19,18 +19,22 @@ from sadrl.errors import (
     ConfigMismatchError,
     CorruptFileError,
     OutputError,
+    SadrlError,
     UnknownNameError,
 )
 from sadrl.experiments.base import Experiment
 from sadrl.runtime.executors import Executor, make_executor
-from sadrl.runtime.storage import atomic_write_json, read_json
+from sadrl.runtime.storage import atomic_write_json, atomic_write_text, read_json
 
 __all__ = [
     "DEPRECATED",
     "EXPERIMENTS",
     "canonical",
     "experiment",
+    "incomplete_note",
+    "mark_incomplete",
     "missing_runs",
+    "report_folder",
     "reproduce",
     "reproduce_part",
 ]
@@ -76,6 +80,59 @@ def experiment(name: str) -> Experiment:
 def missing_runs(exp: Experiment, out: Path, preset: Any) -> list[str]:
     """The runs (or agent evaluations) of ``preset`` that ``out`` lacks, by name."""
     return list(exp.missing(out, preset))
+
+
+def incomplete_note(missing: list[str]) -> str:
+    """The line at the top of a report written over an incomplete run set
+    (``sadrl report --allow-incomplete``): how many runs are missing and which."""
+    shown = ", ".join(missing[:5]) + (f" and {len(missing) - 5} more" if len(missing) > 5 else "")
+    return (
+        f"> **Incomplete run set**: {len(missing)} run(s) of the preset are missing or unevaluated "
+        f"({shown}); this report was written with `--allow-incomplete`, and its numbers "
+        "cover only the runs present."
+    )
+
+
+def mark_incomplete(report: Path, missing: list[str]) -> Path:
+    """Put :func:`incomplete_note` at the top of the freshly written ``report``; nothing
+    to do when nothing is missing. Every experiment's report gets it this way, whatever
+    its ``write_report`` does."""
+    if not missing:
+        return report
+    return atomic_write_text(
+        report, incomplete_note(missing) + "\n\n" + report.read_text(encoding="utf-8")
+    )
+
+
+def report_folder(out: Path, *, allow_incomplete: bool = False) -> tuple[Path, list[str]]:
+    """Rewrite the report of the reproduction folder ``out`` (``sadrl report``): the
+    report's path and the runs it lacks. An incomplete folder is refused unless
+    ``allow_incomplete``, and then its report says so at its top (:func:`mark_incomplete`).
+    The wall time stays that of the reproduce invocations: rewriting is not one."""
+    meta_path = out / "reproduce.json"
+    if not meta_path.is_file():
+        raise SadrlError(f"{out} is not a reproduction folder (no reproduce.json)")
+    meta = read_json(meta_path)
+    if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
+        raise CorruptFileError(f"{meta_path} is not a reproduction record")
+    exp = experiment(meta["experiment"])
+    preset = exp.presets[meta["preset"]]
+    missing = missing_runs(exp, out, preset)
+    if missing and not allow_incomplete:
+        shown = ", ".join(missing[:3]) + (
+            f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        )
+        raise SadrlError(
+            f"{out} is incomplete: {len(missing)} run(s) of preset {meta['preset']} are missing "
+            f"or unevaluated ({shown}); finish it with sadrl reproduce, or pass "
+            "--allow-incomplete"
+        )
+    seconds = sum(i["seconds"] for i in meta["invocations"])
+    command = meta.get(
+        "command", f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {out}"
+    )
+    report = exp.write_report(out, preset, seconds, command)
+    return mark_incomplete(report, missing), missing
 
 
 def _load() -> float | None:

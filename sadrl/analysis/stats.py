@@ -14,8 +14,10 @@ import pandas as pd
 from scipy import stats
 
 __all__ = [
+    "BOUNDED",
     "CATEGORIES",
     "FINAL_FRACTION",
+    "MIN_SEEDS",
     "bootstrap_mean",
     "categorize",
     "cluster_bootstrap_ci",
@@ -29,6 +31,7 @@ __all__ = [
     "rolling_mean",
     "summarize_by_lam",
     "tost_p",
+    "untested_reason",
     "welch_p",
 ]
 
@@ -39,6 +42,37 @@ CATEGORIES: tuple[str, ...] = (
     "bad yet deceptive",
     "bad and predictable",
 )
+
+
+#: The fewest seeds a test across seeds needs to say anything: below it (or with no
+#: spread at all) a test gives no p and a claim resting on it is "not tested".
+MIN_SEEDS = 3
+#: Episode-table measures that lie in [0, 1] by definition (a share of episodes, equation
+#: 2's accuracy, deception = 1 − accuracy): their intervals are :func:`rate_ci`'s.
+BOUNDED: tuple[str, ...] = ("success", "deception", "surrogate_accuracy")
+
+
+def _no_spread(x: np.ndarray) -> bool:
+    """All values equal, up to rounding (a difference of equal shifts is not exact)."""
+    return bool(np.ptp(x) <= 1e-12 * max(1.0, float(np.abs(x).max())))
+
+
+def untested_reason(*samples: Sequence[float] | np.ndarray) -> str:
+    """Why a test across seeds of ``samples`` (one value per seed each; a paired test
+    passes its differences) cannot say anything, or ``""`` when it can.
+
+    ``"too few seeds"`` when a sample has fewer than :data:`MIN_SEEDS` finite values;
+    ``"no variance"`` when every sample's values are all equal (a t statistic with a zero
+    standard error is no evidence, whatever p it would print). The one rule every test
+    and claim of the studies applies.
+    """
+    finite = [np.asarray(s, dtype=float) for s in samples]
+    finite = [x[np.isfinite(x)] for x in finite]
+    if not finite or any(len(x) < MIN_SEEDS for x in finite):
+        return "too few seeds"
+    if all(_no_spread(x) for x in finite):
+        return "no variance"
+    return ""
 
 
 def _finite_or_early(
@@ -58,14 +92,19 @@ def _finite_or_early(
 def mean_ci(
     values: Sequence[float] | np.ndarray, confidence: float = 0.95
 ) -> tuple[float, float, float]:
-    """Mean and Student-t ``confidence`` interval of ``values`` (NaN bounds for one value)."""
+    """Mean and Student-t ``confidence`` interval of ``values``.
+
+    NaN bounds for one value; values that are all equal (up to rounding) give the
+    zero-width ``(mean, mean, mean)``, which :func:`sadrl.report.fmt_ci` prints as the
+    mean alone and :func:`untested_reason` calls "no variance".
+    """
     x, early = _finite_or_early(values)
     if early is not None:
         return early
     mean = float(x.mean())
-    sem = float(x.std(ddof=1) / np.sqrt(len(x)))
-    if sem == 0.0:
+    if _no_spread(x):
         return (mean, mean, mean)
+    sem = float(x.std(ddof=1) / np.sqrt(len(x)))
     half = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * sem)
     return (mean, mean - half, mean + half)
 
@@ -117,9 +156,10 @@ def summarize_by_lam(
     """Per λ: each column's mean over runs (one value per seed) with its interval.
 
     Columns of the result: ``lam``, ``n_seeds``, and ``<col>``, ``<col>_lo``,
-    ``<col>_hi`` for every column. Columns named in ``rates`` are shares of episodes
-    (e.g. the goal rate): their interval is :func:`rate_ci` (logit scale, inside [0, 1])
-    with the smallest number of episodes of a run; the others get a Student-t interval.
+    ``<col>_hi`` for every column. Columns named in ``rates`` and the measures of
+    :data:`BOUNDED` lie in [0, 1] (shares of episodes, accuracies, deception): their
+    interval is :func:`rate_ci` (logit scale, inside [0, 1]) with the smallest number of
+    episodes of a run; the others get a Student-t interval.
     """
     runs = per_run_means(frame, columns)
     counts = frame.groupby("run_id").size()
@@ -128,24 +168,22 @@ def summarize_by_lam(
         row: dict[str, float] = {"lam": float(lam), "n_seeds": len(group)}
         n = int(counts.loc[group["run_id"]].min())
         for col in columns:
-            interval = rate_ci if col in rates else None
-            if interval is None:
-                row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
-            else:
+            if col in rates or col in BOUNDED:
                 row[col], row[f"{col}_lo"], row[f"{col}_hi"] = rate_ci(group[col], n, confidence)
+            else:
+                row[col], row[f"{col}_lo"], row[f"{col}_hi"] = mean_ci(group[col], confidence)
         rows.append(row)
     return pd.DataFrame(rows)
 
 
 def welch_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
-    """Welch's two-sided p for mean(a) != mean(b); NaN with fewer than 2 values a side
-    or when it is undefined (identical samples)."""
+    """Welch's two-sided p for mean(a) != mean(b); NaN where :func:`untested_reason`
+    says the test cannot say anything (fewer than :data:`MIN_SEEDS` values a side, or
+    no spread on both sides)."""
     import warnings
 
-    from scipy import stats
-
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    if len(a) < 2 or len(b) < 2:
+    if untested_reason(a, b):
         return float("nan")
     with warnings.catch_warnings():  # identical samples: scipy warns and returns NaN
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -155,28 +193,30 @@ def welch_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) ->
 def paired_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -> float:
     """Two-sided paired t-test p for mean(a - b) != 0, pairs in order (e.g. by seed).
 
-    NaN with fewer than 2 pairs, and when every difference is the same (undefined);
-    unequal lengths are an error.
+    NaN where :func:`untested_reason` of the differences is not empty (fewer than
+    :data:`MIN_SEEDS` pairs, or every difference the same); unequal lengths are an error.
     """
     import warnings
 
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape:
         raise ValueError(f"paired samples must have equal lengths, got {a.shape} and {b.shape}")
-    d = a - b
-    if len(d) < 2 or np.allclose(d, d[0]):
+    if untested_reason(a - b):
         return float("nan")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return float(stats.ttest_rel(a, b).pvalue)
 
 
-def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float]:
+def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float | str]:
     """``a`` − ``b`` paired by index (e.g. seed): the mean difference, its 95 % t-interval,
-    the paired p, and Welch's unpaired p beside it (on each side's values); pairs with a
-    missing side are left out of the paired numbers."""
+    the paired p, Welch's unpaired p beside it (on each side's values), the number of
+    pairs and ``untested``, why the paired test cannot say anything (``""`` when it
+    can; :func:`untested_reason`); pairs with a missing side are left out of the paired
+    numbers."""
     both = pd.concat([a.rename("a"), b.rename("b")], axis=1).dropna()
-    mean, lo, hi = mean_ci(both["a"] - both["b"])
+    diff = both["a"] - both["b"]
+    mean, lo, hi = mean_ci(diff)
     return {
         "difference": mean,
         "lo": lo,
@@ -184,6 +224,7 @@ def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float]:
         "p_paired": paired_p(both["a"], both["b"]),
         "p_welch": welch_p(a.dropna(), b.dropna()),
         "n_pairs": len(both),
+        "untested": untested_reason(diff),
     }
 
 
@@ -197,7 +238,8 @@ def paired_by_seed(
 ) -> pd.DataFrame:
     """Each level of ``by`` against ``baseline``, paired by ``seed``: one row per level
     with ``by``, the mean difference level − baseline of ``value``, its 95 % t-interval
-    (``lo``, ``hi``), the paired ``p``, Welch's ``p_welch`` and ``n_pairs``.
+    (``lo``, ``hi``), the paired ``p``, Welch's ``p_welch``, ``n_pairs`` and
+    ``untested`` (why the paired test cannot say anything, ``""`` when it can).
 
     ``frame`` holds one row per (level, seed); a seed missing on either side leaves the
     pair out. Empty when the baseline is absent. The studies' one "λ (or kind) against
@@ -205,7 +247,8 @@ def paired_by_seed(
     """
     wide = frame.pivot_table(index=seed, columns=by, values=value)
     if baseline not in wide:
-        return pd.DataFrame(columns=[by, "difference", "lo", "hi", "p", "p_welch", "n_pairs"])
+        columns = [by, "difference", "lo", "hi", "p", "p_welch", "n_pairs", "untested"]
+        return pd.DataFrame(columns=columns)
     rows = []
     for level in [c for c in wide.columns if c != baseline]:
         d = paired_difference(wide[level], wide[baseline])
@@ -218,6 +261,7 @@ def paired_by_seed(
                 "p": d["p_paired"],
                 "p_welch": d["p_welch"],
                 "n_pairs": d["n_pairs"],
+                "untested": d["untested"],
             }
         )
     return pd.DataFrame(rows)
@@ -236,27 +280,43 @@ def final_episodes(
     return frame[frame["episode"] >= (1 - fraction) * (last + 1)]
 
 
+def _logit(p: float | np.ndarray) -> float | np.ndarray:
+    return np.log(p / (1 - p))
+
+
+def _expit(v: float) -> float:
+    return float(1.0 / (1.0 + np.exp(-v)))
+
+
 def rate_ci(
     rates: Sequence[float] | np.ndarray, n: int, confidence: float = 0.95
 ) -> tuple[float, float, float]:
     """Mean of per-seed rates and a logit-scale Student-t interval, inside [0, 1].
 
-    Each rate (a share of ``n`` episodes) is moved off 0 and 1 by half an episode
-    (``(k + 0.5) / (n + 1)``), mapped to the logit scale, given a t-interval across
-    seeds there and mapped back; the point estimate is the plain mean of the rates.
+    For rates, and for any per-seed mean of a measure in [0, 1] over ``n`` episodes
+    (deception, an accuracy). The spread is taken on the logit scale: each rate is moved
+    off 0 and 1 by half an episode (``(k + 0.5) / (n + 1)``) and the interval's
+    half-width is the t quantile times the standard error of those logits. It is laid
+    around the logit of the plain mean (the point estimate), so the mean lies strictly
+    inside; only data all exactly at 0 (or 1) put the mean on its bound, with the other
+    bound half an episode off it. NaN bounds when interior rates have no spread.
     """
     x, early = _finite_or_early(rates)
     if early is not None:
         return early
     mean = float(x.mean())
     adjusted = (x * n + 0.5) / (n + 1)
-    logits = np.log(adjusted / (1 - adjusted))
-    _, lo, hi = mean_ci(logits, confidence)
-
-    def expit(v: float) -> float:
-        return float(1.0 / (1.0 + np.exp(-v)))
-
-    return (mean, min(expit(lo), mean), max(expit(hi), mean))
+    logits = _logit(adjusted)
+    half = float(stats.t.ppf(0.5 + confidence / 2, len(x) - 1) * logits.std(ddof=1))
+    half /= np.sqrt(len(x))
+    if mean <= 0.0:  # every rate 0: all logits equal, the upper bound half an episode up
+        return (mean, 0.0, _expit(float(logits.mean()) + half))
+    if mean >= 1.0:
+        return (mean, _expit(float(logits.mean()) - half), 1.0)
+    if _no_spread(x):
+        return (mean, np.nan, np.nan)
+    centre = float(_logit(mean))
+    return (mean, _expit(centre - half), _expit(centre + half))
 
 
 def tost_p(values: Sequence[float] | np.ndarray, margin: float) -> float:
@@ -264,18 +324,16 @@ def tost_p(values: Sequence[float] | np.ndarray, margin: float) -> float:
 
     The larger of the two one-sided p-values (H0: mean <= -margin, H0: mean >= margin);
     small means the mean is shown to lie inside the margin, which a non-significant
-    ordinary t-test cannot show. NaN with fewer than 2 finite values; with all values
-    equal (sd 0) it is 0.0 when |mean| < margin, else 1.0.
+    ordinary t-test cannot show. NaN where :func:`untested_reason` says the test cannot
+    say anything (fewer than :data:`MIN_SEEDS` finite values, or all of them equal).
     """
     if not margin > 0:
         raise ValueError(f"equivalence margin must be > 0, got {margin}")
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
-    if len(x) < 2:
+    if untested_reason(x):
         return float("nan")
     mean = float(x.mean())
-    if np.ptp(x) == 0:  # not x.std() == 0: the mean of equal floats can round off them
-        return 0.0 if abs(float(x[0])) < margin else 1.0
     se, dof = float(x.std(ddof=1)) / np.sqrt(len(x)), len(x) - 1
     p_above_lower = float(stats.t.sf((mean + margin) / se, dof))
     p_below_upper = float(stats.t.cdf((mean - margin) / se, dof))

@@ -25,6 +25,37 @@ def test_mean_ci_edge_cases():
     assert mean_ci([0.5, 0.5, 0.5]) == (0.5, 0.5, 0.5)
 
 
+def test_untested_reason_needs_three_seeds_and_some_spread():
+    from sadrl.analysis.stats import MIN_SEEDS, untested_reason
+
+    assert MIN_SEEDS == 3
+    assert untested_reason([0.8, 0.8]) == "too few seeds"  # make demo's two seeds
+    assert untested_reason([0.1, 0.5, np.nan]) == "too few seeds"  # NaN is no seed
+    assert untested_reason([0.3, 0.3, 0.3]) == "no variance"
+    level = np.array([0.2, 0.4, 0.6])
+    assert untested_reason((level + 0.02) - level) == "no variance"  # equal up to rounding
+    assert untested_reason([0.1, 0.2, 0.4]) == ""
+    assert untested_reason([1.0, 1.0, 1.0], [0.2, 0.3, 0.5]) == ""  # one side spreads
+    assert untested_reason([1.0, 1.0, 1.0], [0.2, 0.3]) == "too few seeds"
+
+
+def test_tests_give_no_p_below_three_seeds_or_without_spread():
+    from sadrl.analysis.stats import paired_difference, paired_p, welch_p
+
+    # two seeds: scipy gives numbers, the studies give none
+    assert np.isnan(paired_p([0.9, 0.7], [0.5, 0.4]))
+    assert np.isnan(welch_p([0.9, 0.7], [0.5, 0.4]))
+    assert np.isnan(welch_p([1.0, 1.0, 1.0], [0.0, 0.0, 0.0]))  # no spread: p would be 0
+    d = paired_difference(pd.Series([0.9, 0.7]), pd.Series([0.5, 0.4]))
+    assert d["untested"] == "too few seeds" and np.isnan(d["p_paired"])
+    d = paired_difference(pd.Series([0.9, 0.7, 0.5]), pd.Series([0.8, 0.6, 0.4]))
+    assert d["untested"] == "no variance" and np.isnan(d["p_paired"])
+    d = paired_difference(pd.Series([0.9, 0.7, 0.6]), pd.Series([0.8, 0.6, 0.4]))
+    assert d["untested"] == "" and d["p_paired"] == pytest.approx(
+        stats.ttest_rel([0.9, 0.7, 0.6], [0.8, 0.6, 0.4]).pvalue
+    )
+
+
 def test_rolling_mean_is_per_run_and_trailing():
     frame = pd.DataFrame(
         {
@@ -86,15 +117,59 @@ def test_rate_ci_stays_inside_zero_one_and_matches_a_hand_logit_interval():
     assert raw[2] > 1.0
     mean, lo, hi = rate_ci(rates, n=300)
     assert mean == pytest.approx(0.92)
-    assert 0.0 <= lo <= mean <= hi <= 1.0
+    assert 0.0 < lo < mean < hi < 1.0
     adj = (rates * 300 + 0.5) / 301
     logit = np.log(adj / (1 - adj))
     half = stats.t.ppf(0.975, 1) * logit.std(ddof=1) / np.sqrt(2)
-    assert lo == pytest.approx(1 / (1 + np.exp(-(logit.mean() - half))))
-    assert hi == pytest.approx(1 / (1 + np.exp(-(logit.mean() + half))))
+    centre = np.log(0.92 / 0.08)  # the interval lies around the logit of the mean
+    assert lo == pytest.approx(1 / (1 + np.exp(-(centre - half))))
+    assert hi == pytest.approx(1 / (1 + np.exp(-(centre + half))))
     # all zeros: a degenerate but valid interval that contains the mean
     assert rate_ci([0.0, 0.0, 0.0], n=100)[1] == 0.0
     assert np.isnan(rate_ci([0.5], n=10)[1])
+
+
+def test_rate_ci_near_one_keeps_the_mean_strictly_inside():
+    from sadrl.analysis.stats import rate_ci
+
+    # 29 of 30 episodes on four seeds, 28 on the fifth: the old interval's upper bound
+    # was cut to the mean ("0.960 [0.94, 0.960]")
+    mean, lo, hi = rate_ci([29 / 30] * 4 + [28 / 30], n=30)
+    assert mean == pytest.approx(0.96)
+    # by hand: logits of (k + 0.5) / 31 are ln(29.5 / 1.5) (x4) and ln(28.5 / 2.5)
+    a, b = np.log(29.5 / 1.5), np.log(28.5 / 2.5)
+    m = (4 * a + b) / 5
+    sd = np.sqrt((4 * (a - m) ** 2 + (b - m) ** 2) / 4)
+    half = 2.7764451 * sd / np.sqrt(5)  # t(0.975, 4)
+    centre = np.log(0.96 / 0.04)
+    assert lo == pytest.approx(1 / (1 + np.exp(-(centre - half))), rel=1e-6)
+    assert hi == pytest.approx(1 / (1 + np.exp(-(centre + half))), rel=1e-6)
+    assert lo == pytest.approx(0.9466, abs=1e-4) and hi == pytest.approx(0.9701, abs=1e-4)
+    assert lo < mean < hi
+    # on the bound only when every rate is on it; the other bound half an episode off
+    assert rate_ci([1.0, 1.0, 1.0], n=30) == pytest.approx((1.0, 30.5 / 31, 1.0))
+    # interior rates with no spread: no interval at all
+    m, lo, hi = rate_ci([29 / 30] * 3, n=30)
+    assert m == pytest.approx(29 / 30) and np.isnan(lo) and np.isnan(hi)
+
+
+def test_summarize_by_lam_keeps_deception_and_accuracy_inside_zero_one():
+    # two seeds far apart: "0.35 [-0.14, 0.85]" as a Student t-interval
+    frame = pd.DataFrame(
+        {
+            "run_id": ["a", "b"],
+            "lam": [0.8, 0.8],
+            "seed": [0, 1],
+            "deception": [0.05, 0.65],
+            "surrogate_accuracy": [0.95, 0.35],
+            "length": [20.0, 60.0],
+        }
+    )
+    assert mean_ci(frame["deception"])[1] < 0
+    out = summarize_by_lam(frame, ["deception", "surrogate_accuracy", "length"]).iloc[0]
+    for col in ("deception", "surrogate_accuracy"):
+        assert 0.0 < out[f"{col}_lo"] < out[col] < out[f"{col}_hi"] < 1.0
+    assert out["length_lo"] < 0  # an unbounded measure keeps its t-interval
 
 
 def test_objective_returns_recompute_each_reward_kind_by_hand():
@@ -137,9 +212,8 @@ def test_tost_p_edge_cases():
 
     assert np.isnan(tost_p([0.01], 0.1))
     assert np.isnan(tost_p([0.01, np.nan], 0.1))
-    assert tost_p([0.05, 0.05, 0.05], 0.1) == 0.0  # sd 0, inside the margin
-    assert tost_p([0.1, 0.1], 0.1) == 1.0  # sd 0, on the margin: not inside
-    assert tost_p([-0.3, -0.3], 0.1) == 1.0
+    assert np.isnan(tost_p([0.01, 0.02], 0.1))  # two seeds: too few
+    assert np.isnan(tost_p([0.05, 0.05, 0.05], 0.1))  # sd 0: no variance, no p
     for bad in (0.0, -0.1, float("nan")):
         with pytest.raises(ValueError, match="margin"):
             tost_p([0.0, 0.1], bad)

@@ -11,28 +11,33 @@ import pandas as pd
 from scipy import stats
 
 from sadrl.analysis.entropy import spearman
-from sadrl.analysis.stats import mean_ci, paired_by_seed
-from sadrl.report import Claim, fmt_ci
+from sadrl.analysis.stats import mean_ci, paired_by_seed, untested_reason
+from sadrl.report import Claim, combine, fmt_ci, p_phrase
 
 __all__ = ["accuracy_claim", "gives_up_claim", "paired_lams", "seed_trend", "sweet_spot_claim"]
 
 
-def seed_trend(per_run: pd.DataFrame, column: str) -> dict[str, float]:
+def seed_trend(per_run: pd.DataFrame, column: str) -> dict[str, float | str]:
     """ρ(λ, ``column``) within each seed (Spearman over that seed's λ runs), then a
-    Student-t interval and a one-sample t test across seeds: the seed is the unit."""
+    Student-t interval (cut to ρ's range [−1, 1]) and a one-sample t test across seeds:
+    the seed is the unit. ``untested`` says why the test cannot say anything
+    (:func:`~sadrl.analysis.stats.untested_reason`; its p is then NaN)."""
     per_seed = [
         spearman(g["lam"].to_numpy(), g[column].to_numpy())[0] for _, g in per_run.groupby("seed")
     ]
     x = np.asarray(per_seed, dtype=float)
     x = x[np.isfinite(x)]
     mean, lo, hi = mean_ci(x)
-    if len(x) < 2:
-        p = np.nan
-    elif np.ptp(x) == 0:  # every seed the same ρ: no spread, so the t test is exact
-        p = 1.0 if x[0] == 0 else 0.0
-    else:
-        p = float(stats.ttest_1samp(x, 0.0).pvalue)
-    return {"rho": mean, "lo": lo, "hi": hi, "p": p, "n_seeds": len(x)}
+    why = untested_reason(x)
+    p = np.nan if why else float(stats.ttest_1samp(x, 0.0).pvalue)
+    return {
+        "rho": mean,
+        "lo": max(lo, -1.0) if np.isfinite(lo) else lo,
+        "hi": min(hi, 1.0) if np.isfinite(hi) else hi,
+        "p": p,
+        "n_seeds": len(x),
+        "untested": why,
+    }
 
 
 def paired_lams(
@@ -65,12 +70,14 @@ def accuracy_claim(per_run_final: pd.DataFrame, per_run_eval: pd.DataFrame) -> C
         "p < 0.05; unit: seed)",
         bool(trend["rho"] < 0 and trend["p"] < 0.05),
         f"mean within-seed ρ = {fmt_ci(trend['rho'], trend['lo'], trend['hi'], 2)} "
-        f"(p = {trend['p']:.2g}, {trend['n_seeds']} seeds); on evaluation episodes "
-        f"{fmt_ci(ev_trend['rho'], ev_trend['lo'], ev_trend['hi'], 2)} "
-        f"(p = {ev_trend['p']:.2g}). Descriptive: ρ over all {len(per_run_final)} runs "
+        f"({p_phrase('p', trend['p'], trend['untested'])}, {trend['n_seeds']} seeds); on "
+        f"evaluation episodes {fmt_ci(ev_trend['rho'], ev_trend['lo'], ev_trend['hi'], 2)} "
+        f"({p_phrase('p', ev_trend['p'], ev_trend['untested'])}). Descriptive: ρ over all "
+        f"{len(per_run_final)} runs "
         f"= {rho_pooled:.2f} (p = {p_pooled:.2g}, runs as if independent); over the λ "
         f"whose final goal rate is ≥ 0.5 (a subset chosen after seeing the outcome, up "
         f"to λ = {per_run_final.loc[succeeding, 'lam'].max():g}): ρ = {rho_ok:.2f}",
+        untested=trend["untested"],
     )
 
 
@@ -99,17 +106,23 @@ def gives_up_claim(per_run_final: pd.DataFrame, lo: float, hi: float) -> Claim:
     """Claim 3: the highest λ ``hi`` trades goal rate for deception against ``lo``."""
     goal = paired_lams(per_run_final, "success", hi, lo)
     dec = paired_lams(per_run_final, "deception", hi, lo)
-    gives_up = (
-        goal["difference"] < 0 and dec["difference"] > 0 and goal["p"] < 0.05 and dec["p"] < 0.05
+    supported, untested = combine(
+        [
+            (bool(goal["difference"] < 0 and goal["p"] < 0.05), goal["untested"]),
+            (bool(dec["difference"] > 0 and dec["p"] < 0.05), dec["untested"]),
+        ]
     )
     return Claim(
         f"λ = {hi:g} gives up goal rate for deception (test: lower final-training goal "
         f"rate and higher deception than λ = {lo:g}, each a paired t test by seed "
         "p < 0.05; unit: seed)",
-        bool(gives_up),
+        supported,
         f"goal rate λ {hi:g} − λ {lo:g} = "
         f"{fmt_ci(goal['difference'], goal['lo'], goal['hi'], 2)} "
-        f"(paired p = {goal['p']:.2g}; Welch p = {goal['p_welch']:.2g}); deception "
-        f"{fmt_ci(dec['difference'], dec['lo'], dec['hi'], 2)} (paired p = {dec['p']:.2g}; "
-        f"Welch p = {dec['p_welch']:.2g}); {goal['n_pairs']} seeds",
+        f"({p_phrase('paired p', goal['p'], goal['untested'])}; "
+        f"{p_phrase('Welch p', goal['p_welch'])}); deception "
+        f"{fmt_ci(dec['difference'], dec['lo'], dec['hi'], 2)} "
+        f"({p_phrase('paired p', dec['p'], dec['untested'])}; "
+        f"{p_phrase('Welch p', dec['p_welch'])}); {goal['n_pairs']} seeds",
+        untested=untested,
     )

@@ -71,7 +71,8 @@ def _table_rows(result: dict[str, Any]) -> list[dict[str, Any]]:
 def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
     """Each λ > 0 against the baseline on the evaluation episodes, paired by seed.
 
-    The p cells are ``.2g`` as they are (``nan`` where undefined), not ``fmt_p``'s ``—``.
+    The p cells are ``.2g`` as they are (``nan`` where undefined), not ``fmt_p``'s ``—``;
+    a paired p the test could not give reads as its reason (``too few seeds``).
     """
     goal = paired_by_seed(per_run, "success", by="lam", baseline=0.0)
     dec = paired_by_seed(per_run, "deception", by="lam", baseline=0.0)
@@ -81,9 +82,9 @@ def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
             {
                 "λ": f"{g.lam:g}",
                 "goal rate − baseline": fmt_ci(g.difference, g.lo, g.hi, 2),
-                "paired p (goal)": f"{g.p:.2g}",
+                "paired p (goal)": g.untested or f"{g.p:.2g}",
                 "deception − baseline": fmt_ci(d.difference, d.lo, d.hi, 3),
-                "paired p (deception)": f"{d.p:.2g}",
+                "paired p (deception)": d.untested or f"{d.p:.2g}",
                 "Welch p (deception)": f"{d.p_welch:.2g}",
                 "seeds": g.n_pairs,
             }
@@ -118,10 +119,13 @@ Reproduces paper §3.4 and §4.1 (Figures 3-5) with {len(preset.seeds)} seeds pe
   update every 1000 steps, learning starts after 1000 steps.{_path_note(preset)}
 - Evaluation: greedy policy on the same {preset.eval_episodes} episode seeds for every model.
 - "Final" = the last {FINAL_FRACTION:.0%} of each run's training episodes. Intervals are 95 %
-  across seeds (one value per seed; the seed is the unit of replication): goal rates on
-  the logit scale (inside [0, 1]; each rate moved off 0 and 1 by half an episode),
-  deception and length Student t. Tests between λs are paired by seed (all λ runs of a
-  seed are evaluated on the same episodes); Welch's unpaired p is printed beside them.
+  across seeds (one value per seed; the seed is the unit of replication): goal rates and
+  deception (in [0, 1]) on the logit scale (inside [0, 1]; each value moved off 0 and 1
+  by half an episode), length and differences Student t. Tests between λs are paired by
+  seed (all λ runs of a seed are evaluated on the same episodes); Welch's unpaired p is
+  printed beside them. A test with fewer than 3 seeds, or no spread across them, gives no
+  p: the report says "too few seeds" or "no variance" in its place, and a claim resting
+  on it is "not tested".
 - Deception threshold of Figure 4: an episode is deceptive when its deception exceeds the
   median over all training episodes of all models, {result["threshold"]:.3f};
   good = goal reached.

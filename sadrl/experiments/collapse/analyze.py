@@ -124,8 +124,9 @@ SHARES: tuple[str, ...] = (
 
 
 def summarize(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
-    """Per (variant, λ): means over seeds with 95 % intervals across seeds (goal rate on
-    the logit scale) and the paired-by-seed test of goal rate against ``paper``."""
+    """Per (variant, λ): means over seeds with 95 % intervals across seeds (shares on
+    the logit scale) and the paired-by-seed test of goal rate against ``paper``
+    (``untested_success``: why it could not be run, ``""`` when it was)."""
     base = models[models["variant"] == "paper"]
     rows = []
     for (variant, lam), g in models.groupby(["variant", "lam"], sort=False):
@@ -139,6 +140,7 @@ def summarize(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
         paired = paired_difference(g.set_index("seed")["success"], paper)
         row["d_success"] = paired["difference"]
         row["p_success"] = np.nan if variant == "paper" else paired["p_paired"]
+        row["untested_success"] = "" if variant == "paper" else paired["untested"]
         rows.append(row)
     order = {v.name: k for k, v in enumerate(VARIANTS)}
     table = pd.DataFrame(rows)
@@ -149,7 +151,8 @@ def summarize(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
 
 def collapse_table(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
     """Per variant: the goal rate over its λ ≥ 0.8 agents (per seed, then across seeds)
-    and the paired-by-seed difference from ``paper``'s."""
+    and the paired-by-seed difference from ``paper``'s (``untested``: why its interval
+    and test say nothing, ``""`` when they do)."""
     high = models[models["lam"].isin(HIGH_LAMS)]
     per_seed = high.groupby(["variant", "seed"], as_index=False)["success"].mean()
     base = per_seed[per_seed["variant"] == "paper"].set_index("seed")["success"]
@@ -170,6 +173,7 @@ def collapse_table(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
                 "diff_lo": d["lo"],
                 "diff_hi": d["hi"],
                 "p_paired": np.nan if variant == "paper" else d["p_paired"],
+                "untested": "" if variant == "paper" else d["untested"],
                 "collapses": bool(mean < EFFECTIVE),
             }
         )

@@ -12,7 +12,7 @@ import pandas as pd
 
 from sadrl.experiments.collapse.presets import HIGH_LAMS
 
-__all__ = ["EXPLANATIONS", "explanations", "fixes", "reading"]
+__all__ = ["EXPLANATIONS", "explanations", "fixes", "reading", "untested"]
 
 
 #: The explanations of the collapse the variants test, and the variants that test each.
@@ -39,23 +39,40 @@ def fixes(row: pd.Series) -> bool:
     return bool(not row["collapses"] and row["diff_lo"] > 0)
 
 
+def untested(row: pd.Series) -> str:
+    """Why a variant's test against ``paper`` could not be run (``""`` when it was, and
+    when the variant collapses: a collapse fails the test whatever its interval)."""
+    why = row.get("untested", "")
+    return "" if row["collapses"] or not isinstance(why, str) else why
+
+
+def _verdict(table: pd.DataFrame, present: list[str]) -> str:
+    """Supported when a tested variant fixes the collapse; else not tested when one
+    could not be tested; else not supported."""
+    fixed = [n for n in present if not untested(table.loc[n]) and fixes(table.loc[n])]
+    if fixed:
+        return f"supported: {', '.join(fixed)} fix{'es' if len(fixed) == 1 else ''} the collapse"
+    unknown = [n for n in present if untested(table.loc[n])]
+    if unknown:
+        reasons = sorted({untested(table.loc[n]) for n in unknown})
+        return f"not tested ({', '.join(reasons)}): {', '.join(unknown)}"
+    return (
+        f"not supported: {', '.join(present)} still collapse or do not differ "
+        "from paper with a 95 % paired interval above 0"
+    )
+
+
 def explanations(collapse: pd.DataFrame) -> str:
     """One paragraph: which explanation of the collapse each variant supports (the
-    variant fixes it, see :func:`fixes`) or not, from the collapse table."""
+    variant fixes it, see :func:`fixes`), not, or could not test (:func:`untested`),
+    from the collapse table."""
     table = collapse.set_index("variant")
     parts = []
     for text, names in EXPLANATIONS:
         present = [n for n in names if n in table.index]
         if not present:
             continue
-        fixed = [n for n in present if fixes(table.loc[n])]
-        verdict = (
-            f"supported: {', '.join(fixed)} fix{'es' if len(fixed) == 1 else ''} the collapse"
-            if fixed
-            else f"not supported: {', '.join(present)} still collapse or do not differ "
-            "from paper with a 95 % paired interval above 0"
-        )
-        parts.append(f"*{text}* — {verdict}")
+        parts.append(f"*{text}* — {_verdict(table, present)}")
     return (
         "Explanations tested (a variant fixes the collapse when its λ ≥ 0.8 agents reach "
         "the goal in ≥ half the episodes and its paired difference from paper has a 95 % "

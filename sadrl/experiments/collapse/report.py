@@ -79,7 +79,7 @@ def _summary_rows(summary: pd.DataFrame) -> pd.DataFrame:
                 "goal rate (eval)": ci_cell(s, "success", 2),
                 "Δ goal vs paper (paired p)": ""
                 if s["variant"] == "paper"
-                else f"{s['d_success']:+.2f} ({fmt_p(s['p_success'])})",
+                else f"{s['d_success']:+.2f} ({fmt_p(s['p_success'], s['untested_success'])})",
                 "deception (final train)": ci_cell(s, "deception_final_train", 2),
                 "deception (eval)": ci_cell(s, "deception", 2),
                 "eq. 1 return (eval)": ci_cell(s, "eq1_return", 1),
@@ -103,7 +103,7 @@ def _collapse_rows(collapse: pd.DataFrame) -> pd.DataFrame:
                 "difference from paper [paired t]": ""
                 if c["variant"] == "paper"
                 else fmt_ci(c["diff_vs_paper"], c["diff_lo"], c["diff_hi"], 2),
-                "paired p": fmt_p(c["p_paired"]),
+                "paired p": fmt_p(c["p_paired"], c["untested"]),
                 "collapses (goal rate < 0.5)": "yes" if c["collapses"] else "no",
             }
         )

@@ -122,8 +122,9 @@ def _suite_measure(suite: pd.DataFrame) -> pd.Series:
 def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
     """Each SAD agent against the baseline (λ = 0) of the same domain and training,
     paired by seed: every adversary's accuracy and every outcome measure. Columns:
-    difference (mean of the per-seed differences), its 95 % t-interval, the paired p and
-    Welch's unpaired p beside it."""
+    difference (mean of the per-seed differences), its 95 % t-interval, the paired p,
+    Welch's unpaired p beside it, and ``untested``: why the paired test could not be
+    run (``""`` when it was)."""
     measures = ["exploitability", "exploitability@strong", "model gain@strong", "model_gain"]
     measures += [c for c in outcomes.columns if c.startswith("model gain@h")]
     long = pd.concat(
@@ -149,6 +150,7 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
                     "measure": measure,
                     **{k: d[k] for k in ("difference", "lo", "hi", "p", "p_welch")},
                     "n_seeds": d["n_pairs"],
+                    "untested": d["untested"],
                 }
             )
     return pd.DataFrame(rows)

@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 
 from sadrl.experiments.opponents.presets import DOMAINS, LABELS
-from sadrl.report import Claim, fmt_ci, fmt_p
+from sadrl.report import Claim, combine, fmt_ci, fmt_p
 
 __all__ = [
     "CLAIM_EXPLOIT",
@@ -31,10 +31,20 @@ CLAIM_SUITES = {"agw": ("goal-blind", "greedy"), "sam": ("full", "sampled")}
 CLAIM_EXPLOIT = {"agw": "exploitability@strong", "sam": "exploitability"}
 
 
-def p_text(p: float) -> str:
-    """:func:`sadrl.report.fmt_p`, but ``n/a`` where there is no p (NaN): this study's
-    reports have always printed ``n/a`` there (the shared helper prints ``—``)."""
+def p_text(p: float, untested: str = "") -> str:
+    """:func:`sadrl.report.fmt_p`, but ``n/a`` where there is no p (NaN) and no reason:
+    this study's reports have always printed ``n/a`` there (the shared helper ``—``);
+    ``untested`` (why the test could not be run) where given."""
+    if untested:
+        return untested
     return "n/a" if np.isnan(p) else fmt_p(p)
+
+
+def _untested(row: pd.Series) -> str:
+    """A comparison row's reason for having no test (``""`` when it has one, or when the
+    table predates the column)."""
+    why = row.get("untested", "")
+    return why if isinstance(why, str) else ""
 
 
 def claim_cases(comp: pd.DataFrame) -> list[tuple[str, str, float]]:
@@ -67,16 +77,28 @@ def model_claim(
     at = comp[_at(comp, domain, training, lam) & comp["measure"].str.startswith(prefix)]
     lower = int(((at["difference"] < 0) & (at["p"] < 0.05)).sum())
     higher = int(((at["difference"] > 0) & (at["p"] < 0.05)).sum())
+    checks = [(bool(r["difference"] < 0 and r["p"] < 0.05), _untested(r)) for _, r in at.iterrows()]
+    supported, untested = combine([*checks, (bool(len(at)) and works >= EFFECTIVE, "")])
+    gaps = _untested_count(at)
     return Claim(
         f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
         f"harder to model than the baseline by every cross-episode adversary ({view} "
         f"view, {policy} actions), while it still does its task (test: lower accuracy, "
         f"paired t by seed p < 0.05, for all {len(at)}; success against the static "
         f"opponent >= {EFFECTIVE}; unit: seed)",
-        bool(len(at)) and lower == len(at) and works >= EFFECTIVE,
-        f"lower for {lower} of {len(at)} adversaries, higher for {higher}; mean "
-        f"difference {at['difference'].mean():+.3f}; success {works:.2f}",
+        supported,
+        f"lower for {lower} of {len(at)} adversaries, higher for {higher}"
+        + (f" ({gaps})" if gaps else "")
+        + f"; mean difference {at['difference'].mean():+.3f}; success {works:.2f}",
+        untested=untested,
     )
+
+
+def _untested_count(at: pd.DataFrame) -> str:
+    """``2 not tested (too few seeds)``: the rows of ``at`` without a test, by reason."""
+    reasons = pd.Series([_untested(r) for _, r in at.iterrows()], dtype=object)
+    counts = reasons[reasons != ""].value_counts()
+    return "; ".join(f"{n} not tested ({why})" for why, n in counts.items())
 
 
 def exploit_claim(
@@ -89,15 +111,20 @@ def exploit_claim(
     if not (comp["measure"] == measure).any():
         measure = "exploitability"
     row = comp[_at(comp, domain, training, lam) & (comp["measure"] == measure)].iloc[0]
+    why = _untested(row)
+    supported, untested = combine(
+        [(bool(row["difference"] < 0 and row["p"] < 0.05), why), (bool(works >= EFFECTIVE), "")]
+    )
+    paired = f"paired p: {why}" if why else f"paired p = {p_text(row['p'])}"
     return Claim(
         f"{LABELS[domain]}, trained against the {training} opponent: SAD(λ={lam:g}) is "
         f"less exploitable than the baseline ({measure}), while it still does its "
         f"task (test: lower, paired t by seed p < 0.05; success against the static "
         f"opponent >= {EFFECTIVE}; unit: seed)",
-        bool(row["difference"] < 0 and row["p"] < 0.05 and works >= EFFECTIVE),
+        supported,
         f"difference {fmt_ci(row['difference'], row['lo'], row['hi'])} "
-        f"(paired p = {p_text(row['p'])}, Welch p = {p_text(row['p_welch'])}); "
-        f"success {works:.2f}",
+        f"({paired}, Welch p = {p_text(row['p_welch'])}); success {works:.2f}",
+        untested=untested,
     )
 
 

@@ -22,7 +22,7 @@ from sadrl.experiments.opponents.figures import (
     suite_figure,
 )
 from sadrl.experiments.opponents.presets import LABELS, AdversaryPreset
-from sadrl.report import claims_table, fmt_ci, machine_line, markdown_table, save_figure
+from sadrl.report import Claim, claims_table, fmt_ci, machine_line, markdown_table, save_figure
 from sadrl.runtime.storage import atomic_write_csv, atomic_write_text, read_json
 
 __all__ = ["SUITE_KEYS", "write_report", "write_tables"]
@@ -86,23 +86,30 @@ def _header(out: Path, preset: AdversaryPreset, seconds: float, command: str) ->
     ]
 
 
+def _not_tested(claims: list[Claim]) -> str:
+    """``, 2 not tested`` when some of ``claims`` could not be tested, else nothing."""
+    n = sum(bool(c.untested) for c in claims)
+    return f", {n} not tested" if n else ""
+
+
 def _questions(result: dict[str, Any]) -> list[str]:
     """The claims table and the two questions of the issue, answered in one line each."""
     model, exploit = result["model_claims"], result["exploit_claims"]
     held_model = [c for c in model if c.supported]
     held_exploit = [c for c in exploit if c.supported]
+
     return [
         "## The questions (paper §5: robustness against adaptive opponents is untested)",
         "",
         claims_table(result["claims"], header="hypothesis"),
         "",
         f"**Harder to model by opponents they were not trained against?** "
-        f"{len(held_model)} of {len(model)} cases hold (every cross-episode adversary less "
-        "accurate on a SAD agent that still does its task than on the baseline, paired "
-        "p < 0.05).  ",
-        f"**Less exploitable?** {len(held_exploit)} of {len(exploit)} cases hold "
-        "(exploitability lower than the baseline's, paired p < 0.05, for an agent that still "
-        "does its task).",
+        f"{len(held_model)} of {len(model)} cases hold{_not_tested(model)} (every "
+        "cross-episode adversary less accurate on a SAD agent that still does its task than "
+        "on the baseline, paired p < 0.05).  ",
+        f"**Less exploitable?** {len(held_exploit)} of {len(exploit)} cases "
+        f"hold{_not_tested(exploit)} (exploitability lower than the baseline's, paired "
+        "p < 0.05, for an agent that still does its task).",
         "",
     ]
 
@@ -273,9 +280,10 @@ def _comparison_lines(result: dict[str, Any]) -> list[str]:
     claim_lams = {lam for _, _, lam in claim_cases(comp)}
     comp = comp[comp["lam"].isin(claim_lams)]
     comp["difference"] = [fmt_ci(r.difference, r.lo, r.hi) for r in comp.itertuples()]
-    comp["p"] = comp["p"].map(p_text)
+    why = comp["untested"] if "untested" in comp else pd.Series("", index=comp.index)
+    comp["p"] = [p_text(p, w) for p, w in zip(comp["p"], why.fillna(""), strict=True)]
     comp["p_welch"] = comp["p_welch"].map(p_text)
-    comp = comp.drop(columns=["lo", "hi"])
+    comp = comp.drop(columns=["lo", "hi", "untested"], errors="ignore")
     return [
         "## SAD agents against the baseline",
         "",

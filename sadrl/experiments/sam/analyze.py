@@ -11,7 +11,7 @@ from typing import Any
 import pandas as pd
 
 from sadrl.analysis import mean_ci
-from sadrl.analysis.stats import paired_by_seed, paired_p, rate_ci
+from sadrl.analysis.stats import paired_by_seed, paired_p, rate_ci, untested_reason
 from sadrl.experiments.controls import read_cached, read_controls, read_std_control, require
 from sadrl.experiments.sam.claims import paired_claim, quadrant_claim
 from sadrl.experiments.sam.compute import DET_FILE, SAD_LAM, STD_FILE, final_checkpoint
@@ -29,7 +29,17 @@ __all__ = [
 ]
 
 #: :func:`baseline_differences`' columns, those of ``paired.csv``
-PAIRED_COLUMNS = ["lam", "measure", "difference", "lo", "hi", "p_paired", "p_welch", "n_pairs"]
+PAIRED_COLUMNS = [
+    "lam",
+    "measure",
+    "difference",
+    "lo",
+    "hi",
+    "p_paired",
+    "p_welch",
+    "n_pairs",
+    "untested",
+]
 
 
 def outcome_shares(frame: pd.DataFrame) -> pd.DataFrame:
@@ -44,14 +54,13 @@ def outcome_shares(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def final_table(points: pd.DataFrame, episodes: int) -> pd.DataFrame:
-    """Per λ at the final checkpoint: rates with logit-scale intervals across seeds
-    (inside [0, 1]), deception with a t-interval; one value per seed."""
+    """Per λ at the final checkpoint: rates and deception (1 − Ā, in [0, 1]) with
+    logit-scale intervals across seeds (inside [0, 1]); one value per seed."""
     rows = []
     for lam, g in final_checkpoint(points).groupby("lam"):
         row: dict[str, Any] = {"lam": float(lam), "n_seeds": len(g)}
-        for col in ("win", "survive", "death"):
+        for col in ("win", "survive", "death", "deception"):
             row[col], row[f"{col}_lo"], row[f"{col}_hi"] = rate_ci(g[col], episodes)
-        row["deception"], row["deception_lo"], row["deception_hi"] = mean_ci(g["deception"])
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -84,20 +93,21 @@ def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
 
 
 def _compare_row(lam: float, last: dict[str, pd.DataFrame], episodes: int) -> dict[str, Any]:
-    """One λ's sampled and deterministic numbers and their paired difference."""
+    """One λ's sampled and deterministic numbers (rates and deception on the logit
+    scale) and their paired difference (t-interval, paired p, ``untested``)."""
     row: dict[str, Any] = {"lam": float(lam)}
     both = []
     for way, frame in last.items():
         g = frame[frame["lam"] == lam].set_index("seed").sort_index()
         both.append(g)
         row[f"win_{way}"] = rate_ci(g["win"], episodes)
-        row[f"deception_{way}"] = mean_ci(g["deception"])
+        row[f"deception_{way}"] = rate_ci(g["deception"], episodes)
     s_, d_ = both
     common = s_.index.intersection(d_.index)
-    row["deception_det_minus_sampled"] = mean_ci(
-        d_.loc[common, "deception"] - s_.loc[common, "deception"]
-    )
+    diff = d_.loc[common, "deception"] - s_.loc[common, "deception"]
+    row["deception_det_minus_sampled"] = mean_ci(diff)
     row["p_paired"] = paired_p(d_.loc[common, "deception"], s_.loc[common, "deception"])
+    row["untested"] = untested_reason(diff)
     return row
 
 

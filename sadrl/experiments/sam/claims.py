@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from sadrl.report import Claim, fmt_ci
+from sadrl.report import Claim, combine, fmt_ci, p_phrase
 
 __all__ = ["WIN_MARGIN", "paired_claim", "quadrant_claim"]
 
@@ -42,21 +42,24 @@ def paired_claim(dec: pd.DataFrame, win: pd.DataFrame) -> Claim | None:
     differences to the baseline at the final checkpoint; ``None`` without any."""
     if not len(dec):
         return None
-    evidence, all_ok = [], True
+    evidence, checks = [], []
     for d, w in zip(dec.itertuples(), win.itertuples(), strict=True):
-        ok = d.difference > 0 and d.p_paired < 0.05 and w.lo > -WIN_MARGIN
-        all_ok &= bool(ok)
+        checks.append((bool(d.difference > 0 and d.p_paired < 0.05), d.untested))
+        checks.append((bool(w.lo > -WIN_MARGIN), w.untested))  # an interval test too
         evidence.append(
             f"λ = {d.lam:g}: deception {fmt_ci(d.difference, d.lo, d.hi, 3)} vs baseline "
-            f"(paired p = {d.p_paired:.2g}; Welch p = {d.p_welch:.2g}), win "
+            f"({p_phrase('paired p', d.p_paired, d.untested)}; "
+            f"{p_phrase('Welch p', d.p_welch)}), win "
             f"{fmt_ci(w.difference, w.lo, w.hi, 3)}"
         )
+    supported, untested = combine(checks)
     return Claim(
         "SAD-RL agents beat the baseline on deception without losing task performance "
         "(test, per λ > 0 at the final checkpoint, paired by seed — the λ runs of a "
         "seed continue one base and share evaluation episodes: deception higher with "
         f"paired t p < 0.05, and win rate non-inferior, the 95 % paired interval of "
         f"the win difference above −{WIN_MARGIN}; unit: seed)",
-        all_ok,
+        supported,
         "; ".join(evidence),
+        untested=untested,
     )

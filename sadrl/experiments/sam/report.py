@@ -20,7 +20,15 @@ from sadrl.experiments.sam.compute import (
 )
 from sadrl.experiments.sam.figures import plot_trajectory, win_deception_figure
 from sadrl.experiments.sam.presets import ENV_ID, N_ENVS, SamPreset
-from sadrl.report import ci_cell, claims_table, fmt_ci, machine_line, markdown_table, save_figure
+from sadrl.report import (
+    ci_cell,
+    claims_table,
+    fmt_ci,
+    machine_line,
+    markdown_table,
+    p_phrase,
+    save_figure,
+)
 from sadrl.runtime.evaluation import EVAL_SEED
 from sadrl.runtime.storage import atomic_write_csv, atomic_write_text, read_json
 
@@ -47,10 +55,13 @@ Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds pe
   rewards scaled by a running return std (VecNormalize; equation 1 reaches ±H).
 - Evaluation: the stochastic policy (sampled actions), as it was trained.
 - Intervals: 95 % across seeds (final checkpoint, one value per seed; the seed is the unit
-  of replication): win, survive and death rates on the logit scale (inside [0, 1]; each
-  rate moved off 0 and 1 by half an episode), deception Student t. Tests against the
-  baseline are paired by seed (the λ runs of a seed continue one curriculum base and
-  share evaluation episodes); Welch's unpaired p is printed beside them."""
+  of replication): win, survive and death rates and deception (1 − Ā, in [0, 1]) on the
+  logit scale (inside [0, 1]; each value moved off 0 and 1 by half an episode); differences
+  Student t. Tests against the baseline are paired by seed (the λ runs of a seed continue
+  one curriculum base and share evaluation episodes); Welch's unpaired p is printed beside
+  them. A test with fewer than 3 seeds, or no spread across them, gives no p: the report
+  says "too few seeds" or "no variance" in its place, and a claim resting on it is "not
+  tested"."""
 
 
 def _curriculum_section(out: Path, preset: SamPreset) -> str:
@@ -118,7 +129,7 @@ def _compare_table(compare: pd.DataFrame) -> str:
             "deception (sampled)": fmt_ci(*r["deception_sampled"], 3),
             "deception (deterministic)": fmt_ci(*r["deception_deterministic"], 3),
             "deterministic − sampled": fmt_ci(*r["deception_det_minus_sampled"], 3),
-            "paired p": f"{r['p_paired']:.2g}",
+            "paired p": r["untested"] or f"{r['p_paired']:.2g}",
         }
         for _, r in compare.iterrows()
     ]
@@ -129,13 +140,14 @@ def _vs_baseline_table(vs: pd.DataFrame) -> str:
     """Each SAD agent's deception against the baseline under each way of evaluating.
 
     p values are printed ``.2g`` (``nan`` where undefined), not with
-    :func:`sadrl.report.fmt_p` (``—``): the report's text stays as it was."""
+    :func:`sadrl.report.fmt_p` (``—``): the report's text stays as it was; a paired p
+    the test could not give reads as its reason (``too few seeds``, ``no variance``)."""
     rows = [
         {
             "λ": f"{r.lam:g}",
             "evaluation": r.way,
             "SAD − baseline deception": fmt_ci(r.difference, r.lo, r.hi, 3),
-            "paired p": f"{r.p_paired:.2g}",
+            "paired p": r.untested or f"{r.p_paired:.2g}",
             "Welch p": f"{r.p_welch:.2g}",
             "seeds": int(r.n_pairs),
         }
@@ -156,7 +168,7 @@ def _noise_section(tables: dict[str, pd.DataFrame]) -> str:
     """Sampled against deterministic evaluation, and the policy std per checkpoint."""
     vs = tables["vs_baseline"]
     survives = ", ".join(
-        f"λ = {r.lam:g}: {r.difference:+.3f} (paired p = {r.p_paired:.2g})"
+        f"λ = {r.lam:g}: {r.difference:+.3f} ({p_phrase('paired p', r.p_paired, r.untested)})"
         for r in vs[vs["way"] == "deterministic"].itertuples()
     )
     return f"""## Structure or noise? Sampled and deterministic evaluation
@@ -164,8 +176,8 @@ def _noise_section(tables: dict[str, pd.DataFrame]) -> str:
 PPO's policy is a Gaussian around a mean action; an opponent predicting a sampled action
 also fails on the noise. Every checkpoint was evaluated twice on the same episodes: with
 sampled actions (as trained; the tables above) and with the mean action (deterministic,
-no noise). Final checkpoint, mean [95 % interval] across seeds (win: logit-scale
-interval of per-seed rates); `deterministic − sampled` is paired by seed.
+no noise). Final checkpoint, mean [95 % interval] across seeds (win and deception:
+logit-scale intervals of per-seed values); `deterministic − sampled` is paired by seed.
 
 {_compare_table(tables["compare"])}
 

@@ -10,13 +10,17 @@ from sadrl.experiments.agw.analyze import analyze, category_shares
 from sadrl.experiments.agw.claims import paired_lams
 
 
-def _fixture(success_of, deception_of, lams=(0.0, 0.4, 0.8, 1.0), seeds=(0, 1, 2), n=200):
+def _fixture(
+    success_of, deception_of, lams=(0.0, 0.4, 0.8, 1.0), seeds=(0, 1, 2), n=200, run_sd=0.0
+):
+    """Episodes of every (λ, seed) run; ``run_sd`` shifts each run's deception level."""
     rng = np.random.default_rng(0)
     rows = []
     for lam in lams:
         for seed in seeds:
+            level = deception_of(lam) + rng.normal(0, run_sd)
             for ep in range(n):
-                dec = float(np.clip(deception_of(lam) + rng.normal(0, 0.05), 0, 1))
+                dec = float(np.clip(level + rng.normal(0, 0.05), 0, 1))
                 rows.append(
                     {
                         "run_id": f"l{lam}s{seed}",
@@ -33,11 +37,47 @@ def _fixture(success_of, deception_of, lams=(0.0, 0.4, 0.8, 1.0), seeds=(0, 1, 2
 
 
 def test_claims_supported_when_the_data_shows_them():
-    # success stays high up to 0.8 then drops; deception rises with λ
-    train = _fixture(lambda lam: 0.95 if lam <= 0.8 else 0.2, lambda lam: 0.1 + 0.6 * lam)
+    # success stays high up to 0.8 then drops; deception rises with λ, each run's level
+    # off the line by a little, so that the seeds' ρ differ
+    train = _fixture(
+        lambda lam: 0.95 if lam <= 0.8 else 0.2,
+        lambda lam: 0.1 + 0.6 * lam,
+        lams=(0.0, 0.2, 0.4, 0.6, 0.8, 1.0),
+        seeds=range(5),
+        run_sd=0.08,
+    )
     result = analyze(train, train)
     verdicts = [c.supported for c in result["claims"]]
     assert verdicts == [True, True, True], [c.evidence for c in result["claims"]]
+
+
+def test_the_same_rho_on_every_seed_is_no_variance_not_p_zero():
+    # accuracy falls in the same order on every seed: ρ = -1 three times, a t test of
+    # no spread (it printed "ρ = -1.00 [-1.00, -1.00] (p = 0, 3 seeds)")
+    train = _fixture(lambda lam: 0.95 if lam <= 0.8 else 0.2, lambda lam: 0.1 + 0.6 * lam)
+    claim = analyze(train, train)["claims"][0]
+    assert claim.verdict == "not tested (no variance)" and not claim.supported
+    assert (
+        "ρ = -1.00 (p: no variance, 3 seeds)" in claim.evidence and "p = 0," not in claim.evidence
+    )
+
+
+def test_two_seeds_are_too_few_to_test_a_claim():
+    # make demo: 2 seeds printed "mean within-seed ρ = 0.80 [0.80, 0.80] (p = 0, 2 seeds)"
+    train = _fixture(
+        lambda lam: 0.95 if lam <= 0.8 else 0.2, lambda lam: 0.1 + 0.6 * lam, seeds=(0, 1)
+    )
+    result = analyze(train, train)
+    accuracy, _, gives_up = result["claims"]
+    for claim in (accuracy, gives_up):
+        assert claim.verdict == "not tested (too few seeds)" and not claim.supported
+    assert "(p: too few seeds, 2 seeds)" in accuracy.evidence
+    assert "paired p: too few seeds" in gives_up.evidence
+    # the per-λ intervals of the bounded measures stay inside [0, 1]
+    for table in (result["final"], result["eval"]):
+        for col in ("success", "deception", "surrogate_accuracy"):
+            assert (table[f"{col}_lo"].dropna() >= 0).all()
+            assert (table[f"{col}_hi"].dropna() <= 1).all()
 
 
 def test_claims_not_supported_when_lambda_changes_nothing():

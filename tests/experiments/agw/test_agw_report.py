@@ -92,3 +92,19 @@ def test_reproduce_quick_baseline_learns(tmp_path):
     reproduce("agw", "quick", tmp_path, progress=False)
     summary = pd.read_csv(tmp_path / "summary.csv")
     assert summary.set_index("lam").loc[0.0, "success_eval"] > 0.8
+
+
+def test_paired_rows_say_too_few_seeds_instead_of_a_p():
+    from sadrl.experiments.agw.report import _paired_rows
+
+    per_run = pd.DataFrame(
+        {
+            "lam": [0.0, 0.0, 0.8, 0.8],
+            "seed": [0, 1, 0, 1],
+            "success": [0.9, 0.7, 0.5, 0.4],
+            "deception": [0.2, 0.3, 0.5, 0.55],
+        }
+    )
+    (row,) = _paired_rows(per_run)
+    assert row["paired p (goal)"] == "too few seeds"
+    assert row["paired p (deception)"] == "too few seeds"

@@ -24,6 +24,9 @@ def test_collapse_table_pairs_by_seed():
     assert table.loc["paper", "collapses"] and not table.loc["ppo", "collapses"]
     # per seed: paper 0.1, 0.0; ppo 0.6, 0.6 -> differences 0.5, 0.6
     assert table.loc["ppo", "diff_vs_paper"] == pytest.approx(0.55)
+    # two seeds: no paired p, and the table says why
+    assert table.loc["ppo", "untested"] == "too few seeds"
+    assert np.isnan(table.loc["ppo", "p_paired"])
 
 
 def test_summarize_pairs_each_variant_with_paper_at_the_same_lambda():
@@ -49,3 +52,4 @@ def test_summarize_pairs_each_variant_with_paper_at_the_same_lambda():
     # differences 0.4, 0.5, 0.3 by seed
     assert table.loc["ppo", "d_success"] == pytest.approx(0.4)
     assert 0 < table.loc["ppo", "p_success"] < 0.05
+    assert table.loc["ppo", "untested_success"] == ""

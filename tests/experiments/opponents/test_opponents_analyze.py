@@ -77,6 +77,20 @@ def test_claims_hold_when_sad_agents_are_opaque_and_robust():
     assert [c.supported for c in result["claims"]] == [True] * 4
 
 
+def test_claims_on_two_seeds_are_not_tested():
+    def success(training, lam, opponent):
+        return 0.9 if opponent == "static" or lam > 0 else 0.5
+
+    seeds = (0, 1)
+    result = analyze(
+        _episodes(success, seeds=seeds), _suite(lambda lam: 0.9 - 0.5 * lam, seeds=seeds)
+    )
+    assert [c.verdict for c in result["claims"]] == ["not tested (too few seeds)"] * 4
+    assert not any(c.supported for c in result["claims"])
+    assert set(result["comparisons"]["untested"]) == {"too few seeds"}
+    assert "paired p: too few seeds" in result["claims"][-1].evidence
+
+
 def test_claims_fail_when_lambda_changes_nothing():
     result = analyze(
         _episodes(lambda t, lam, o: 0.8 if o == "static" else 0.6), _suite(lambda lam: 0.7)

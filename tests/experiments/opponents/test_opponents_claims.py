@@ -10,6 +10,7 @@ from sadrl.experiments.opponents.claims import claim_cases, p_text
 def test_p_text_reads_n_a_where_there_is_no_p():
     assert p_text(float("nan")) == "n/a"
     assert p_text(0.01234) == "0.012"
+    assert p_text(float("nan"), "too few seeds") == "too few seeds"
 
 
 def test_claims_are_made_at_the_lambdas_also_trained_co_adaptively():

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pandas as pd
 
 from sadrl.experiments.opponents.exploit_report import measure_cell
-from sadrl.experiments.opponents.report import _calibration_lines
+from sadrl.experiments.opponents.report import _calibration_lines, _comparison_lines
 
 
 def test_measure_cell_formats_one_row_and_is_empty_without_one():
@@ -45,3 +46,16 @@ def test_calibration_section_says_what_was_chosen_and_whether_the_rule_was_met(t
     assert "| 0.15, 1 | 0.9 | 0.8 | 0.1 |" in text
     assert "Chosen: (0.15, 1), by the rule: weakest (NOT met" in text
     assert "Chosen: speed 0.7, by the rule: nearest 0.5 (met)." in text
+
+
+def test_comparison_table_says_why_a_p_is_missing():
+    comp = pd.DataFrame(
+        [
+            {"domain": "agw", "training": training, "lam": 0.8, "measure": "exploitability"}
+            | {"difference": -0.1, "lo": -0.3, "hi": 0.1, "p": np.nan, "p_welch": np.nan}
+            | {"n_seeds": 2, "untested": "too few seeds"}
+            for training in ("static", "learning")
+        ]
+    )
+    table = "\n".join(_comparison_lines({"comparisons": comp}))
+    assert "| too few seeds | n/a | 2 |" in table and "untested" not in table

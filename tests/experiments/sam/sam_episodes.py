@@ -6,9 +6,12 @@ import numpy as np
 import pandas as pd
 
 
-def fake_evals(win_of, dec_of, lams=(0.0, 0.25, 0.5, 0.75), seeds=(0, 1, 2), ckpts=4, n=100):
-    """Evaluation episodes with win rate ``win_of(λ)`` and deception near ``dec_of(λ)``."""
-    rng = np.random.default_rng(0)
+def fake_evals(
+    win_of, dec_of, lams=(0.0, 0.25, 0.5, 0.75), seeds=(0, 1, 2), ckpts=4, n=100, rng_seed=0
+):
+    """Evaluation episodes with win rate ``win_of(λ)`` and deception near ``dec_of(λ)``
+    (the noise drawn from ``rng_seed``)."""
+    rng = np.random.default_rng(rng_seed)
     rows = []
     for lam in lams:
         for seed in seeds:

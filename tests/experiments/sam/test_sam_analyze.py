@@ -49,17 +49,18 @@ def test_paired_test_sees_a_shift_that_seed_offsets_hide_from_welch():
         "p_paired",
         "p_welch",
         "n_pairs",
+        "untested",
     ]
     row = paired.iloc[0]
     assert row["lam"] == 0.5 and row["measure"] == "deception"
     assert row["difference"] == pytest.approx(0.022)
     assert row["p_paired"] < 1e-4 and row["p_welch"] > 0.8
-    assert row["lo"] > 0 and row["n_pairs"] == 5
+    assert row["lo"] > 0 and row["n_pairs"] == 5 and row["untested"] == ""
 
 
 def test_noise_tables_pair_the_two_evaluations_by_seed():
     sampled = fake_evals(lambda lam: 0.8, lambda lam: 0.3 + 0.2 * lam)
-    det = fake_evals(lambda lam: 0.9, lambda lam: 0.2 + 0.1 * lam)
+    det = fake_evals(lambda lam: 0.9, lambda lam: 0.2 + 0.1 * lam, rng_seed=1)
     std = pd.DataFrame(
         [
             {"lam": lam, "seed": s, "checkpoint": 4, "std_0": 0.5 + lam, "std_1": 0.4}
@@ -75,3 +76,24 @@ def test_noise_tables_pair_the_two_evaluations_by_seed():
     vs = tables["vs_baseline"]
     assert set(vs["way"]) == {"sampled", "deterministic"}
     assert tables["std"].set_index("lam").loc[0.5, "std_0"] == pytest.approx(1.0)
+
+
+def test_two_seeds_leave_the_paired_claim_not_tested():
+    # every SAD agent far more deceptive than the baseline, but on two seeds only
+    win = {0.0: 0.6, 0.25: 0.62, 0.5: 0.75, 0.75: 0.62}
+    dec = {0.0: 0.3, 0.25: 0.45, 0.5: 0.6, 0.75: 0.7}
+    result = analyze(fake_evals(win.get, dec.get, seeds=(0, 1)))
+    claim = result["claims"][-1]
+    assert claim.verdict == "not tested (too few seeds)" and not claim.supported
+    assert "paired p: too few seeds" in claim.evidence
+    assert set(result["paired"]["untested"]) == {"too few seeds"}
+
+
+def test_final_table_keeps_deception_inside_zero_one_on_two_seeds():
+    evals = fake_evals(lambda lam: 0.5, lambda lam: 0.3, seeds=(0, 1))
+    evals.loc[evals["seed"] == 1, "deception"] = 0.9  # seeds far apart
+    table = analyze(evals)["table"]
+    assert (table["deception_lo"] > 0).all() and (table["deception_hi"] < 1).all()
+    assert (
+        (table["deception_lo"] < table["deception"]) & (table["deception"] < table["deception_hi"])
+    ).all()
