@@ -221,18 +221,24 @@ def resolve_horizon(
     (every step limit that can end an episode: the registered ``TimeLimit``, the env's
     own ``max_episode_steps``).
 
-    An explicit H below one of the limits is an :class:`HorizonError` for the task
-    rewards: episodes could run past H, and ``H - T < 0`` would flip the reward's sign.
+    An explicit H below one of the limits is an :class:`HorizonError` for every reward:
+    episodes could run past H, and ``H - T < 0`` would flip the sign of the task rewards;
+    ``additive`` does not use H, but a run would record it beside longer episodes.
     """
     known = [int(x) for x in limits if x is not None]
     natural = min(known) if known else None
     if explicit is None:
         return natural
-    if reward in TASK_REWARDS and natural is not None and explicit < natural:
+    if natural is not None and explicit < natural:
+        why = (
+            f"flip the sign of reward={reward!r}"
+            if reward in TASK_REWARDS
+            else f"be recorded beside a horizon they exceed (reward={reward!r} does not use H)"
+        )
         raise HorizonError(
             f"horizon {explicit} is shorter than the env's step limit {natural}: episodes "
-            f"could run past H and flip the sign of reward={reward!r}; use a horizon of at "
-            f"least {natural} (or leave it to the env)"
+            f"could run past H and {why}; use a horizon of at least {natural} (or leave it "
+            "to the env)"
         )
     return int(explicit)
 

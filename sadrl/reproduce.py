@@ -23,6 +23,7 @@ from sadrl.errors import (
 )
 from sadrl.experiments.base import Experiment
 from sadrl.runtime.executors import Executor, make_executor
+from sadrl.runtime.provenance import code_identity, provenance_policy
 from sadrl.runtime.storage import atomic_write_json, read_json
 
 __all__ = [
@@ -90,7 +91,8 @@ class _Clock:
     """Keeps this invocation's wall time in ``reproduce.json`` while it runs (every
     ``every`` seconds), so a killed invocation still counts in the total; also the
     highest 1-minute load average seen and the core count, so that a wall time can be
-    told measured alone (load at most the cores) or beside other work."""
+    told measured alone (load at most the cores) or beside other work; and the code that
+    ran it (sadrl version, git commit, dirty), so a folder resumed by other code says so."""
 
     def __init__(self, path: Path, meta: dict[str, Any], every: float = 5.0) -> None:
         self.path, self.meta, self.every = path, meta, every
@@ -101,6 +103,7 @@ class _Clock:
             "finished": False,
             "cpus": os.cpu_count(),
             "load_max": _load(),
+            **code_identity(),
         }
         meta["invocations"].append(self.entry)
         self._stop = threading.Event()
@@ -171,12 +174,15 @@ def reproduce(
     command: str | None = None,
     executor: str = "local",
     executor_options: dict[str, Any] | None = None,
+    strict_provenance: bool = False,
 ) -> Path:
     """Run (or resume) experiment ``name`` at ``preset`` into ``out``; returns report.md.
 
     ``reproduce.json`` is written before any work starts (so a resume with another
     preset is refused even after an early kill) and keeps every invocation's wall time,
-    killed ones included.
+    killed ones included, and the code that ran it. With ``strict_provenance``, finished
+    runs made by another sadrl version or git commit are refused, not reused with a
+    warning (:func:`~sadrl.runtime.provenance.provenance_policy`).
     """
     name = canonical(name)
     exp = experiment(name)
@@ -184,7 +190,8 @@ def reproduce(
         raise UnknownNameError(f"unknown preset {preset!r}; choose one of {', '.join(exp.presets)}")
     pool = make_executor(workers, executor, executor_options)
     out = Path(out).absolute() if executor != "local" else Path(out)
-    return _reproduce_into(name, preset, out, pool, progress, command)[0]
+    with provenance_policy(strict_provenance):
+        return _reproduce_into(name, preset, out, pool, progress, command)[0]
 
 
 def reproduce_part(

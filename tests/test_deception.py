@@ -307,3 +307,18 @@ def test_a_train_config_is_a_plain_dataclass_with_explicit_option_properties():
         assert isinstance(TrainConfig.__dict__.get(name), property), name
         assert getattr(config, name) == getattr(config.deception, name)
     assert TrainConfig.from_flat(lam=0.3, memory=2) == config
+
+
+@pytest.mark.parametrize("reward", ["paper", "task-timed", "additive"])
+def test_an_explicit_horizon_below_the_step_limit_is_refused_for_every_reward(reward):
+    """A horizon shorter than the episodes can run is recorded beside lengths past it: the
+    same error for every reward (additive does not use H, but the run records it)."""
+    from sadrl.deception import resolve_horizon
+    from sadrl.errors import HorizonError
+
+    with pytest.raises(HorizonError, match="shorter than the env's step limit 65"):
+        resolve_horizon(5, [65, None], reward=reward)
+    assert resolve_horizon(65, [65], reward=reward) == 65
+    assert resolve_horizon(100, [65], reward=reward) == 100
+    assert resolve_horizon(None, [None, 80, 65], reward=reward) == 65
+    assert resolve_horizon(5, [None], reward=reward) == 5  # no step limit: H is the limit

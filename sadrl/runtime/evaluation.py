@@ -20,8 +20,13 @@ import torch
 
 from sadrl.analysis.suite import adversary_table, within_episode_row
 from sadrl.errors import CorruptFileError, InvalidParameterError
-from sadrl.runtime.layout import ADVERSARY_FILE, EVAL_FILE
-from sadrl.runtime.storage import atomic_write_csv, atomic_write_parquet, read_json
+from sadrl.runtime.layout import ADVERSARY_FILE, EVAL_FILE, EVAL_SETTINGS_FILE
+from sadrl.runtime.storage import (
+    atomic_write_csv,
+    atomic_write_json,
+    atomic_write_parquet,
+    read_json,
+)
 from sadrl.training.algorithms import load_model
 from sadrl.training.config import TrainConfig
 from sadrl.training.factory import check_env_id, make_env, make_native_vec_env
@@ -32,6 +37,7 @@ __all__ = [
     "BATCHED_EVALUATION",
     "EVAL_FILE",
     "EVAL_SEED",
+    "EVAL_SETTINGS_FILE",
     "WARMUP_SEED",
     "PairLog",
     "evaluate_adversaries",
@@ -262,7 +268,9 @@ def evaluate_run(
     deterministic: bool = True,
     checkpoints: bool = False,
 ) -> Path:
-    """Evaluate a finished run's final model, or every checkpoint; writes ``eval_episodes``."""
+    """Evaluate a finished run's final model, or every checkpoint; writes ``eval_episodes``
+    and, beside it, the settings it was made with (:data:`EVAL_SETTINGS_FILE`), so that a
+    sweep asking for other settings evaluates again instead of keeping it."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise InvalidParameterError(f"episodes must be an integer >= 1, got {episodes!r}")
     run_dir = Path(run_dir)
@@ -286,7 +294,17 @@ def evaluate_run(
     table = pd.concat(frames, ignore_index=True)
     if table.empty:  # never replace an evaluation with an empty one
         raise InvalidParameterError(f"no episodes were evaluated for {run_dir}")
-    return atomic_write_parquet(run_dir / EVAL_FILE, table)
+    settings = {
+        "episodes": episodes,
+        "deterministic": bool(deterministic),
+        "checkpoints": bool(checkpoints),
+        "rows": len(table),
+    }
+    # the old settings go first: killed between the two writes, the table is judged alone
+    (run_dir / EVAL_SETTINGS_FILE).unlink(missing_ok=True)
+    path = atomic_write_parquet(run_dir / EVAL_FILE, table)
+    atomic_write_json(run_dir / EVAL_SETTINGS_FILE, settings)
+    return path
 
 
 def record_gif(

@@ -12,12 +12,22 @@ when nothing is left to do), never as a failure, and a run killed part-way (e.g.
 wall-time limit) is rebuilt from scratch by the next sweep once its claim is stale.
 Every path handed to a worker is absolute, so a worker with another working directory
 (a cluster job, another host) writes where the sweep meant.
+
+Nothing stale is passed off as new: a finished run is one whose files read back whole
+(a damaged one is built again, with a warning); an evaluation made with other settings
+(episodes, sampled or mode actions, checkpoints) is made again, the training kept; and
+finished runs made by another sadrl version or git commit are reused with a warning, or
+refused with ``strict_provenance`` (:mod:`sadrl.runtime.provenance`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
+import secrets
+import shutil
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +37,13 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError, RunFailedError
 from sadrl.runtime.evaluation import EVAL_FILE, evaluate_run
 from sadrl.runtime.executors import Executor, make_executor
+from sadrl.runtime.layout import (
+    DamagedRunWarning,
+    eval_is_current,
+    is_damaged_run,
+    run_file_problems,
+)
+from sadrl.runtime.provenance import check_provenance, strict_default
 from sadrl.runtime.storage import claim_owner, claimed
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import check_same_config, is_finished_run, run_name, train
@@ -36,6 +53,7 @@ __all__ = [
     "RunTask",
     "SweepResult",
     "clear_dead_claim",
+    "discard_damaged_run",
     "grid",
     "run_sweep",
     "run_task",
@@ -44,13 +62,18 @@ __all__ = [
 
 @dataclass(frozen=True)
 class RunTask:
-    """One run of a sweep: its config, its folder and how many evaluation episodes follow."""
+    """One run of a sweep: its config, its folder and the evaluation that follows.
+
+    ``eval_checkpoints`` and ``deterministic`` left None are, to :meth:`is_done`, whatever
+    the evaluation found was made with, and to :func:`run_task`, the defaults (the final
+    model, mode actions): a check of which runs are missing need not know them.
+    """
 
     config: TrainConfig
     run_dir: Path
     eval_episodes: int = 0
-    eval_checkpoints: bool = False
-    deterministic: bool = True
+    eval_checkpoints: bool | None = None
+    deterministic: bool | None = None
     #: write SB3's TensorBoard events live to ``tensorboard/<run name>/`` (None: none)
     tensorboard: str | None = None
 
@@ -59,10 +82,20 @@ class RunTask:
         object.__setattr__(self, "run_dir", Path(self.run_dir).absolute())
 
     def is_done(self) -> bool:
-        """True when training and (if asked) evaluation are both finished."""
+        """True when training and (if asked) evaluation are both finished, the evaluation
+        with this task's settings."""
         if not is_finished_run(self.run_dir):
             return False
-        return self.eval_episodes == 0 or (self.run_dir / EVAL_FILE).is_file()
+        return self.eval_episodes == 0 or self.eval_is_current()
+
+    def eval_is_current(self) -> bool:
+        """True when the run's evaluation reads back and was made with this task's settings."""
+        return eval_is_current(
+            self.run_dir,
+            self.eval_episodes,
+            deterministic=self.deterministic,
+            checkpoints=self.eval_checkpoints,
+        )
 
 
 @dataclass
@@ -111,8 +144,36 @@ def clear_dead_claim(path: Path) -> None:
         pass
 
 
+def discard_damaged_run(path: Path) -> None:
+    """Remove the damaged run folder ``path`` (:func:`~sadrl.runtime.layout.is_damaged_run`)
+    under its claim, so that it can be built again: renamed to a temporary folder first
+    (which the next builder removes if this process dies meanwhile), then deleted. A run
+    another live process holds is left to it (:class:`RunClaimedError`)."""
+    with claimed(path):
+        if not is_damaged_run(path):  # rebuilt or discarded by another process meanwhile
+            return
+        aside = path.parent / f".{path.name}.tmp-damaged-{os.getpid()}-{secrets.token_hex(4)}"
+        try:
+            os.replace(path, aside)
+        except OSError as err:
+            raise OutputError(
+                f"cannot move the damaged {path} aside: {err.strerror or err}"
+            ) from None
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def _evaluate(task: RunTask) -> None:
+    evaluate_run(
+        task.run_dir,
+        task.eval_episodes,
+        deterministic=task.deterministic is not False,
+        checkpoints=bool(task.eval_checkpoints),
+    )
+
+
 def run_task(task: RunTask) -> str:
-    """Train the run if its folder is missing, then evaluate it if asked.
+    """Train the run if its folder is missing (or damaged), then evaluate it if asked and
+    its evaluation is missing or was made with other settings.
 
     Returns ``"done"``, :data:`ELSEWHERE` when another live process holds the run's
     claim (it trains and evaluates it), or :data:`FOUND` when another process finished
@@ -128,6 +189,8 @@ def run_task(task: RunTask) -> str:
     else:
         did = True
         try:
+            if is_damaged_run(task.run_dir):
+                discard_damaged_run(task.run_dir)
             train(task.config, task.run_dir, tensorboard=task.tensorboard)
         except OutputError as err:  # RunClaimedError included
             if is_finished_run(task.run_dir):  # lost the race: another process finished it
@@ -136,24 +199,31 @@ def run_task(task: RunTask) -> str:
             if isinstance(err, RunClaimedError):
                 return ELSEWHERE  # a live process holds the claim: it builds the run
             raise
-    if (task.run_dir / EVAL_FILE).is_file():
-        clear_dead_claim(task.run_dir / EVAL_FILE)
-    elif task.eval_episodes:
-        # claimed, so that a run finished by one sweep is evaluated by one sweep only
-        try:
-            with claimed(task.run_dir / EVAL_FILE):
-                if (task.run_dir / EVAL_FILE).is_file():
-                    return FOUND if not did else "done"  # evaluated elsewhere meanwhile
-                evaluate_run(
-                    task.run_dir,
-                    task.eval_episodes,
-                    deterministic=task.deterministic,
-                    checkpoints=task.eval_checkpoints,
-                )
-        except RunClaimedError:
-            return ELSEWHERE
-        return "done"
-    return "done" if did else FOUND
+    if not task.eval_episodes or task.eval_is_current():
+        if (task.run_dir / EVAL_FILE).is_file():
+            clear_dead_claim(task.run_dir / EVAL_FILE)
+        return "done" if did else FOUND
+    # claimed, so that a run finished by one sweep is evaluated by one sweep only
+    try:
+        with claimed(task.run_dir / EVAL_FILE):
+            if task.eval_is_current():
+                return FOUND if not did else "done"  # evaluated elsewhere meanwhile
+            _evaluate(task)
+    except RunClaimedError:
+        return ELSEWHERE
+    return "done"
+
+
+def _warn_damaged(run_dirs: Sequence[Path]) -> None:
+    """One line for the damaged run folders a sweep is about to build again."""
+    if run_dirs:
+        first = run_dirs[0]
+        warnings.warn(
+            f"{len(run_dirs)} run folder(s) under {first.parent} do not read back whole and "
+            f"are built again (e.g. {first.name}: {'; '.join(run_file_problems(first))})",
+            DamagedRunWarning,
+            stacklevel=3,
+        )
 
 
 def run_sweep(
@@ -167,12 +237,19 @@ def run_sweep(
     workers: int | None = None,
     progress: bool = True,
     tensorboard: Path | str | None = None,
+    strict_provenance: bool | None = None,
 ) -> SweepResult:
     """Run every config into ``<out>/runs/<run name>/``, skipping finished runs.
 
     ``out`` is made absolute (against this process's working directory) before any task
     is handed to the executor; run names and the configs recorded are unchanged.
+    Finished runs made by other code are reused with a
+    :class:`~sadrl.runtime.provenance.ProvenanceWarning`, or with ``strict_provenance``
+    refused before any work (a :class:`~sadrl.runtime.provenance.ProvenanceMismatchError`;
+    None: as :func:`~sadrl.runtime.provenance.provenance_policy` says, else False).
+    Damaged run folders (files that do not read back) are built again, with a warning.
     """
+    strict = strict_default() if strict_provenance is None else bool(strict_provenance)
     executor = executor or make_executor(workers)  # bad worker counts fail before any write
     if not configs:
         raise InvalidParameterError("the sweep has no runs (empty λ or seed list)")
@@ -192,6 +269,8 @@ def run_sweep(
         )
         for c in configs
     ]
+    check_provenance([t.run_dir for t in tasks if is_finished_run(t.run_dir)], strict=strict)
+    _warn_damaged([t.run_dir for t in tasks if is_damaged_run(t.run_dir)])
     done = [t for t in tasks if t.is_done()]
     for t in done:  # resuming: a finished run must have been made with the same settings
         check_same_config(t.run_dir, t.config)

@@ -6,6 +6,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from sadrl.flags import (
@@ -18,7 +21,7 @@ from sadrl.flags import (
     positive_int,
 )
 
-__all__ = ["add_training_commands"]
+__all__ = ["add_training_commands", "one_line_warnings"]
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
@@ -44,6 +47,24 @@ def _listed(value: Any, kind: type, name: str) -> list[Any]:
     return [kind(v) for v in values]
 
 
+@contextmanager
+def one_line_warnings() -> Iterator[None]:
+    """Within the block, sadrl's own warnings (reused runs of other code, damaged runs
+    built again) print as one ``sadrl: warning:`` line on stderr; others as Python prints
+    them. (``sadrl reproduce`` can wrap its work in it too.)"""
+    with warnings.catch_warnings():
+        default = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if category.__module__.startswith("sadrl."):
+                print(f"sadrl: warning: {message}", file=sys.stderr)
+            else:
+                default(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        yield
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sadrl.errors import InvalidParameterError
     from sadrl.runtime.executors import make_executor
@@ -59,14 +80,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
         raise InvalidParameterError(f"eval_episodes must be an integer >= 0, got {episodes!r}")
     configs = grid(base, lams, seeds)  # every (λ, seed) is validated before any run
-    result = run_sweep(
-        configs,
-        args.out,
-        eval_episodes=episodes,
-        executor=make_executor(args.workers, args.executor, args.executor_opt),
-        progress=not args.no_progress,
-        tensorboard=args.tensorboard,
-    )
+    with one_line_warnings():
+        result = run_sweep(
+            configs,
+            args.out,
+            eval_episodes=episodes,
+            executor=make_executor(args.workers, args.executor, args.executor_opt),
+            progress=not args.no_progress,
+            tensorboard=args.tensorboard,
+            strict_provenance=args.strict_provenance,
+        )
     print(
         f"sweep: {len(result.completed)} run(s) done, {len(result.skipped)} already finished, "
         f"{len(result.elsewhere)} being built by another process, "
@@ -110,5 +133,11 @@ def add_training_commands(sub: Any) -> None:
     )
     add_executor_arguments(sweep)
     sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    sweep.add_argument(
+        "--strict-provenance",
+        action="store_true",
+        help="refuse finished runs made by another sadrl version or git commit (default: "
+        "reuse them with a warning)",
+    )
     _add_tensorboard_argument(sweep)
     sweep.set_defaults(func=_cmd_sweep)

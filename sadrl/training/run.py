@@ -19,7 +19,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
 from sadrl.runtime.layout import RUN_FILES, is_finished_run
-from sadrl.runtime.provenance import provenance, utc_now
+from sadrl.runtime.provenance import PROVENANCE_FILE, provenance, utc_now
 from sadrl.runtime.storage import (
     atomic_write_json,
     atomic_write_pickle,
@@ -55,8 +55,6 @@ NORMALIZE_FILE = "vecnormalize.pkl"
 TRAIN_FILE = "train.json"
 #: The deception scorers' states at the end of training (λ in use, memory, streams).
 SCORER_FILE = "deception_state.pkl"
-#: how the run was made: code version and commit, libraries, host, times, command
-PROVENANCE_FILE = "provenance.json"
 
 
 #: Fields added after runs were first named: at their defaults they are left out of the
@@ -172,17 +170,33 @@ def load_scorer_states(run_dir: Path | str) -> list[dict[str, Any]]:
     return pickle.loads(path.read_bytes())
 
 
-def _tensorboard_logger(folder: Path) -> Any:
-    """SB3's logger writing TensorBoard events to ``folder`` (the run's own folder under
-    ``--tensorboard``, so that every run of a sweep is a separate TensorBoard run)."""
+def _check_tensorboard() -> None:
+    """Raise :class:`InvalidParameterError` unless SB3's TensorBoard writer can be used."""
     try:
         import tensorboard  # noqa: F401  (SB3's writer needs it)
     except ImportError:
         raise InvalidParameterError(
             "--tensorboard needs the tensorboard package: pip install 'sadrl[tensorboard]'"
         ) from None
+
+
+#: the files SB3's TensorBoard writer creates (``events.out.tfevents.<time>.<host>...``)
+EVENTS_PATTERN = "events.out.tfevents.*"
+
+
+def _tensorboard_logger(folder: Path) -> Any:
+    """SB3's logger writing TensorBoard events to ``folder`` (the run's own folder under
+    ``--tensorboard``, so that every run of a sweep is a separate TensorBoard run).
+
+    Called by the holder of the run's claim, the only process building it: events
+    already in ``folder`` are a dead attempt's (killed part-way), removed so that the
+    folder holds this attempt's alone.
+    """
     from stable_baselines3.common.logger import configure
 
+    for stale in folder.glob(EVENTS_PATTERN):
+        if stale.is_file() and not stale.is_symlink():
+            stale.unlink()
     return configure(str(folder), ["tensorboard"])
 
 
@@ -196,7 +210,9 @@ def train(
     """Train ``config`` and leave a complete run folder at ``out``; returns its path.
 
     With ``tensorboard``, SB3's TensorBoard events (its own ``rollout/``, ``train/``
-    scalars and sadrl's ``sadrl/*``) are written live to ``tensorboard/<run name>/``.
+    scalars and sadrl's ``sadrl/*``) are written live to ``tensorboard/<run name>/``, from
+    when this process holds the run's claim: a process that loses the run to another
+    writes none, and an attempt's events replace those of an attempt killed before it.
 
     Raises :class:`OutputError` if ``out`` holds anything already (nothing is
     overwritten) or cannot be written, and the library's named errors for a bad config
@@ -207,6 +223,7 @@ def train(
     stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
     check_task_outcome(config)
     venv = make_vec_env(config, normalize_stats=stats)
+    logger: Any = None
     try:
         check_algo_space(config.algo, venv.action_space)
         # the model is built before any folder is written: bad arguments fail here
@@ -215,8 +232,11 @@ def train(
         if config.score_on == "mode":
             attach_mode_policy(venv, model)
         if tensorboard is not None:
-            model.set_logger(_tensorboard_logger(Path(tensorboard) / out.name))
+            _check_tensorboard()
         with building_folder(out) as tmp:
+            if tensorboard is not None:  # claimed: no other process writes these events
+                logger = _tensorboard_logger(Path(tensorboard) / out.name)
+                model.set_logger(logger)
             atomic_write_json(tmp / "config.json", config.to_dict())
             recorder = EpisodeRecorder(
                 run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
@@ -247,7 +267,7 @@ def train(
             )
             atomic_write_json(tmp / PROVENANCE_FILE, provenance(started, utc_now()))
     finally:
-        if tensorboard is not None and "model" in locals():
-            model.logger.close()
+        if logger is not None:
+            logger.close()
         venv.close()
     return out

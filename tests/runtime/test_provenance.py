@@ -42,3 +42,19 @@ def test_every_run_folder_says_how_it_was_made(tmp_path):
     record = json.loads((out / PROVENANCE_FILE).read_text())
     assert record["sadrl_version"] and record["start"] <= record["end"]
     assert record["git_commit"] is None or re.fullmatch(r"[0-9a-f]{40}", record["git_commit"])
+
+
+def test_every_reproduce_invocation_records_the_code_that_ran_it(tmp_path):
+    from sadrl.reproduce import _Clock
+    from sadrl.runtime.provenance import code_identity
+    from sadrl.runtime.storage import read_json
+
+    meta = {"experiment": "agw", "preset": "smoke", "invocations": []}
+    for _ in range(2):
+        with _Clock(tmp_path / "reproduce.json", meta, every=60.0):
+            pass
+    invocations = read_json(tmp_path / "reproduce.json")["invocations"]
+    mine = code_identity()
+    assert set(mine) == {"sadrl_version", "git_commit", "git_dirty"}
+    assert len(invocations) == 2
+    assert all({k: i[k] for k in mine} == mine for i in invocations)

@@ -207,11 +207,12 @@ def test_the_paths_handed_to_workers_are_absolute(tmp_path, monkeypatch):
 
 
 def _finish(run_dir: Path, config: TrainConfig) -> None:
-    """A finished run folder, as a duplicate on another host leaves it."""
+    """A finished run folder, as a duplicate on another host leaves it (its files read
+    back; the model is a stand-in)."""
     run_dir.mkdir()
     atomic_write_json(run_dir / "config.json", config.to_dict())
-    for name in ("episodes.parquet", "model.zip"):
-        (run_dir / name).write_bytes(b"x")
+    pd.DataFrame({"episode": [0]}).to_parquet(run_dir / "episodes.parquet")
+    (run_dir / "model.zip").write_bytes(b"x")
 
 
 @pytest.mark.parametrize(
