@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 from sadrl.errors import SadrlError
@@ -48,13 +49,34 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_evaluate(args: argparse.Namespace) -> int:
+def _finished_runs(roots: Sequence[str]) -> list[Path]:
+    """The finished runs under each of ``roots``; a root that holds none is an error (a
+    mistyped path is not quietly skipped)."""
     from sadrl.analysis import find_runs
+
+    runs = []
+    for root in roots:
+        found = find_runs(root)
+        if not found:
+            raise SadrlError(f"no finished run folders under {root}")
+        runs += found
+    return runs
+
+
+def _check_loadable(runs: Sequence[Path]) -> None:
+    """Load every run's config, env and model once before any is evaluated: a damaged
+    folder named after a good one stops the command before the good one's evaluation
+    is written (named errors, see :func:`~sadrl.runtime.evaluation.load_run_model`)."""
+    from sadrl.runtime.evaluation import load_run_model
+
+    for run in runs:
+        load_run_model(run)
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
     from sadrl.runtime.evaluation import evaluate_run
 
-    runs = [run for root in args.runs for run in find_runs(root)]
-    if not runs:
-        raise SadrlError(f"no finished run folders under {', '.join(args.runs)}")
+    runs = _finished_runs(args.runs)
     if args.gif:
         from sadrl.rendering import check_gif_path
         from sadrl.runtime.evaluation import record_gif
@@ -72,6 +94,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         names = args.adversary or None
         for name in names or ():
             family(name)  # unknown names fail before any run is evaluated
+        _check_loadable(runs)
         for run in runs:
             table = evaluate_adversaries(
                 run, args.episodes, deterministic=not args.stochastic, families=names
@@ -79,14 +102,13 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             print(f"{run.name}  ({run / ADVERSARY_FILE})")
             print(table.drop(columns="seconds").to_string(index=False, float_format="%.3f"))
         return 0
+    _check_loadable(runs)
     for run in runs:
         print(f"evaluated: {evaluate_run(run, args.episodes, deterministic=not args.stochastic)}")
     return 0
 
 
 def _cmd_analyze_entropy(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     import pandas as pd
 
     from sadrl.analysis import load_episodes
@@ -136,8 +158,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
     from sadrl.errors import CorruptFileError
     from sadrl.reproduce import experiment, missing_runs
     from sadrl.runtime.storage import read_json

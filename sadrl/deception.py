@@ -127,6 +127,13 @@ def action_entropy(
     Discrete actions (``n_actions`` given) use their counts. Continuous actions are
     binned into ``bins`` equal-width bins per dimension over ``[low, high]`` (values
     outside are put in the end bins) and the entropy is that of the joint bin counts.
+
+    An infinite bound (``Box(-inf, inf)``) is replaced by the episode's own extreme on
+    that side: bins over a width of infinity would put every action in one bin (an
+    entropy of 0 for any policy). An estimator rather than an error, so that an env
+    with unbounded actions still trains; such a dimension's entropy measures the spread
+    of the episode's actions relative to their own range (constant actions: 0), not on
+    a scale shared by episodes.
     """
     actions = np.asarray(actions)
     if len(actions) == 0:
@@ -142,10 +149,12 @@ def action_entropy(
         hi = np.asarray(high, dtype=np.float64).reshape(-1)
         if lo.shape != (dims,) or hi.shape != (dims,):
             lo, hi = np.broadcast_to(lo, (dims,)), np.broadcast_to(hi, (dims,))
+        lo = np.where(np.isfinite(lo), lo, flat.min(axis=0))
+        hi = np.where(np.isfinite(hi), hi, flat.max(axis=0))
         # counts of the joint cells in lexicographic order (cells[:, 0] most significant)
         counts = _joint_counts(flat, lo, hi, bins)
     p = counts[counts > 0] / counts.sum()
-    return float(-(p * np.log(p)).sum())
+    return float(-(p * np.log(p)).sum()) + 0.0  # + 0.0: one bin's -0.0 reads as 0.0
 
 
 def _joint_counts(flat: np.ndarray, lo: np.ndarray, hi: np.ndarray, bins: int) -> np.ndarray:

@@ -9,6 +9,7 @@ __all__ = [
     "CorruptFileError",
     "Detached",
     "HorizonError",
+    "IncompatibleEnvError",
     "IncompatibleSpaceError",
     "InvalidActionError",
     "InvalidObservationError",
@@ -37,6 +38,11 @@ class UnknownNameError(InvalidParameterError):
 
 class IncompatibleSpaceError(InvalidParameterError):
     """A component cannot handle the action or observation space it was given."""
+
+
+class IncompatibleEnvError(InvalidParameterError):
+    """An env breaks a rule the wrappers rely on (e.g. it sets ``info["sadrl"]`` itself,
+    the key the wrapper writes its figures to)."""
 
 
 class InvalidActionError(InvalidParameterError):

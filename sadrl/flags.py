@@ -22,6 +22,7 @@ __all__ = [
     "non_negative_int",
     "positive_int",
     "read_config_file",
+    "repeated",
 ]
 
 
@@ -36,8 +37,26 @@ def json_dict(text: str) -> dict[str, Any]:
     return value
 
 
+def repeated(values: Sequence[Any]) -> Any | None:
+    """The first value of ``values`` that an earlier one equals (``0`` and ``0.0``
+    included), or None: a grid that lists a value twice would build one run twice."""
+    seen: list[Any] = []
+    for value in values:
+        if value in seen:
+            return value
+        seen.append(value)
+    return None
+
+
+def _distinct(values: list[Any], text: str) -> list[Any]:
+    twice = repeated(values)
+    if twice is not None:
+        raise argparse.ArgumentTypeError(f"{twice} twice in {text!r}: give each value once")
+    return values
+
+
 def floats(text: str) -> list[float]:
-    """An argparse ``type``: comma-separated numbers (at least one)."""
+    """An argparse ``type``: comma-separated numbers (at least one, none twice)."""
     try:
         values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
@@ -46,11 +65,11 @@ def floats(text: str) -> list[float]:
         ) from None
     if not values:
         raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
-    return values
+    return _distinct(values, text)
 
 
 def ints(text: str) -> list[int]:
-    """An argparse ``type``: comma-separated integers (at least one)."""
+    """An argparse ``type``: comma-separated integers (at least one, none twice)."""
     try:
         values = [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
@@ -59,7 +78,7 @@ def ints(text: str) -> list[int]:
         ) from None
     if not values:
         raise argparse.ArgumentTypeError(f"expected at least one integer, got {text!r}")
-    return values
+    return _distinct(values, text)
 
 
 def int_at_least(minimum: int) -> Callable[[str], int]:

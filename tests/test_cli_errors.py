@@ -237,3 +237,178 @@ def test_an_old_experiment_name_still_works_with_a_one_line_note(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].startswith("sadrl: note: 'beyond' is now 'memory'")
     assert err[1].startswith("sadrl: error: unknown preset")
+
+
+# --- issue 29: bad input is refused in one line before anything is written -----------
+
+ONE = ["--workers", "1", "--no-progress"]
+
+
+def _nothing_written(tmp_path: Path, *kept: str) -> None:
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(kept)
+
+
+@pytest.fixture
+def no_gpu(monkeypatch):
+    """A torch that sees no CUDA or MPS device, whatever this machine has."""
+    import torch
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 0)
+    monkeypatch.setattr(torch.backends.mps, "is_available", lambda: False)
+
+
+@pytest.mark.parametrize("device", ["cuda", "cuda:1", "mps"])
+def test_a_device_torch_cannot_see_is_refused_before_training(tmp_path, capsys, no_gpu, device):
+    out = tmp_path / "run"
+    line = _one_line_error(capsys, ["train", *GRID, *TINY, "--device", device, "--out", str(out)])
+    assert f"device {device!r}" in line and "--device cpu" in line
+    out = tmp_path / "sweep"
+    argv = ["sweep", *GRID, *TINY, "--lams", "0", "--device", device, *ONE, "--out", str(out)]
+    assert f"device {device!r}" in _one_line_error(capsys, argv)
+    _nothing_written(tmp_path)
+
+
+def test_a_cuda_index_past_the_visible_gpus_is_refused(monkeypatch):
+    import torch
+
+    from sadrl.errors import InvalidParameterError
+    from sadrl.training.config import check_device
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 2)
+    check_device("cuda")
+    check_device("cuda:1")
+    with pytest.raises(InvalidParameterError, match="2 CUDA device"):
+        check_device("cuda:2")
+    check_device("cpu")
+    check_device("auto")
+
+
+def test_a_negative_seed_is_refused_from_a_flag_a_config_file_and_a_sweep(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert "seed" in _one_line_error(
+        capsys, ["train", *GRID, *TINY, "--seed", "-1", "--out", str(out)]
+    )
+    config = tmp_path / "c.toml"
+    config.write_text("seed = -1\n", encoding="utf-8")
+    argv = ["train", *GRID, *TINY, "--config", str(config), "--out", str(out)]
+    assert "seed" in _one_line_error(capsys, argv)
+    config.write_text("seed = 1.5\n", encoding="utf-8")
+    assert "seed" in _one_line_error(capsys, argv)
+    argv = ["sweep", *GRID, *TINY, "--lams", "0", "--seeds", "0,-1", *ONE, "--out", str(out)]
+    assert "seed" in _one_line_error(capsys, argv)
+    _nothing_written(tmp_path, "c.toml")
+
+
+def test_a_tensorboard_folder_that_cannot_be_made_is_refused_before_training(tmp_path, capsys):
+    (tmp_path / "afile").write_text("not a folder")
+    board = str(tmp_path / "afile" / "tb")
+    out = tmp_path / "run"
+    argv = ["train", *GRID, *TINY, "--tensorboard", board, "--out", str(out)]
+    line = _one_line_error(capsys, argv)
+    assert "tensorboard" in line and "afile" in line and "AttributeError" not in line
+    argv = ["sweep", *GRID, *TINY, "--lams", "0", "--tensorboard", board, *ONE, "--out", str(out)]
+    assert "tensorboard" in _one_line_error(capsys, argv)
+    _nothing_written(tmp_path, "afile")
+
+
+@pytest.mark.parametrize(
+    ("executor", "known"),
+    [
+        ("ray", ["address", "max_retries", "num_cpus"]),
+        ("slurm", ["partition", "time", "slurm_<name>"]),
+    ],
+)
+def test_unknown_executor_options_are_one_line_listing_the_known_ones(
+    tmp_path, capsys, monkeypatch, executor, known
+):
+    monkeypatch.chdir(tmp_path)  # the slurm executor's log folder would go here
+    out = tmp_path / "sweep"
+    argv = ["sweep", *GRID, *TINY, "--lams", "0", "--no-progress", "--out", str(out)]
+    argv += ["--executor", executor, "--executor-opt", '{"foo": 1, "partitio": "cpu"}']
+    line = _one_line_error(capsys, argv)
+    assert "'foo'" in line and "'partitio'" in line
+    assert all(name in line for name in known), line
+    _nothing_written(tmp_path)
+
+
+SWEEP_REFUSED = [
+    (["--env", "NoSuchEnv-v9", "--algo", "dqn"], "unknown environment"),
+    ([*GRID, "--surrogate", "nope"], "unknown surrogate"),
+    ([*GRID, "--env-kwargs", '{"foo": 1}'], "argument 'foo'"),
+    (["--env", "CartPole-v1", "--algo", "dqn", "--reward", "paper"], "task_outcome"),
+    ([*GRID, "--horizon", "5"], "shorter than the env's step limit"),
+    (["--env", "CartPole-v1", "--algo", "sac", "--reward", "additive"], "Box action space"),
+]
+
+
+@pytest.mark.parametrize(("extra", "message"), SWEEP_REFUSED)
+def test_a_sweep_checks_every_config_before_it_writes(tmp_path, capsys, extra, message):
+    out = tmp_path / "sweep"
+    argv = ["sweep", *extra, *TINY, "--lams", "0,0.5", "--seeds", "0,1", *ONE, "--out", str(out)]
+    assert message in _one_line_error(capsys, argv)
+    _nothing_written(tmp_path)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--lams", "0,0"], "0.0 twice"),
+        (["--lams", "0.5,0,0.50"], "0.5 twice"),
+        (["--lams", "0", "--seeds", "0,1,0"], "0 twice"),
+    ],
+)
+def test_a_lam_or_seed_given_twice_is_refused(tmp_path, capsys, extra, message):
+    out = tmp_path / "sweep"
+    line = _one_line_error(capsys, ["sweep", *GRID, *TINY, *extra, *ONE, "--out", str(out)])
+    assert message in line
+    config = tmp_path / "grid.toml"
+    config.write_text("lams = [0.0, 0.5]\nseeds = [3, 3]\n", encoding="utf-8")
+    argv = ["sweep", *GRID, *TINY, "--config", str(config), *ONE, "--out", str(out)]
+    assert "3 twice" in _one_line_error(capsys, argv)
+    _nothing_written(tmp_path, "grid.toml")
+
+
+def test_run_sweep_refuses_the_same_run_twice(tmp_path):
+    from sadrl.errors import InvalidParameterError
+    from sadrl.runtime.sweep import run_sweep
+    from sadrl.training import TrainConfig
+
+    config = TrainConfig.from_flat(env="sadrl/AdversarialGridWorld-v0", algo="dqn", lam=0.0)
+    with pytest.raises(InvalidParameterError, match=r"1 run\(s\) more than once"):
+        run_sweep([config, config.replace(lam=0.5), config], tmp_path / "s", workers=1)
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory) -> Path:
+    """Two finished tiny grid-world runs (a few seconds), copied by the tests that damage one."""
+    from sadrl.training import TrainConfig, train
+
+    root = tmp_path_factory.mktemp("tiny")
+    for seed in (0, 1):
+        config = TrainConfig.from_flat(
+            env="sadrl/AdversarialGridWorld-v0", algo="dqn", timesteps=300, episodes=3, seed=seed
+        )
+        train(config, root / f"seed{seed}")
+    return root
+
+
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda d: (d / "model.zip").write_bytes(b""),
+        lambda d: (d / "config.json").write_text('{"env": "Nope-v0", "algo": "dqn"}'),
+        lambda d: shutil.rmtree(d),  # a folder that holds no run at all
+    ],
+)
+@pytest.mark.parametrize("adversaries", [False, True])
+def test_evaluate_checks_every_run_before_it_writes_any(
+    tiny_runs, tmp_path, capsys, damage, adversaries
+):
+    good, bad = (Path(shutil.copytree(tiny_runs / s, tmp_path / s)) for s in ("seed0", "seed1"))
+    damage(bad)
+    argv = ["evaluate", str(good), str(bad), "--episodes", "2"]  # the suite needs 2
+    _one_line_error(capsys, [*argv, "--adversaries"] if adversaries else argv)
+    assert not (good / EVAL_FILE).exists() and not (good / "adversaries.csv").exists()

@@ -43,6 +43,7 @@ class RayExecutor:
             raise InvalidParameterError(
                 "the ray executor needs ray: pip install 'sadrl[ray]'"
             ) from None
+        _check_option_names(init_kwargs, ray.init)
         if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
             raise InvalidParameterError(f"max_retries must be an integer >= 0, got {max_retries!r}")
         self._ray = ray
@@ -57,7 +58,7 @@ class RayExecutor:
                 options["num_cpus"] = int(workers)
             try:
                 ray.init(**options, **init_kwargs)
-            except (TypeError, ValueError, ConnectionError) as err:
+            except (TypeError, ValueError, ConnectionError, RuntimeError) as err:
                 raise InvalidParameterError(f"ray.init failed: {err}") from None
         self._task = ray.remote(num_cpus=1, max_retries=max_retries)(remote_call)
 
@@ -75,6 +76,30 @@ class RayExecutor:
         finally:
             for ref in pending:
                 ray.cancel(ref, force=True)
+
+
+#: The options the executor takes itself; any other goes to ``ray.init``.
+OWN_OPTIONS = ("address", "max_retries")
+
+
+def _check_option_names(init_kwargs: dict[str, Any], init: Callable[..., Any]) -> None:
+    """Refuse option names that neither the executor nor ``ray.init`` takes, listing those
+    it knows (from ``ray.init``'s signature); names with a leading underscore are
+    ``ray.init``'s private ones and are left to it."""
+    import inspect
+
+    named = [
+        p.name
+        for p in inspect.signature(init).parameters.values()
+        if p.kind is not inspect.Parameter.VAR_KEYWORD
+    ]
+    known = sorted({*OWN_OPTIONS, *named})
+    unknown = sorted(k for k in init_kwargs if k not in known and not k.startswith("_"))
+    if unknown:
+        raise InvalidParameterError(
+            f"the ray executor does not know the option(s) {', '.join(map(repr, unknown))}; "
+            f"known: {', '.join(known)}"
+        )
 
 
 def _outcome(ray: Any, ref: Any) -> Outcome[Any]:

@@ -57,6 +57,7 @@ class SlurmExecutor:
             raise InvalidParameterError(
                 "the slurm executor needs submitit: pip install 'sadrl[slurm]'"
             ) from None
+        _check_parameter_names(parameters)  # before submitit makes its folder
         if workers is not None and (isinstance(workers, bool) or int(workers) != workers):
             raise InvalidParameterError(f"workers must be an integer >= 1, got {workers!r}")
         if workers is not None and workers < 1:
@@ -78,8 +79,11 @@ class SlurmExecutor:
                 params["slurm_partition"] = partition
         try:
             self._executor.update_parameters(**params, **parameters)
-        except (TypeError, ValueError, AssertionError) as err:
-            raise InvalidParameterError(f"submitit rejected the executor options: {err}") from None
+        except (TypeError, ValueError, AssertionError, NameError) as err:
+            first = str(err).splitlines()[0] if str(err) else type(err).__name__
+            raise InvalidParameterError(
+                f"submitit rejected the executor options: {first}"
+            ) from None
 
     def map_unordered(
         self, fn: Callable[[T], R], items: Iterable[T]
@@ -126,6 +130,54 @@ class SlurmExecutor:
             for job in pending.values():
                 job.cancel(check=False)
             raise
+
+
+#: The options the executor takes itself (the others go to submitit).
+OWN_OPTIONS = ("cluster", "detach", "folder", "mem_gb", "partition", "poll", "time")
+#: submitit's shared parameters that the executor sets itself (from ``time`` and one CPU).
+_SET_HERE = ("cpus_per_task", "timeout_min")
+
+
+def _submitit_names() -> tuple[set[str], dict[str, set[str]]] | None:
+    """submitit's shared parameter names and, per cluster kind, its own (passed as
+    ``<kind>_<name>``), read from submitit 1.5 (the names are private there: None when
+    they cannot be read, and submitit's own check is left to refuse unknown names)."""
+    try:
+        from submitit import AutoExecutor
+        from submitit.core import plugins
+
+        shared = set(AutoExecutor._valid_parameters())
+        return shared, {k: set(v._valid_parameters()) for k, v in plugins.get_executors().items()}
+    except (ImportError, AttributeError, TypeError):
+        return None
+
+
+def _check_parameter_names(parameters: dict[str, Any]) -> None:
+    """Refuse option names that neither the executor nor submitit takes, in one line that
+    lists the known ones (an unknown name otherwise stops submitit with a NameError)."""
+    names = _submitit_names()
+    if names is None:
+        return
+    shared, kinds = names
+
+    def known(name: str) -> bool:
+        kind, _, rest = name.partition("_")
+        return name in shared or rest in kinds.get(kind, ())
+
+    mine = sorted(k for k in parameters if k in _SET_HERE)
+    if mine:
+        raise InvalidParameterError(
+            f"the slurm executor sets {', '.join(mine)} itself: give time (minutes) instead; "
+            "each task has one CPU"
+        )
+    unknown = sorted(k for k in parameters if not known(k))
+    if unknown:
+        shown = sorted({*OWN_OPTIONS, *shared} - set(_SET_HERE))
+        raise InvalidParameterError(
+            f"the slurm executor does not know the option(s) {', '.join(map(repr, unknown))}; "
+            f"known: {', '.join(shown)}, and slurm_<name> for any of submitit's Slurm "
+            "parameters (e.g. slurm_account, slurm_qos)"
+        )
 
 
 def _outcome(job: Any) -> Outcome[Any]:

@@ -17,7 +17,9 @@ Every path handed to a worker is absolute, so a worker with another working dire
 from __future__ import annotations
 
 import contextlib
+import json
 import time
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,15 +28,23 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from sadrl.errors import InvalidParameterError, OutputError, RunClaimedError, RunFailedError
 from sadrl.runtime.evaluation import EVAL_FILE, evaluate_run
-from sadrl.runtime.executors import Executor, make_executor
+from sadrl.runtime.executors import Executor, LocalExecutor, SerialExecutor, make_executor
 from sadrl.runtime.storage import claim_owner, claimed
 from sadrl.training.config import TrainConfig
-from sadrl.training.run import check_same_config, is_finished_run, run_name, train
+from sadrl.training.factory import check_config
+from sadrl.training.run import (
+    check_same_config,
+    check_tensorboard_root,
+    is_finished_run,
+    run_name,
+    train,
+)
 
 __all__ = [
     "ELSEWHERE",
     "RunTask",
     "SweepResult",
+    "check_sweep",
     "clear_dead_claim",
     "grid",
     "run_sweep",
@@ -93,6 +103,38 @@ class SweepResult:
 def grid(base: TrainConfig, lams: Sequence[float], seeds: Sequence[int]) -> list[TrainConfig]:
     """Every (λ, seed) combination of ``base``, λ-major."""
     return [base.replace(lam=float(lam), seed=int(seed)) for lam in lams for seed in seeds]
+
+
+def check_sweep(
+    configs: Sequence[TrainConfig],
+    *,
+    device: bool = True,
+    tensorboard: Path | str | None = None,
+) -> None:
+    """Refuse a sweep before it writes anything: a run listed twice (the sweep would
+    find itself building it "elsewhere"), a TensorBoard folder that cannot be made, and
+    any config that :func:`~sadrl.training.train` would refuse
+    (:func:`~sadrl.training.factory.check_config`; ``device`` when the runs start on
+    this machine), so that a bad input is one error now rather than a failed run each.
+    Configs that differ only in λ and seed share one env check (neither changes it)."""
+    names = Counter(run_name(c) for c in configs)
+    twice = [name for name, count in names.items() if count > 1]
+    if twice:
+        raise InvalidParameterError(
+            f"the sweep lists {len(twice)} run(s) more than once (e.g. {twice[0]}); give "
+            "each config once"
+        )
+    check_tensorboard_root(tensorboard)
+    checked: set[str] = set()
+    for config in configs:
+        key = json.dumps(
+            {k: v for k, v in config.to_dict().items() if k not in ("lam", "seed")},
+            sort_keys=True,
+            default=str,
+        )
+        if key not in checked:
+            check_config(config, device=device)
+            checked.add(key)
 
 
 #: run_task's result for a run another live process is building ("done elsewhere")
@@ -171,11 +213,16 @@ def run_sweep(
     """Run every config into ``<out>/runs/<run name>/``, skipping finished runs.
 
     ``out`` is made absolute (against this process's working directory) before any task
-    is handed to the executor; run names and the configs recorded are unchanged.
+    is handed to the executor; run names and the configs recorded are unchanged. The
+    configs are checked (:func:`check_sweep`) before anything is written; the device
+    only for a local executor (a cluster's workers may have devices this host lacks:
+    each run checks it where it starts).
     """
     executor = executor or make_executor(workers)  # bad worker counts fail before any write
     if not configs:
         raise InvalidParameterError("the sweep has no runs (empty λ or seed list)")
+    local = isinstance(executor, (SerialExecutor, LocalExecutor))
+    check_sweep(configs, device=local, tensorboard=tensorboard)
     runs = Path(out).absolute() / "runs"
     try:
         runs.mkdir(parents=True, exist_ok=True)

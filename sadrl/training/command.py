@@ -16,6 +16,7 @@ from sadrl.flags import (
     ints,
     non_negative_int,
     positive_int,
+    repeated,
 )
 
 __all__ = ["add_training_commands"]
@@ -41,13 +42,16 @@ def _listed(value: Any, kind: type, name: str) -> list[Any]:
     )
     if not values or not ok:
         raise InvalidParameterError(f"{name} must be a list of numbers, got {value!r}")
+    twice = repeated([kind(v) for v in values])
+    if twice is not None:
+        raise InvalidParameterError(f"{name} lists {twice} twice: give each value once")
     return [kind(v) for v in values]
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from sadrl.errors import InvalidParameterError
     from sadrl.runtime.executors import make_executor
-    from sadrl.runtime.sweep import grid, run_sweep
+    from sadrl.runtime.sweep import check_sweep, grid, run_sweep
     from sadrl.training import TrainConfig
 
     base = config_from_args(TrainConfig, args, extra=("lams", "seeds", "eval_episodes"))
@@ -59,6 +63,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
         raise InvalidParameterError(f"eval_episodes must be an integer >= 0, got {episodes!r}")
     configs = grid(base, lams, seeds)  # every (λ, seed) is validated before any run
+    # before the executor is made (a Slurm one writes its log folder): every run's
+    # config as train() checks it; the device only where the runs start here
+    check_sweep(configs, device=args.executor == "local", tensorboard=args.tensorboard)
     result = run_sweep(
         configs,
         args.out,

@@ -12,7 +12,14 @@ from typing import Any
 from sadrl.deception import DECEPTION_OPTIONS, DeceptionConfig
 from sadrl.errors import InvalidParameterError, UnknownNameError
 
-__all__ = ["ALGO_NAMES", "RESERVED_ALGO_KWARGS", "VEC_ENVS", "TrainConfig", "check_algo_kwargs"]
+__all__ = [
+    "ALGO_NAMES",
+    "RESERVED_ALGO_KWARGS",
+    "VEC_ENVS",
+    "TrainConfig",
+    "check_algo_kwargs",
+    "check_device",
+]
 
 #: The torch devices a model may train on.
 DEVICE_PATTERN = re.compile(r"cpu|cuda(:\d+)?|mps|auto")
@@ -93,6 +100,10 @@ class TrainConfig:
             raise UnknownNameError(
                 f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGO_NAMES)}"
             )
+        seed = self.seed
+        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+            # numpy's and gymnasium's seeds are integers >= 0; a run seeds env + rank
+            raise InvalidParameterError(f"seed must be an integer >= 0, got {self.seed!r}")
         for name in ("timesteps", "n_envs"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -251,6 +262,37 @@ class TrainConfig:
         if options:
             deception = dataclasses.replace(deception, **options)
         return dataclasses.replace(self, deception=deception, **changes)
+
+
+def check_device(device: str) -> None:
+    """Raise :class:`InvalidParameterError` unless torch on this machine can use
+    ``device`` (``auto`` always can): SB3 quietly trains on the CPU when CUDA is not
+    available, and the run would record ``"cuda"``.
+
+    Checked where a run starts (:func:`~sadrl.training.train`, and ``sadrl sweep``
+    before a local sweep), not when a config is made: a config may be written on one
+    machine for another (a cluster node with a GPU).
+    """
+    import torch
+
+    kind, _, index = device.partition(":")
+    if kind == "cuda":
+        if not torch.cuda.is_available():
+            raise InvalidParameterError(
+                f"device {device!r} is not available: this torch ({torch.__version__}) sees "
+                "no CUDA device; use --device cpu (or auto)"
+            )
+        count = torch.cuda.device_count()
+        if index and int(index) >= count:
+            raise InvalidParameterError(
+                f"device {device!r} is not available: torch sees {count} CUDA device(s) "
+                f"(cuda:0 to cuda:{count - 1}); use one of them or --device cpu"
+            )
+    elif kind == "mps" and not torch.backends.mps.is_available():
+        raise InvalidParameterError(
+            f"device {device!r} is not available: this torch sees no MPS device; use "
+            "--device cpu (or auto)"
+        )
 
 
 #: Keys that sadrl sets itself: the seed is ``TrainConfig.seed`` and models run on the CPU.

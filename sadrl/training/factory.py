@@ -29,11 +29,19 @@ from sadrl.errors import (
     SadrlError,
     UnknownNameError,
 )
-from sadrl.training.config import TrainConfig
+from sadrl.training.algorithms import check_algo_space
+from sadrl.training.config import TrainConfig, check_device
 from sadrl.wrappers.env import SurrogateDeception
 from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
 
-__all__ = ["check_env_id", "check_task_outcome", "make_env", "make_native_vec_env", "make_vec_env"]
+__all__ = [
+    "check_config",
+    "check_env_id",
+    "check_task_outcome",
+    "make_env",
+    "make_native_vec_env",
+    "make_vec_env",
+]
 
 
 def check_env_id(env_id: str) -> None:
@@ -122,6 +130,23 @@ def check_task_outcome(config: TrainConfig, max_steps: int = 10_000) -> None:
         )
     finally:
         env.close()
+
+
+def check_config(config: TrainConfig, *, device: bool = True) -> None:
+    """Refuse ``config`` as :func:`~sadrl.training.train` does before it writes anything,
+    without training: the device (when ``device``: the run would start on this machine),
+    a task reward's outcome, the env with its arguments, the wrapper's settings
+    (surrogate, horizon, objective) and the algorithm's action space. Builds the
+    training VecEnv once and closes it; ``init_model`` is not read (a curriculum's base
+    may not be trained yet)."""
+    if device:
+        check_device(config.device)
+    check_task_outcome(config)
+    venv = make_vec_env(config)
+    try:
+        check_algo_space(config.algo, venv.action_space)
+    finally:
+        venv.close()
 
 
 def make_vec_env(config: TrainConfig, normalize_stats: Path | None = None) -> VecEnv:

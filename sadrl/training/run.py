@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -17,7 +18,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
-from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError
+from sadrl.errors import ConfigMismatchError, CorruptFileError, InvalidParameterError, OutputError
 from sadrl.runtime.layout import RUN_FILES, is_finished_run
 from sadrl.runtime.provenance import provenance, utc_now
 from sadrl.runtime.storage import (
@@ -29,7 +30,7 @@ from sadrl.runtime.storage import (
 )
 from sadrl.training.algorithms import check_algo_space, load_model, make_model
 from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
-from sadrl.training.config import TrainConfig
+from sadrl.training.config import TrainConfig, check_device
 from sadrl.training.factory import check_task_outcome, make_vec_env
 from sadrl.training.mode import attach_mode_policy
 from sadrl.wrappers.recording import EpisodeRecorder
@@ -41,6 +42,7 @@ __all__ = [
     "SCORER_FILE",
     "TRAIN_FILE",
     "check_same_config",
+    "check_tensorboard_root",
     "config_hash",
     "is_finished_run",
     "load_scorer_states",
@@ -119,6 +121,21 @@ def check_same_config(run_dir: Path | str, config: TrainConfig) -> None:
             f"{run_dir} was made with other settings ({', '.join(keys)} differ); "
             "use another output folder"
         )
+
+
+def check_tensorboard_root(tensorboard: Path | str | None) -> None:
+    """Raise :class:`OutputError` unless the TensorBoard folder is a writable folder or
+    can be made (its nearest existing parent is one); nothing is written. Checked before
+    a run starts: SB3's writer would fail only once the model is built, and its error
+    was hidden behind another (``'PPO' object has no attribute '_logger'``)."""
+    if tensorboard is None:
+        return
+    folder = Path(tensorboard).absolute()
+    while not folder.exists() and not folder.is_symlink():
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK | os.X_OK):
+        why = "is not a writable folder" if folder.exists() else "is a dangling symbolic link"
+        raise OutputError(f"the tensorboard folder {tensorboard} cannot be made: {folder} {why}")
 
 
 def _build_model(config: TrainConfig, venv: VecEnv) -> BaseAlgorithm:
@@ -204,6 +221,8 @@ def train(
     """
     out = Path(out)
     check_destination(out)
+    check_device(config.device)  # here, where the run starts: SB3 would fall back to the CPU
+    check_tensorboard_root(tensorboard)
     stats = Path(config.init_model).with_name(NORMALIZE_FILE) if config.init_model else None
     check_task_outcome(config)
     venv = make_vec_env(config, normalize_stats=stats)

@@ -32,6 +32,7 @@ from sadrl.deception import (
     score_episode,
 )
 from sadrl.errors import (
+    IncompatibleEnvError,
     InvalidActionError,
     InvalidObservationError,
     InvalidParameterError,
@@ -281,8 +282,13 @@ def _memory_seed(seed: Any) -> list[int] | None:
 
 
 def _validate_unused(info: dict[str, Any]) -> None:
+    """Refuse an env whose final info holds ``"sadrl"``: the wrapper would overwrite the
+    env's own figures with its own (imitation's habit: never lose the env's signal)."""
     if "sadrl" in info:
-        raise RuntimeError("info['sadrl'] is set by the env itself; the wrapper would overwrite it")
+        raise IncompatibleEnvError(
+            "info['sadrl'] is set by the env itself; the wrapper writes its figures there and "
+            "would overwrite it: rename the env's key"
+        )
 
 
 def _copy(obs: Any) -> Any:
@@ -294,10 +300,19 @@ def _copy(obs: Any) -> Any:
 
 
 def _env_limit(env: gym.Env) -> int | None:
-    value = getattr(env.unwrapped, "max_episode_steps", None)
-    if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-        return int(value)
-    return None
+    """The smallest step limit found on ``env`` itself: the env's own
+    ``max_episode_steps`` and every ``TimeLimit`` in its wrapper chain. A ``TimeLimit``
+    applied by hand is in no spec when the env is not registered, and a registered env's
+    spec names only the outermost limit."""
+    limits = [getattr(env.unwrapped, "max_episode_steps", None)]
+    layer: Any = env
+    while isinstance(layer, gym.Wrapper):
+        if isinstance(layer, gym.wrappers.TimeLimit):
+            # TimeLimit keeps its limit only privately (gymnasium 0.26 to 1.x)
+            limits.append(getattr(layer, "_max_episode_steps", None))
+        layer = layer.env
+    known = [int(v) for v in limits if isinstance(v, (int, np.integer)) and not isinstance(v, bool)]
+    return min(known) if known else None
 
 
 def _check_declared_outcome(declared: bool | None, reward: str) -> None:

@@ -92,3 +92,27 @@ def test_an_entry_point_runs_one_thread_in_every_pool():
     assert any(p["user_api"] == "blas" for p in pools)
     assert all(p["num_threads"] == 1 for p in pools), pools
     assert torch.get_num_threads() == 1
+
+
+def test_cluster_executor_options_are_checked_by_name_before_anything_is_written(
+    tmp_path, monkeypatch
+):
+    pytest.importorskip("submitit")
+    monkeypatch.chdir(tmp_path)  # where the slurm executor's log folder would go
+    for bad, message in [
+        ({"slurm_acount": "a"}, "'slurm_acount'"),
+        ({"partitio": "cpu"}, "known: cluster, detach, folder"),
+        ({"timeout_min": 5}, "sets timeout_min itself"),
+    ]:
+        with pytest.raises(InvalidParameterError, match=message):
+            make_executor(1, "slurm", bad)
+    assert list(tmp_path.iterdir()) == []
+    # submitit's own names, shared or per cluster kind, pass
+    good = {"cluster": "local", "slurm_account": "a", "local_setup": [], "name": "x"}
+    assert make_executor(1, "slurm", good).folder == tmp_path / "sadrl-slurm"
+
+
+def test_ray_options_are_checked_against_ray_init():
+    pytest.importorskip("ray")
+    with pytest.raises(InvalidParameterError, match=r"'num_cpuz'.*known: address, "):
+        make_executor(1, "ray", {"num_cpuz": 2})

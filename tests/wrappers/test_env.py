@@ -92,7 +92,8 @@ def test_truncation_triggers_the_same_end_of_episode_logic():
     rewards, info = run_episode(env, lambda o: 1, seed=0)
     assert len(rewards) == 10
     fig = info["sadrl"]
-    assert fig["episode_length"] == 10 and fig["horizon"] is None
+    # the TimeLimit applied by hand is the env's step limit, so it is H (issue 29)
+    assert fig["episode_length"] == 10 and fig["horizon"] == 10
     assert rewards[-1] == pytest.approx(0.0 - 0.5 * 1.0)  # r_T - lam * A
 
 
@@ -400,3 +401,81 @@ def test_a_deception_config_keywords_and_a_number_build_the_same_wrapper():
     assert forms[0].scorer.config.horizon == 30 and forms[0].scorer.config.discrete
     with pytest.raises(InvalidParameterError, match="unknown deception options"):
         SurrogateDeception(ScriptedEnv(length=20), lam=0.4, horizn=30)
+
+
+# --- envs that break the wrapper's assumptions get named errors (issue 29) ------------
+
+
+class _SetsSadrlKey(ScriptedEnv):
+    """An env that puts its own ``info["sadrl"]`` on the final step."""
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if terminated:
+            info["sadrl"] = {"mine": 1}
+        return obs, reward, terminated, truncated, info
+
+
+def test_an_env_that_sets_info_sadrl_itself_is_a_named_error():
+    from sadrl.errors import IncompatibleEnvError, SadrlError
+
+    env = wrap(_SetsSadrlKey(length=5), seed=0)
+    with pytest.raises(IncompatibleEnvError, match=r"info\['sadrl'\]") as caught:
+        run_episode(env, lambda o: 0, seed=0)
+    assert isinstance(caught.value, SadrlError)
+    vec = SurrogateDeceptionVecEnv(
+        DummyVecEnv([lambda: _SetsSadrlKey(length=5)]), lam=0.5, horizon=100
+    )
+    vec.reset()
+    with pytest.raises(IncompatibleEnvError):
+        for _ in range(5):
+            vec.step(np.array([0]))
+
+
+def test_a_hand_applied_time_limit_is_the_envs_step_limit():
+    # an unregistered env has no spec: only the wrapper chain knows the limit of 30
+    env = SurrogateDeception(TimeLimit(_TimeoutEnv(length=100), 30), lam=0.5)
+    assert env.scorer.config.horizon == 30
+    _, info = run_episode(env, lambda o: 0, seed=0)
+    assert info["sadrl"]["episode_length"] == 30 and info["sadrl"]["horizon"] == 30
+    # under another wrapper, and the smallest of two limits (the spec names only the outer)
+    inner = TimeLimit(gym.make("CartPole-v1"), 600)  # CartPole's own limit of 500 stays
+    env = SurrogateDeception(
+        gym.wrappers.RecordEpisodeStatistics(inner), lam=0.5, reward="additive"
+    )
+    assert env.scorer.config.horizon == 500
+    from sadrl.errors import HorizonError
+
+    with pytest.raises(HorizonError, match="step limit 30"):
+        SurrogateDeception(TimeLimit(ScriptedEnv(length=100), 30), lam=0.5, horizon=20)
+
+
+def test_unbounded_box_actions_have_an_entropy_over_the_episodes_own_range():
+    from sadrl.deception import DeceptionConfig, action_entropy
+    from sadrl.wrappers.env import EpisodeScorer
+
+    inf = np.inf
+    # bins over [0, 3] (4 bins): 0, 1, 2, 3 fall in bins 0, 1, 2, 3
+    spread = np.array([[0.0], [1.0], [2.0], [3.0]])
+    assert action_entropy(spread, low=[-inf], high=[inf], bins=4) == pytest.approx(np.log(4))
+    # the same as bounds of [0, 3]: the episode's own range stands in for infinite bounds
+    assert action_entropy(spread, low=[-inf], high=[inf]) == action_entropy(
+        spread, low=[0.0], high=[3.0]
+    )
+    # half-bounded: the finite bound is kept ([-3, 3] here, so 0..3 fill the upper half)
+    assert action_entropy(spread, low=[-3.0], high=[inf], bins=4) == pytest.approx(np.log(2))
+    assert action_entropy(np.full((5, 1), 7.0), low=[-inf], high=[inf]) == 0.0
+    box = gym.spaces.Box(-inf, inf, (2,))
+    scorer = EpisodeScorer(box, box, DeceptionConfig(lam=0.5, horizon=10))
+    corners = np.array([[-5.0, -5.0], [-5.0, 5.0], [5.0, -5.0], [5.0, 5.0]])
+    assert scorer.entropy(corners) == pytest.approx(np.log(4))
+    env = wrap(_UnboundedEnv(length=40), seed=0)
+    rng = np.random.default_rng(0)
+    _, info = run_episode(env, lambda o: rng.normal(size=2) * 10, seed=0)
+    assert info["sadrl"]["action_entropy"] > 1.0
+
+
+class _UnboundedEnv(ScriptedEnv):
+    def __init__(self, length: int = 40) -> None:
+        super().__init__(length=length, continuous=True)
+        self.action_space = gym.spaces.Box(-np.inf, np.inf, (2,), dtype=np.float32)
