@@ -136,6 +136,7 @@ def _cmd_analyze_entropy(args: argparse.Namespace) -> int:
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from sadrl.reproduce import DEPRECATED, reproduce
+    from sadrl.training.command import one_line_warnings
 
     if args.experiment in DEPRECATED:
         new = DEPRECATED[args.experiment]
@@ -144,49 +145,25 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             "name goes in the next release",
             file=sys.stderr,
         )
-    report = reproduce(
-        args.experiment,
-        args.preset,
-        args.out,
-        workers=args.workers,
-        progress=not args.no_progress,
-        executor=args.executor,
-        executor_options=args.executor_opt,
-    )
+    with one_line_warnings():
+        report = reproduce(
+            args.experiment,
+            args.preset,
+            args.out,
+            workers=args.workers,
+            progress=not args.no_progress,
+            executor=args.executor,
+            executor_options=args.executor_opt,
+            strict_provenance=args.strict_provenance,
+        )
     print(f"report: {report}")
     return 0
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from sadrl.errors import CorruptFileError
-    from sadrl.reproduce import experiment, missing_runs
-    from sadrl.runtime.storage import read_json
+    from sadrl.reproduce import report_folder
 
-    out = Path(args.out)
-    meta_path = out / "reproduce.json"
-    if not meta_path.is_file():
-        raise SadrlError(f"{args.out} is not a reproduction folder (no reproduce.json)")
-    meta = read_json(meta_path)
-    if not isinstance(meta, dict) or not {"experiment", "preset", "invocations"} <= set(meta):
-        raise CorruptFileError(f"{meta_path} is not a reproduction record")
-    exp = experiment(meta["experiment"])
-    preset = exp.presets[meta["preset"]]
-    missing = missing_runs(exp, out, preset)
-    if missing and not args.allow_incomplete:
-        shown = ", ".join(missing[:3]) + (
-            f" and {len(missing) - 3} more" if len(missing) > 3 else ""
-        )
-        raise SadrlError(
-            f"{out} is incomplete: {len(missing)} run(s) of preset {meta['preset']} are missing "
-            f"or unevaluated ({shown}); finish it with sadrl reproduce, or pass "
-            "--allow-incomplete"
-        )
-    seconds = sum(i["seconds"] for i in meta["invocations"])
-    command = meta.get(
-        "command", f"sadrl reproduce {meta['experiment']} --preset {meta['preset']} --out {out}"
-    )
-    # the wall time stays that of the reproduce invocations: rewriting a report is not one
-    report = exp.write_report(out, preset, seconds, command)
+    report, missing = report_folder(Path(args.out), allow_incomplete=args.allow_incomplete)
     if missing:
         print(f"sadrl: warning: the report covers an incomplete run set ({len(missing)} missing)")
     print(f"report: {report}")
@@ -275,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_executor_arguments(repro)
     repro.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    repro.add_argument(
+        "--strict-provenance",
+        action="store_true",
+        help="refuse finished runs made by another sadrl version or commit (default: warn)",
+    )
     repro.set_defaults(func=_cmd_reproduce)
 
     bench = sub.add_parser("bench", help="measure throughput against naive pipelines")

@@ -269,3 +269,19 @@ def test_a_sweep_config_seed_is_the_default_seed_and_bad_lists_are_errors(tmp_pa
     bad = _tiny_toml(tmp_path / "b.toml", lams='["a"]')
     result = run_cli("sweep", "--config", str(bad), "--out", str(tmp_path / "b"))
     assert result.returncode == 2 and "lams must be a list of numbers" in result.stderr
+
+
+def test_reproduce_passes_strict_provenance_through(monkeypatch, tmp_path):
+    import sadrl.reproduce as rep
+    from sadrl.cli import main
+
+    seen = {}
+
+    def fake(*args, **kwargs):
+        seen.update(kwargs)
+        return tmp_path / "report.md"
+
+    monkeypatch.setattr(rep, "reproduce", fake)
+    argv = ["reproduce", "agw", "--preset", "smoke", "--out", str(tmp_path), "--no-progress"]
+    assert main([*argv, "--strict-provenance"]) == 0 and seen["strict_provenance"] is True
+    assert main(argv) == 0 and seen["strict_provenance"] is False
