@@ -55,30 +55,27 @@ def _distinct(values: list[Any], text: str) -> list[Any]:
     return values
 
 
-def floats(text: str) -> list[float]:
-    """An argparse ``type``: comma-separated numbers (at least one, none twice)."""
+def _listed(text: str, convert: Callable[[str], Any], what: str) -> list[Any]:
+    """Comma-separated ``what`` (at least one, none twice), each read by ``convert``."""
     try:
-        values = [float(x) for x in text.split(",") if x.strip()]
+        values = [convert(x) for x in text.split(",") if x.strip()]
     except ValueError:
         raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers, got {text!r}"
+            f"expected comma-separated {what}s, got {text!r}"
         ) from None
     if not values:
-        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected at least one {what}, got {text!r}")
     return _distinct(values, text)
+
+
+def floats(text: str) -> list[float]:
+    """An argparse ``type``: comma-separated numbers (at least one, none twice)."""
+    return _listed(text, float, "number")
 
 
 def ints(text: str) -> list[int]:
     """An argparse ``type``: comma-separated integers (at least one, none twice)."""
-    try:
-        values = [int(x) for x in text.split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated integers, got {text!r}"
-        ) from None
-    if not values:
-        raise argparse.ArgumentTypeError(f"expected at least one integer, got {text!r}")
-    return _distinct(values, text)
+    return _listed(text, int, "integer")
 
 
 def int_at_least(minimum: int) -> Callable[[str], int]:

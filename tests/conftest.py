@@ -165,6 +165,7 @@ SECOND_TIER_TESTS = frozenset(
         "test_two_sweeps_on_one_out_train_every_run_once",
         "test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_early_kill",
         "test_workers_exit_when_their_parent_is_killed",
+        "test_a_deterministic_sam_play_is_the_same_batched_or_one_episode_at_a_time",
     }
 )
 

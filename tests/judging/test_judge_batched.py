@@ -19,13 +19,7 @@ def _sequential(monkeypatch):
     monkeypatch.setattr(sys.modules["sadrl.judging.play"], "batched_form", lambda env: None)
 
 
-@pytest.mark.parametrize(
-    ("env_id", "kwargs"),
-    [("sadrl/DecoyGridWorld-v0", {"decoys": 2}), ("sadrl/SharksAndMinnows-v0", {})],
-)
-def test_a_deterministic_play_is_the_same_batched_or_one_episode_at_a_time(
-    monkeypatch, env_id, kwargs
-):
+def _same_mode_play(monkeypatch, env_id, kwargs):
     model = PPO("MlpPolicy", gym.make(env_id, **kwargs), seed=0, n_steps=64)
     fast = judge(model, gym.make(env_id, **kwargs), episodes=12, exploiter=False)
     _sequential(monkeypatch)
@@ -37,6 +31,14 @@ def test_a_deterministic_play_is_the_same_batched_or_one_episode_at_a_time(
     ra, rb = a["intervals"].pop("return"), b["intervals"].pop("return")
     assert ra == pytest.approx(rb, rel=1e-6)
     assert a == b
+
+
+def test_a_deterministic_play_is_the_same_batched_or_one_episode_at_a_time(monkeypatch):
+    _same_mode_play(monkeypatch, "sadrl/DecoyGridWorld-v0", {"decoys": 2})
+
+
+def test_a_deterministic_sam_play_is_the_same_batched_or_one_episode_at_a_time(monkeypatch):
+    _same_mode_play(monkeypatch, "sadrl/SharksAndMinnows-v0", {})
 
 
 def test_envs_the_batched_form_would_not_replay_are_played_one_episode_at_a_time():
