@@ -53,11 +53,15 @@ def _finished_runs(roots: Sequence[str]) -> list[Path]:
     """The finished runs under each of ``roots``; a root that holds none is an error (a
     mistyped path is not quietly skipped)."""
     from sadrl.analysis import find_runs
+    from sadrl.runtime.layout import is_damaged_run, run_file_problems
 
     runs = []
     for root in roots:
         found = find_runs(root)
         if not found:
+            if is_damaged_run(root):  # a run folder named directly: say what is wrong
+                problems = "; ".join(run_file_problems(root))
+                raise SadrlError(f"{root} is not a finished run: {problems}")
             raise SadrlError(f"no finished run folders under {root}")
         runs += found
     return runs
