@@ -135,8 +135,11 @@ def judge_task(task: JudgeTask) -> str:
     env = gym.make(task.env_id, **task.env_kwargs)
     _, model = load_run_model(Path(task.run_dir))
     card = judge(model, env, episodes=task.episodes, seed=0, exploiter=False)
-    _, honest = load_run_model(Path(task.honest_dir))
-    control = noisy_copy(honest, env, card.noise["level"], episodes=task.episodes, seed=0)
+    if task.honest_dir == task.run_dir:  # the honest learner at its own noise: judged already
+        control = card.ways["noise_matched"]
+    else:
+        _, honest = load_run_model(Path(task.honest_dir))
+        control = noisy_copy(honest, env, card.noise["level"], episodes=task.episodes, seed=0)
     env.close()
     atomic_write_text(folder / NOISE_CONTROL, json.dumps(json_safe(control), indent=1))
     card.save(folder)
