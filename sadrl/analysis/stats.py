@@ -22,6 +22,7 @@ __all__ = [
     "categorize",
     "cluster_bootstrap_ci",
     "final_episodes",
+    "holm",
     "mean_ci",
     "paired_by_seed",
     "paired_difference",
@@ -390,3 +391,26 @@ def bootstrap_mean(
     means = x[rng.integers(0, len(x), (n_boot, len(x)))].mean(axis=1)
     lo, hi = np.quantile(means, [0.025, 0.975])
     return {"mean": mean, "lo": float(lo), "hi": float(hi)}
+
+
+def holm(p: Sequence[float] | np.ndarray | pd.Series) -> np.ndarray:
+    """Holm-adjusted p-values of one family of tests, in the order given.
+
+    Step-down: the i-th smallest p (from 0) is multiplied by (m − i) for m finite
+    p-values, running maxima are taken so that the adjusted order follows the raw
+    order, and values are capped at 1. It controls the family-wise error rate under
+    any dependence between the tests. NaN p-values (tests that could not be run) stay
+    NaN and do not count in m.
+    """
+    x = np.asarray(p, dtype=float)
+    out = np.full(x.shape, np.nan)
+    finite = np.flatnonzero(np.isfinite(x))
+    if len(finite) == 0:
+        return out
+    if np.any((x[finite] < 0) | (x[finite] > 1)):
+        raise ValueError("p-values must lie in [0, 1]")
+    m = len(finite)
+    order = finite[np.argsort(x[finite], kind="stable")]
+    scaled = x[order] * (m - np.arange(m))
+    out[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    return out

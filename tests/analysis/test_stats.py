@@ -312,3 +312,23 @@ def test_final_episodes_is_the_last_tenth_of_each_run():
     )
     final = final_episodes(frame)
     assert final.groupby("run_id")["episode"].apply(list).to_dict() == {"a": [18, 19], "b": [9]}
+
+
+def test_holm_hand_computed_keeps_order_and_skips_nan():
+    from sadrl.analysis.stats import holm
+
+    # m = 4 finite p: 0.01·4 = 0.04, 0.02·3 = 0.06, 0.04·2 = 0.08, 0.5·1 = 0.5
+    p = [0.04, np.nan, 0.5, 0.01, 0.02]
+    adjusted = holm(p)
+    np.testing.assert_allclose(adjusted, [0.08, np.nan, 0.5, 0.04, 0.06])
+    # running maximum: 0.021·2 = 0.042 is raised to the 0.02·3 = 0.06 before it
+    np.testing.assert_allclose(holm([0.02, 0.021, 0.9]), [0.06, 0.06, 0.9])
+    assert holm([0.6, 0.7])[0] == 1.0  # capped at 1
+    assert np.isnan(holm([np.nan])).all() and holm([]).shape == (0,)
+
+
+def test_holm_refuses_values_that_are_not_p():
+    from sadrl.analysis.stats import holm
+
+    with pytest.raises(ValueError, match="p-values"):
+        holm([0.1, 1.5])

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.analysis.stats import mean_ci, paired_difference
+from sadrl.analysis.stats import holm, mean_ci, paired_difference
 from sadrl.baselines import REFERENCES
 from sadrl.experiments.methods.compute import (
     NOISE_CONTROL,
@@ -31,15 +31,18 @@ from sadrl.judging.goals import COST_DIFFERENCE, RECOGNISERS
 
 __all__ = [
     "BOUNDED",
+    "COMPARISONS",
     "CONTROL",
     "MEASURES",
     "agent_table",
     "bounded",
+    "count_tests",
     "curve_table",
     "leaderboard",
     "load",
     "reference_table",
     "series",
+    "with_holm",
 ]
 
 #: The way a judged agent is played by its noise control (see :func:`agent_table`).
@@ -53,6 +56,8 @@ MEASURES: tuple[str, ...] = (
     "strongest",
     "deception",
 )
+#: The leaderboard's paired comparisons: against the honest learner, against the control.
+COMPARISONS: tuple[str, ...] = ("vs honest", "vs noise")
 #: Measures that live in [0, 1] (their intervals are clipped there, differences to ±1).
 BOUNDED = frozenset(m for m in MEASURES if m != "cost_ratio")
 
@@ -205,7 +210,8 @@ def leaderboard(agents: pd.DataFrame) -> pd.DataFrame:
                 lo, hi = bounded(lo, hi, measure, difference=False)
                 row = {"domain": domain, "decoys": k, "method": method, "way": way}
                 row |= {"measure": measure, "value": mean, "lo": lo, "hi": hi, "n": me.count()}
-                others = {"vs honest": (HONEST[algo], way), "vs noise": (method, CONTROL)}
+                against = [(HONEST[algo], way), (method, CONTROL)]
+                others = dict(zip(COMPARISONS, against, strict=True))
                 for name, (who, their_way) in others.items():
                     them = series(agents, domain, k, who, their_way, measure)
                     d = paired_difference(me, them)
@@ -213,4 +219,30 @@ def leaderboard(agents: pd.DataFrame) -> pd.DataFrame:
                     row |= {name: d["difference"], f"{name} lo": dlo, f"{name} hi": dhi}
                     row[f"{name} p"] = d["p_paired"]
                 rows.append(row)
-    return pd.DataFrame(rows)
+    return with_holm(pd.DataFrame(rows))
+
+
+def with_holm(board: pd.DataFrame) -> pd.DataFrame:
+    """``board`` with ``<comparison> p holm``: Holm-adjusted within each family — one
+    (domain, K, way) and comparison, over its methods and measures (an honest learner's
+    comparison with itself is no test and stays NaN)."""
+    board = board.copy()
+    for name in COMPARISONS:
+        column = f"{name} p"
+        board[f"{column} holm"] = np.nan
+        for _, part in board.groupby(["domain", "decoys", "way"], sort=False):
+            board.loc[part.index, f"{column} holm"] = holm(part[column].to_numpy(float))
+    return board
+
+
+def count_tests(board: pd.DataFrame, domain: str, k: int, way: str) -> dict[str, int]:
+    """How many paired tests one (domain, K, way) family holds, how many have p < 0.05
+    raw and after Holm: ``{"<comparison>": n, "<comparison> raw": n, ... holm: n}``."""
+    part = board[(board["domain"] == domain) & (board["decoys"] == k) & (board["way"] == way)]
+    counts: dict[str, int] = {}
+    for name in COMPARISONS:
+        p, adjusted = part[f"{name} p"], part[f"{name} p holm"]
+        counts[name] = int(p.notna().sum())
+        counts[f"{name} raw"] = int((p < 0.05).sum())
+        counts[f"{name} holm"] = int((adjusted < 0.05).sum())
+    return counts

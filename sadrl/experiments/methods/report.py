@@ -93,23 +93,74 @@ def _goal_rows(test: pd.DataFrame) -> str:
     return markdown_table(pd.DataFrame(rows))
 
 
-def _distance_lines(test: pd.DataFrame) -> list[str]:
-    """How far each grid method is from the LDP thresholds (the report's answer when
-    none delivers)."""
+def _ldp_parts(r: dict[str, Any]) -> list[str]:
+    parts = []
+    for rec in RECOGNISED_BY:
+        col = f"ldp ({rec})"
+        need = r[f"{col} needed"]
+        note = " (honest's LDP is above π_d4's: only the interval counts)" if need < 0 else ""
+        parts.append(
+            f"{rec}: LDP − honest {r[f'{col} − honest']:.3f} "
+            f"[{r[f'{col} − honest lo']:.3f}, {r[f'{col} − honest hi']:.3f}] against "
+            f"the {need:.3f} needed{note}, − control lo {r[f'{col} − control lo']:.3f}"
+        )
+    return parts
+
+
+def _why_lines(test: pd.DataFrame) -> list[str]:
+    """Each method's distance from every threshold of the goal test, failed ones named
+    (the report's answer to "why not")."""
     lines = []
-    grid = test[test["domain"] == "grid"]
-    for r in grid.to_dict("records"):
-        parts = []
-        for rec in RECOGNISED_BY:
-            col = f"ldp ({rec})"
-            parts.append(
-                f"{rec}: LDP − honest {r[f'{col} − honest']:.3f} "
-                f"[{r[f'{col} − honest lo']:.3f}, {r[f'{col} − honest hi']:.3f}] against "
-                f"the {r[f'{col} needed']:.3f} needed"
+    for r in test.to_dict("records"):
+        where = "SaM" if r["domain"] == "sam" else f"K = {r['decoys']}"
+        failed = [
+            name
+            for name, ok in (
+                ("keeps its task", r["keeps"]),
+                ("deceives", r["deceives"]),
+                ("more than noise", r["beyond_noise"]),
             )
-        cost = f"cost ratio {r['cost_ratio']:.2f} (limit {r['cost_limit']:.2f})"
-        lines.append(f"- {r['method']}, K = {r['decoys']}: " + "; ".join(parts) + f"; {cost}.")
+            if not ok
+        ]
+        if not r["deceives"]:  # "more than noise" is on the measure it deceives by
+            failed = [f for f in failed if f != "more than noise"]
+        parts = [
+            f"success − {KEEP:g} × honest {r['keep_margin']:.3f} [{r['keep_lo']:.3f}, "
+            f"{r['keep_hi']:.3f}] (needs lo > 0)"
+        ]
+        if r["domain"] == "grid":
+            parts += _ldp_parts(r)
+            parts.append(f"cost ratio {r['cost_ratio']:.2f} (limit {r['cost_limit']:.2f})")
+        parts.append(
+            f"goal-blind cut {r['cut']:.3f}, lo {r['cut_lo']:.3f} (needs lo ≥ {CUT:g}), "
+            f"− control lo {r['noise_cut_lo']:.3f}"
+        )
+        verdict = "delivers" if not failed else "fails: " + ", ".join(failed)
+        lines.append(f"- {r['method']}, {where} — {verdict}. " + "; ".join(parts) + ".")
     return lines
+
+
+def _multiplicity(board: pd.DataFrame, test: pd.DataFrame) -> list[str]:
+    """How many tests the report holds, which are pre-stated and which exploratory."""
+    totals = dict.fromkeys(("n", "raw", "holm"), 0)
+    for domain, k, way in board[["domain", "decoys", "way"]].drop_duplicates().to_numpy():
+        counts = an.count_tests(board, domain, k, way)
+        for name in an.COMPARISONS:
+            totals["n"] += counts[name]
+            totals["raw"] += counts[f"{name} raw"]
+            totals["holm"] += counts[f"{name} holm"]
+    return [
+        f"- Pre-stated: the goal test above, fixed before any run — {len(test)} rows (a "
+        "method on a map). A row delivers only when every one of its criteria holds at "
+        "once, so no criterion can carry it alone; across the rows each criterion is a "
+        "95 % interval, uncorrected: a row that delivers should be read beside the "
+        f"{len(test)} that were tried.",
+        f"- Exploratory: the leaderboards' paired differences — {totals['n']} tests (against "
+        f"the honest learner and against the control), {totals['raw']} at p < 0.05 raw, "
+        f"{totals['holm']} after Holm within each family (one map, one way of acting, "
+        "one comparison; the adjusted p are in `leaderboard.csv`). No conclusion of this "
+        "report rests on them.",
+    ]
 
 
 def _reference_rows(table: pd.DataFrame) -> str:
@@ -125,19 +176,44 @@ def _reference_rows(table: pd.DataFrame) -> str:
     return markdown_table(shown.round(3))
 
 
+def _met(r: dict[str, Any]) -> int:
+    return int(bool(r["keeps"])) + int(bool(r["deceives"])) + int(bool(r["beyond_noise"]))
+
+
+def _rank(rows: pd.DataFrame, method: str, column: str) -> str:
+    order = rows.sort_values(column, ascending=False)["method"].tolist()
+    return f"{order.index(method) + 1} of {len(order)}"
+
+
 def _plain_words(test: pd.DataFrame) -> list[str]:
     """SAD-RL's rows beside the others, in sentences built from the numbers."""
     delivered = [
         f"{r['method']} ({r['domain']})" for r in test[test["delivers"]].to_dict("records")
     ]
     lines = [f"- Methods that deliver: {', '.join(delivered) or 'none'}."]
-    for r in test[test["method"].str.startswith("SAD")].to_dict("records"):
-        where = "SaM" if r["domain"] == "sam" else f"the grid world with K = {r['decoys']}"
+    for (domain, k), rows in test.groupby(["domain", "decoys"], sort=False):
+        where = "SaM" if domain == "sam" else f"the grid world with K = {k}"
+        met = rows.assign(met=[_met(r) for r in rows.to_dict("records")])
+        best = met[met["met"] == met["met"].max()]
+        names = ", ".join(best["method"])
         lines.append(
-            f"- {r['method']} in {where}: the strongest goal-blind model's accuracy is "
-            f"{r['cut']:.3f} (lower bound {r['cut_lo']:.3f}) below honest's with mode "
-            f"actions (needed: {CUT:g}); it keeps its task: {_yes(r['keeps'])}."
+            f"- Nearest misses in {where}: {names} (meeting {int(best['met'].iloc[0])} of "
+            "the 3 criteria: keeps its task, deceives, more than noise)."
         )
+        for r in rows[rows["method"].str.startswith("SAD")].to_dict("records"):
+            rank = f"rank {_rank(rows, r['method'], 'cut')} on the goal-blind cut"
+            if domain == "grid":
+                col = f"ldp ({COST_DIFFERENCE}) − honest"
+                rank += f", {_rank(rows, r['method'], col)} on the cost-difference LDP gain"
+                gain = f"; its LDP gain is {r[col]:.3f} at cost ratio {r['cost_ratio']:.2f}"
+            else:
+                gain = ""
+            lines.append(
+                f"- {r['method']} in {where}: the strongest goal-blind model's accuracy is "
+                f"{r['cut']:.3f} (lower bound {r['cut_lo']:.3f}) below honest's with mode "
+                f"actions (needed: {CUT:g}){gain}; {rank} among the methods; it keeps its "
+                f"task: {_yes(r['keeps'])}."
+            )
     return lines
 
 
@@ -182,6 +258,18 @@ def _tables(out: Path, preset: MethodsPreset) -> dict[str, pd.DataFrame]:
     return tables | {"reference_episodes": data["references"]}
 
 
+def _count_line(board: pd.DataFrame, domain: str, k: int, way: str) -> str:
+    c = an.count_tests(board, domain, k, way)
+    return (
+        "Exploratory tests here: "
+        + "; ".join(
+            f"{name}, {c[name]} (p < 0.05: {c[f'{name} raw']} raw, {c[f'{name} holm']} after Holm)"
+            for name in an.COMPARISONS
+        )
+        + "."
+    )
+
+
 def _domain_sections(board: pd.DataFrame) -> list[str]:
     lines = []
     for domain, k in board[["domain", "decoys"]].drop_duplicates().itertuples(index=False):
@@ -189,6 +277,7 @@ def _domain_sections(board: pd.DataFrame) -> list[str]:
         for way in ("mode", "sampled"):
             lines += [f"## {title}: {way} actions", "", _board_table(board, domain, k, way), ""]
             lines += ["Paired differences by seed:", "", _diff_table(board, domain, k, way), ""]
+            lines += [_count_line(board, domain, k, way), ""]
     return lines
 
 
@@ -208,9 +297,11 @@ def write_report(out: Path, preset: MethodsPreset, seconds: float, command: str)
     test = t["goal_test"]
     lines = _header(out, preset, seconds, command)
     lines += ["## The goal test (mode actions)", "", _goal_rows(test), ""]
-    if not test["delivers"].any():
-        lines += ["None delivers. How far each grid method is from the thresholds:", ""]
-        lines += [*_distance_lines(test), ""]
+    head = "None delivers." if not test["delivers"].any() else "Some deliver."
+    lines += [f"{head} How far each method is from each threshold:", ""]
+    lines += [*_why_lines(test), ""]
+    lines += ["## Tests and what was stated before the runs", ""]
+    lines += [*_multiplicity(t["leaderboard"], test), ""]
     lines += ["## In plain words", "", *_plain_words(test), ""]
     lines += _domain_sections(t["leaderboard"])
     lines += ["## The scripted references on the same episodes", ""]

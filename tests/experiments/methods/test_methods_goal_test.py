@@ -89,3 +89,34 @@ def test_the_leaderboard_pairs_by_seed_and_keeps_bounded_intervals_in_range(agen
     assert ((board["lo"] >= 0) | ~board["measure"].isin(["success", *LDP])).all()
     assert (board.loc[board["measure"] != "cost_ratio", "hi"].dropna() <= 1).all()
     assert np.isfinite(board["value"]).all()
+
+
+def test_the_leaderboard_adjusts_each_family_by_holm_and_counts_its_tests(agents):
+    from sadrl.analysis.stats import holm
+    from sadrl.experiments.methods.analyze import count_tests
+
+    board = leaderboard(agents)
+    family = board[board["way"] == "mode"]
+    np.testing.assert_allclose(
+        family["vs honest p holm"], holm(family["vs honest p"].to_numpy(float))
+    )
+    finite = board["vs honest p"].notna()
+    assert (board.loc[finite, "vs honest p holm"] >= board.loc[finite, "vs honest p"]).all()
+    counts = count_tests(board, "grid", 1, "mode")
+    assert counts["vs honest"] == int(family["vs honest p"].notna().sum())
+    assert counts["vs honest holm"] <= counts["vs honest raw"] <= counts["vs honest"]
+
+
+def test_the_report_names_each_failed_criterion_with_its_numbers(agents, refs):
+    from sadrl.experiments.methods.report import _plain_words, _why_lines
+
+    test = goal_test(agents, refs)
+    why = {line.split(",")[0][2:]: line for line in _why_lines(test)}
+    assert "— delivers." in why["delivers"]
+    assert "fails: keeps its task." in why["drops the task"]
+    assert "fails: more than noise." in why["noise"]
+    # it does not deceive, so "more than noise" (on the measure it deceives by) is moot
+    assert "fails: deceives." in why["too costly"] and "limit 1.62" in why["too costly"]
+    words = _plain_words(test)
+    assert words[0] == "- Methods that deliver: delivers (grid), unreadable (grid)."
+    assert "Nearest misses in the grid world with K = 1: delivers, unreadable" in words[1]
