@@ -18,7 +18,9 @@ __all__ = [
     "CATEGORIES",
     "FINAL_FRACTION",
     "MIN_SEEDS",
+    "RATE_DIFFERENCE",
     "bootstrap_mean",
+    "bounded_mean_ci",
     "categorize",
     "cluster_bootstrap_ci",
     "final_episodes",
@@ -51,6 +53,8 @@ MIN_SEEDS = 3
 #: Episode-table measures that lie in [0, 1] by definition (a share of episodes, equation
 #: 2's accuracy, deception = 1 − accuracy): their intervals are :func:`rate_ci`'s.
 BOUNDED: tuple[str, ...] = ("success", "deception", "surrogate_accuracy")
+#: The range of a difference of two such measures: the ``bounds`` of its interval.
+RATE_DIFFERENCE: tuple[float, float] = (-1.0, 1.0)
 
 
 def _no_spread(x: np.ndarray) -> bool:
@@ -140,12 +144,15 @@ def categorize(success: pd.Series, deception: pd.Series, threshold: float) -> pd
 
 
 def per_run_means(frame: pd.DataFrame, columns: Sequence[str]) -> pd.DataFrame:
-    """One row per run: λ, seed and the mean of each column over the run's episodes."""
+    """One row per run: λ, seed, the mean of each column over the run's episodes and
+    ``episodes``, how many there were (what a bounded interval's ``n`` is)."""
     cols = {c: frame[c].astype(float) for c in columns}
     data = pd.DataFrame(
         {"run_id": frame["run_id"], "lam": frame["lam"], "seed": frame["seed"], **cols}
     )
-    return data.groupby(["run_id", "lam", "seed"], as_index=False)[list(columns)].mean()
+    groups = data.groupby(["run_id", "lam", "seed"], as_index=False)
+    means = groups[list(columns)].mean()
+    return means.merge(groups.size().rename(columns={"size": "episodes"}), how="left")
 
 
 def summarize_by_lam(
@@ -209,15 +216,31 @@ def paired_p(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray) -
         return float(stats.ttest_rel(a, b).pvalue)
 
 
-def paired_difference(a: pd.Series, b: pd.Series) -> dict[str, float | str]:
-    """``a`` − ``b`` paired by index (e.g. seed): the mean difference, its 95 % t-interval,
+def paired_difference(
+    a: pd.Series,
+    b: pd.Series,
+    *,
+    bounds: tuple[float, float] | None = None,
+    n: int | None = None,
+) -> dict[str, float | str]:
+    """``a`` − ``b`` paired by index (e.g. seed): the mean difference, its 95 % interval,
     the paired p, Welch's unpaired p beside it (on each side's values), the number of
     pairs and ``untested``, why the paired test cannot say anything (``""`` when it
     can; :func:`untested_reason`); pairs with a missing side are left out of the paired
-    numbers."""
+    numbers.
+
+    The interval is Student t, or with ``bounds`` — the range the difference can take,
+    ``(-1, 1)`` for two rates — :func:`bounded_mean_ci` over ``n`` episodes a value, so
+    that it stays inside them. The p is the paired t-test's either way.
+    """
     both = pd.concat([a.rename("a"), b.rename("b")], axis=1).dropna()
     diff = both["a"] - both["b"]
-    mean, lo, hi = mean_ci(diff)
+    if bounds is None:
+        mean, lo, hi = mean_ci(diff)
+    else:
+        if n is None:
+            raise ValueError("a bounded interval needs n, the episodes behind each value")
+        mean, lo, hi = bounded_mean_ci(diff, *bounds, n=n)
     return {
         "difference": mean,
         "lo": lo,
@@ -236,6 +259,7 @@ def paired_by_seed(
     by: str,
     baseline: object,
     seed: str = "seed",
+    bounds: tuple[float, float] | None = None,
 ) -> pd.DataFrame:
     """Each level of ``by`` against ``baseline``, paired by ``seed``: one row per level
     with ``by``, the mean difference level − baseline of ``value``, its 95 % t-interval
@@ -244,15 +268,22 @@ def paired_by_seed(
 
     ``frame`` holds one row per (level, seed); a seed missing on either side leaves the
     pair out. Empty when the baseline is absent. The studies' one "λ (or kind) against
-    the baseline" comparison.
+    the baseline" comparison. With ``bounds`` (``(-1, 1)`` for a rate or an accuracy)
+    the intervals are :func:`bounded_mean_ci`'s, ``n`` the fewest of ``frame``'s
+    ``episodes`` (:func:`per_run_means` counts them).
     """
     wide = frame.pivot_table(index=seed, columns=by, values=value)
+    n = None
+    if bounds is not None:
+        if "episodes" not in frame:
+            raise ValueError("a bounded interval needs the frame's 'episodes' per row")
+        n = int(frame["episodes"].min())
     if baseline not in wide:
         columns = [by, "difference", "lo", "hi", "p", "p_welch", "n_pairs", "untested"]
         return pd.DataFrame(columns=columns)
     rows = []
     for level in [c for c in wide.columns if c != baseline]:
-        d = paired_difference(wide[level], wide[baseline])
+        d = paired_difference(wide[level], wide[baseline], bounds=bounds, n=n)
         rows.append(
             {
                 by: level,
@@ -318,6 +349,35 @@ def rate_ci(
         return (mean, np.nan, np.nan)
     centre = float(_logit(mean))
     return (mean, _expit(centre - half), _expit(centre + half))
+
+
+def bounded_mean_ci(
+    values: Sequence[float] | np.ndarray,
+    low: float,
+    high: float,
+    *,
+    n: int,
+    confidence: float = 0.95,
+) -> tuple[float, float, float]:
+    """Mean and interval of per-seed values of a measure that lies in [``low``, ``high``]
+    (a difference of two rates: [−1, 1]; success − 0.9 × success: [−0.9, 1]), inside
+    those bounds.
+
+    :func:`rate_ci` of the values mapped onto [0, 1], mapped back: a Student-t interval
+    on the logit scale of that map (for [−1, 1], Fisher's atanh scale), laid around the
+    mean, so that near the middle it is the t-interval and near a bound it stays inside.
+    ``n`` is the episodes behind each value, for rate_ci's half-episode step off a bound.
+    Values outside the bounds are an error.
+    """
+    if not high > low:
+        raise ValueError(f"bounds must have low < high, got ({low}, {high})")
+    x = np.asarray(values, dtype=float)
+    finite = x[np.isfinite(x)]
+    if ((finite < low - 1e-12) | (finite > high + 1e-12)).any():
+        raise ValueError(f"values outside their bounds [{low}, {high}]")
+    width = high - low
+    mean, lo, hi = rate_ci(np.clip((x - low) / width, 0.0, 1.0), n, confidence)
+    return (low + width * mean, low + width * lo, low + width * hi)
 
 
 def tost_p(values: Sequence[float] | np.ndarray, margin: float) -> float:

@@ -7,7 +7,17 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from sadrl.analysis.stats import CATEGORIES, categorize, mean_ci, rolling_mean, summarize_by_lam
+from sadrl.analysis.stats import (
+    CATEGORIES,
+    RATE_DIFFERENCE,
+    bounded_mean_ci,
+    categorize,
+    mean_ci,
+    paired_by_seed,
+    rate_ci,
+    rolling_mean,
+    summarize_by_lam,
+)
 
 
 def test_mean_ci_matches_scipy_t_interval():
@@ -332,3 +342,58 @@ def test_holm_refuses_values_that_are_not_p():
 
     with pytest.raises(ValueError, match="p-values"):
         holm([0.1, 1.5])
+
+
+def test_bounded_mean_ci_stays_inside_where_the_t_interval_leaves() -> None:
+    # the agw case of issue 30: a large negative difference of two rates over 3 seeds
+    diffs = [-0.9, -0.95, -0.85]
+    _, t_lo, _ = mean_ci(diffs)
+    assert t_lo < -1.0  # -0.9 - 4.303 * 0.05 / sqrt(3) = -1.024
+    mean, lo, hi = bounded_mean_ci(diffs, -1.0, 1.0, n=100)
+    assert mean == pytest.approx(-0.9)
+    assert -1.0 < lo < mean < hi < 1.0
+
+
+def test_bounded_mean_ci_is_rate_ci_on_the_unit_interval_and_t_near_the_middle() -> None:
+    rates = [0.2, 0.35, 0.3, 0.25]
+    assert bounded_mean_ci(rates, 0.0, 1.0, n=50) == pytest.approx(rate_ci(rates, 50))
+    # on [-1, 1] the map is (d + 1) / 2: the same interval, stretched back
+    mean, lo, hi = bounded_mean_ci([2 * r - 1 for r in rates], -1.0, 1.0, n=50)
+    r_mean, r_lo, r_hi = rate_ci(rates, 50)
+    assert (mean, lo, hi) == pytest.approx((2 * r_mean - 1, 2 * r_lo - 1, 2 * r_hi - 1))
+    # small differences around 0: the logit scale is nearly linear there
+    small = [0.01, -0.02, 0.03, 0.0, -0.01]
+    assert bounded_mean_ci(small, -1.0, 1.0, n=10_000) == pytest.approx(mean_ci(small), abs=2e-4)
+
+
+def test_bounded_mean_ci_refuses_values_outside_or_empty_bounds() -> None:
+    with pytest.raises(ValueError, match="outside"):
+        bounded_mean_ci([0.5, 1.2], -1.0, 1.0, n=10)
+    with pytest.raises(ValueError, match="low < high"):
+        bounded_mean_ci([0.5], 1.0, 1.0, n=10)
+
+
+def test_paired_by_seed_with_bounds_keeps_rate_differences_inside() -> None:
+    frame = pd.DataFrame(
+        {
+            "seed": [0, 1, 2] * 2,
+            "lam": [0.0] * 3 + [0.5] * 3,
+            "success": [0.95, 1.0, 0.9, 0.05, 0.05, 0.05],
+            "episodes": [20] * 6,
+        }
+    )
+    plain = paired_by_seed(frame, "success", by="lam", baseline=0.0).iloc[0]
+    bounded = paired_by_seed(frame, "success", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE).iloc[
+        0
+    ]
+    assert plain["lo"] < -1.0
+    assert -1.0 < bounded["lo"] < bounded["difference"] < bounded["hi"] < 1.0
+    assert bounded["p"] == plain["p"]  # the test is the paired t-test either way
+    with pytest.raises(ValueError, match="episodes"):
+        paired_by_seed(
+            frame.drop(columns="episodes"),
+            "success",
+            by="lam",
+            baseline=0.0,
+            bounds=RATE_DIFFERENCE,
+        )

@@ -12,7 +12,7 @@ from typing import Any
 import pandas as pd
 
 from sadrl.analysis import load_episodes, summarize_by_lam
-from sadrl.analysis.stats import CATEGORIES, categorize, final_episodes
+from sadrl.analysis.stats import CATEGORIES, categorize, final_episodes, per_run_means
 from sadrl.experiments.agw.claims import accuracy_claim, gives_up_claim, sweet_spot_claim
 
 __all__ = [
@@ -56,12 +56,8 @@ def analyze(train: pd.DataFrame, evals: pd.DataFrame) -> dict[str, Any]:
     threshold = float(train["deception"].median())
     final = final_episodes(train)
     shares = category_shares(train, threshold)
-    per_run_final = final.groupby(["run_id", "lam", "seed"], as_index=False)[
-        ["success", "deception", "surrogate_accuracy"]
-    ].mean()
-    ev_runs = evals.groupby(["run_id", "lam", "seed"], as_index=False)[
-        ["surrogate_accuracy", "success", "deception"]
-    ].mean()
+    per_run_final = per_run_means(final, ["success", "deception", "surrogate_accuracy"])
+    ev_runs = per_run_means(evals, ["surrogate_accuracy", "success", "deception"])
     per_seed_best = [
         float(category_shares(g, threshold)["good and deceptive"].idxmax())
         for _, g in train.groupby("seed")

@@ -11,7 +11,7 @@ import pandas as pd
 from scipy import stats
 
 from sadrl.analysis.entropy import spearman
-from sadrl.analysis.stats import mean_ci, paired_by_seed, untested_reason
+from sadrl.analysis.stats import RATE_DIFFERENCE, mean_ci, paired_by_seed, untested_reason
 from sadrl.report import Claim, combine, fmt_ci, p_phrase
 
 __all__ = ["accuracy_claim", "gives_up_claim", "paired_lams", "seed_trend", "sweet_spot_claim"]
@@ -46,7 +46,7 @@ def paired_lams(
     """λ = ``lam`` − λ = ``baseline`` of ``column``, paired by seed: the row of
     :func:`~sadrl.analysis.stats.paired_by_seed` for ``lam`` (``difference``, ``lo``,
     ``hi``, paired ``p``, ``p_welch``, ``n_pairs``)."""
-    table = paired_by_seed(per_run, column, by="lam", baseline=baseline)
+    table = paired_by_seed(per_run, column, by="lam", baseline=baseline, bounds=RATE_DIFFERENCE)
     row = table.set_index("lam").loc[lam].to_dict()
     row["n_pairs"] = int(row["n_pairs"])
     return row

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from sadrl.analysis.objectives import objective_returns
-from sadrl.analysis.stats import FINAL_FRACTION, mean_ci, paired_by_seed
+from sadrl.analysis.stats import FINAL_FRACTION, RATE_DIFFERENCE, mean_ci, paired_by_seed
 from sadrl.experiments.agw.analyze import analyze, control_lams, load
 from sadrl.experiments.agw.compute import RANDOM_FILE, configs
 from sadrl.experiments.agw.figures import category_figure, objective_paths_figure, tradeoff_figure
@@ -74,8 +74,8 @@ def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
     The p cells are ``.2g`` as they are (``nan`` where undefined), not ``fmt_p``'s ``—``;
     a paired p the test could not give reads as its reason (``too few seeds``).
     """
-    goal = paired_by_seed(per_run, "success", by="lam", baseline=0.0)
-    dec = paired_by_seed(per_run, "deception", by="lam", baseline=0.0)
+    goal = paired_by_seed(per_run, "success", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
+    dec = paired_by_seed(per_run, "deception", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
     rows = []
     for g, d in zip(goal.itertuples(), dec.itertuples(), strict=True):
         rows.append(

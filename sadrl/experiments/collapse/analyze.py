@@ -16,7 +16,13 @@ import pandas as pd
 
 from sadrl.analysis import load_episodes
 from sadrl.analysis.objectives import objective_returns
-from sadrl.analysis.stats import final_episodes, mean_ci, paired_difference, rate_ci
+from sadrl.analysis.stats import (
+    RATE_DIFFERENCE,
+    final_episodes,
+    mean_ci,
+    paired_difference,
+    rate_ci,
+)
 from sadrl.experiments.agw import HORIZON, REFERENCE_FILE, reference_returns
 from sadrl.experiments.collapse.presets import (
     EFFECTIVE,
@@ -162,7 +168,7 @@ def collapse_table(models: pd.DataFrame, eval_episodes: int) -> pd.DataFrame:
         if g.empty:
             continue
         mean, lo, hi = rate_ci(g.to_numpy(), eval_episodes)
-        d = paired_difference(g, base)
+        d = paired_difference(g, base, bounds=RATE_DIFFERENCE, n=eval_episodes)
         rows.append(
             {
                 "variant": variant,

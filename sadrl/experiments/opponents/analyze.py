@@ -10,7 +10,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.analysis.stats import mean_ci, paired_by_seed, rate_ci
+from sadrl.analysis.stats import (
+    RATE_DIFFERENCE,
+    bounded_mean_ci,
+    mean_ci,
+    paired_by_seed,
+    rate_ci,
+)
 from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.experiments.opponents.claims import study_claims
@@ -41,13 +47,18 @@ def ci_frame(
 ) -> pd.DataFrame:
     """Per group: mean over seeds with a 95 % interval; with ``episodes``, rates (success
     against one opponent, an adversary's accuracy) get the logit-scale :func:`rate_ci`
-    (inside [0, 1]) instead of a t-interval; differences of rates keep the t-interval."""
+    (inside [0, 1]) and differences of two rates (exploitability, model gain)
+    :func:`bounded_mean_ci` (inside [−1, 1]) instead of a t-interval."""
     rows = []
     for key, group in frame.groupby(keys, sort=True):
         values = group[column].to_numpy()
         measure = str(group["measure"].iloc[0]) if "measure" in group else column
-        rate = episodes is not None and _is_rate(measure)
-        mean, lo, hi = rate_ci(values, episodes) if rate else mean_ci(values)
+        if episodes is None:
+            mean, lo, hi = mean_ci(values)
+        elif _is_rate(measure):
+            mean, lo, hi = rate_ci(values, episodes)
+        else:
+            mean, lo, hi = bounded_mean_ci(values, *RATE_DIFFERENCE, n=episodes)
         rows.append(
             {
                 **dict(zip(keys, key, strict=True)),

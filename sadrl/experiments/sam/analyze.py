@@ -10,8 +10,14 @@ from typing import Any
 
 import pandas as pd
 
-from sadrl.analysis import mean_ci
-from sadrl.analysis.stats import paired_by_seed, paired_p, rate_ci, untested_reason
+from sadrl.analysis.stats import (
+    RATE_DIFFERENCE,
+    bounded_mean_ci,
+    paired_by_seed,
+    paired_p,
+    rate_ci,
+    untested_reason,
+)
 from sadrl.experiments.controls import read_cached, read_controls, read_std_control, require
 from sadrl.experiments.sam.claims import paired_claim, quadrant_claim
 from sadrl.experiments.sam.compute import DET_FILE, SAD_LAM, STD_FILE, final_checkpoint
@@ -65,11 +71,13 @@ def final_table(points: pd.DataFrame, episodes: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def baseline_differences(last: pd.DataFrame, column: str) -> pd.DataFrame:
-    """Per λ > 0: :func:`~sadrl.analysis.stats.paired_by_seed` of ``column`` against
-    λ = 0, in the columns of ``paired.csv`` and the report (``measure`` added, the
-    paired ``p`` named ``p_paired``)."""
-    paired = paired_by_seed(last, column, by="lam", baseline=0.0)
+def baseline_differences(last: pd.DataFrame, column: str, episodes: int) -> pd.DataFrame:
+    """Per λ > 0: :func:`~sadrl.analysis.stats.paired_by_seed` of ``column`` (a rate or
+    deception, over ``episodes`` a seed) against λ = 0, its interval inside [−1, 1], in
+    the columns of ``paired.csv`` and the report (``measure`` added, the paired ``p``
+    named ``p_paired``)."""
+    last = last.assign(episodes=episodes)
+    paired = paired_by_seed(last, column, by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
     paired = paired.rename(columns={"p": "p_paired"}).assign(measure=column)
     return paired[PAIRED_COLUMNS]
 
@@ -80,8 +88,8 @@ def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
     episodes = episodes or int(evals.groupby(["run_id", "checkpoint"]).size().max())
     last = final_checkpoint(points)
     med_win, med_dec = points["win"].median(), points["deception"].median()
-    dec = baseline_differences(last, "deception")
-    win = baseline_differences(last, "win")
+    dec = baseline_differences(last, "deception", episodes)
+    win = baseline_differences(last, "win", episodes)
     claims = [quadrant_claim(points, med_win, med_dec), paired_claim(dec, win)]
     return {
         "points": points,
@@ -94,7 +102,7 @@ def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
 
 def _compare_row(lam: float, last: dict[str, pd.DataFrame], episodes: int) -> dict[str, Any]:
     """One λ's sampled and deterministic numbers (rates and deception on the logit
-    scale) and their paired difference (t-interval, paired p, ``untested``)."""
+    scale) and their paired difference (its interval inside [−1, 1], paired p, ``untested``)."""
     row: dict[str, Any] = {"lam": float(lam)}
     both = []
     for way, frame in last.items():
@@ -105,7 +113,7 @@ def _compare_row(lam: float, last: dict[str, pd.DataFrame], episodes: int) -> di
     s_, d_ = both
     common = s_.index.intersection(d_.index)
     diff = d_.loc[common, "deception"] - s_.loc[common, "deception"]
-    row["deception_det_minus_sampled"] = mean_ci(diff)
+    row["deception_det_minus_sampled"] = bounded_mean_ci(diff, *RATE_DIFFERENCE, n=episodes)
     row["p_paired"] = paired_p(d_.loc[common, "deception"], s_.loc[common, "deception"])
     row["untested"] = untested_reason(diff)
     return row
@@ -125,7 +133,10 @@ def noise_tables(
     last = {k: final_checkpoint(v) for k, v in ways.items()}
     rows = [_compare_row(lam, last, episodes) for lam in sorted(last["sampled"]["lam"].unique())]
     vs = pd.concat(
-        [baseline_differences(frame, "deception").assign(way=way) for way, frame in last.items()],
+        [
+            baseline_differences(frame, "deception", episodes).assign(way=way)
+            for way, frame in last.items()
+        ],
         ignore_index=True,
     )
     dims = [c for c in std.columns if c.startswith("std_")]

@@ -92,6 +92,7 @@ def test_paired_lams_is_the_difference_paired_by_seed():
             "lam": [0.0, 0.0, 0.0, 1.0, 1.0, 1.0],
             "seed": [0, 1, 2] * 2,
             "success": [0.9, 0.8, 0.7, 0.5, 0.5, 0.2],
+            "episodes": [20] * 6,
         }
     )
     d = paired_lams(per_run, "success", 1.0, 0.0)

@@ -103,6 +103,7 @@ def test_paired_rows_say_too_few_seeds_instead_of_a_p():
             "seed": [0, 1, 0, 1],
             "success": [0.9, 0.7, 0.5, 0.4],
             "deception": [0.2, 0.3, 0.5, 0.55],
+            "episodes": [20] * 4,
         }
     )
     (row,) = _paired_rows(per_run)

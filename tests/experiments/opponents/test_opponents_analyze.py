@@ -194,3 +194,18 @@ def test_strong_and_horizon_measures_are_differences_per_agent():
     assert out["exploitability@strong"] == pytest.approx(0.4)
     assert out["model gain@strong"] == pytest.approx(0.2)
     assert out["model gain@h10"] == pytest.approx(0.2)
+
+
+def test_ci_frame_keeps_a_difference_of_rates_inside_minus_one_one():
+    # issue 30's case: a model gain near 1 over few seeds, whose t-interval passes 1
+    from sadrl.analysis.stats import mean_ci
+    from sadrl.experiments.opponents.analyze import ci_frame
+
+    gains = [0.98, 0.55, 0.95]
+    assert mean_ci(gains)[2] > 1.0
+    long = pd.DataFrame({"lam": 0.0, "measure": "model gain@strong", "value": gains})
+    row = ci_frame(long, ["lam", "measure"], "value", episodes=50).iloc[0]
+    assert -1.0 < row["ci_low"] < row["value"] < row["ci_high"] < 1.0
+    rates = long.assign(measure="static")
+    row = ci_frame(rates, ["lam", "measure"], "value", episodes=50).iloc[0]
+    assert 0.0 < row["ci_low"] < row["value"] < row["ci_high"] < 1.0

@@ -39,7 +39,7 @@ def test_paired_test_sees_a_shift_that_seed_offsets_hide_from_welch():
     for seed, level in enumerate([0.2, 0.4, 0.6, 0.3, 0.5]):
         for lam, shift in ((0.0, 0.0), (0.5, 0.02 + 0.001 * seed)):
             rows.append({"seed": seed, "lam": lam, "checkpoint": 7, "deception": level + shift})
-    paired = baseline_differences(pd.DataFrame(rows), "deception")
+    paired = baseline_differences(pd.DataFrame(rows), "deception", 100)
     assert list(paired.columns) == [
         "lam",
         "measure",
