@@ -240,6 +240,8 @@ def write_report(out: Path, preset: Preset, seconds: float, command: str) -> Pat
     figures = _figures(out, train, result["threshold"])
     summary = _summary_frame(result).to_csv(index=False, float_format="%.4f")
     atomic_write_text(out / "summary.csv", summary)
+    for name in ("per_run_eval", "per_run_final"):  # the per-seed data behind the tests
+        atomic_write_text(out / f"{name}.csv", result[name].to_csv(index=False))
     sections = [
         _header(preset, result, train, out=out, seconds=seconds, command=command),
         _baseline_section(result, rand),

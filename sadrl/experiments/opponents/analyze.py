@@ -226,4 +226,6 @@ def analyze(
         "exploit_claims": exploit_claims,
         "detours": detours(episodes) if "episode" in episodes else pd.DataFrame(),
         "curves": curve_summary(curves) if curves is not None and len(curves) else None,
+        "suite_per_seed": suite,
+        "curves_per_seed": curves,
     }

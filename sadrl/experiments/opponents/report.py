@@ -43,8 +43,14 @@ _GOAL_FRACTIONS = (0.0, 0.3, 0.5, 0.7, 0.8, 0.9, 1.0)
 
 
 def write_tables(out: Path, result: dict[str, Any]) -> None:
-    """The study's CSV tables under ``out``."""
+    """The study's CSV tables under ``out``, with the per-seed data behind them: every
+    adversary's accuracy per agent (``suite_per_seed.csv``) and the goal recogniser's
+    curve per agent (``goal_curves_per_seed.csv``)."""
     atomic_write_csv(out / "suite_summary.csv", result["suite"])
+    atomic_write_csv(out / "suite_per_seed.csv", result["suite_per_seed"])
+    curves = result.get("curves_per_seed")
+    if curves is not None and len(curves):
+        atomic_write_csv(out / "goal_curves_per_seed.csv", curves)
     atomic_write_csv(out / "exploitability.csv", result["success"])
     atomic_write_csv(out / "comparisons.csv", result["comparisons"])
     atomic_write_csv(out / "per_agent.csv", result["outcomes"])

@@ -127,7 +127,8 @@ def noise_tables(
     ``compare``: per λ, win and deception both ways (intervals across seeds) and the
     paired difference deterministic − sampled; ``vs_baseline``: each λ's paired
     deception difference to the baseline under each way; ``std``: per λ and checkpoint,
-    the mean policy std of each action dimension over seeds.
+    the mean policy std of each action dimension over seeds; ``deterministic_points``:
+    the deterministic evaluation's outcome shares and deception per run and checkpoint.
     """
     ways = {"sampled": outcome_shares(sampled), "deterministic": outcome_shares(det)}
     last = {k: final_checkpoint(v) for k, v in ways.items()}
@@ -141,7 +142,12 @@ def noise_tables(
     )
     dims = [c for c in std.columns if c.startswith("std_")]
     std_table = std.groupby(["lam", "checkpoint"], as_index=False)[dims].mean()
-    return {"compare": pd.DataFrame(rows), "vs_baseline": vs, "std": std_table}
+    return {
+        "compare": pd.DataFrame(rows),
+        "vs_baseline": vs,
+        "std": std_table,
+        "deterministic_points": ways["deterministic"],
+    }
 
 
 def read_sam_controls(

@@ -228,13 +228,16 @@ per λ; dotted lines are the medians over all checkpoints:
 
 
 def _write_tables(out: Path, result: dict[str, Any], noise: dict[str, pd.DataFrame]) -> None:
-    """``policy_std.csv``, ``paired.csv``, ``summary.csv`` and ``checkpoints.csv``."""
+    """``policy_std.csv``, ``paired.csv``, ``summary.csv``, ``checkpoints.csv`` and the
+    mode-action evaluation's ``checkpoints_deterministic.csv`` (one row per run and
+    checkpoint: the per-seed data behind the deterministic findings)."""
     atomic_write_csv(out / "policy_std.csv", noise["std"])
     atomic_write_csv(out / "paired.csv", result["paired"])
     atomic_write_text(out / "summary.csv", result["table"].to_csv(index=False, float_format="%.4f"))
     atomic_write_text(
         out / "checkpoints.csv", result["points"].to_csv(index=False, float_format="%.4f")
     )
+    atomic_write_csv(out / "checkpoints_deterministic.csv", noise["deterministic_points"])
 
 
 def _entropy(out: Path, preset: SamPreset, evals: pd.DataFrame) -> str:
