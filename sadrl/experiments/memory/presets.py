@@ -85,6 +85,11 @@ class MemoryPreset(StudyPreset):
     memory_pairs: int = 2000
     #: the adaptive λ's step size
     lam_lr: float = 0.01
+    #: the λ adaptive runs start from, stated before the runs: from 0 (the first
+    #: round) λ stayed near 0 for the first two thirds of training in both domains, so
+    #: the rule had no time to act (issue 29, section 2); 0.5 is the fixed λ both
+    #: domains' SAD agents train at, and below both ceilings
+    adaptive_start: float = 0.5
     #: the grid world's adaptive λ ceiling
     agw_lam_max: float = 1.0
     #: Sharks and Minnows' adaptive λ ceiling
@@ -168,14 +173,15 @@ PRESETS: dict[str, MemoryPreset] = {
 
 def kinds(preset: MemoryPreset, domain: str) -> tuple[Kind, ...]:
     """The agent kinds of ``domain``: the baseline, each fixed λ with memory 0 and K, and
-    adaptive λ (from 0, with memory K) at each target."""
+    adaptive λ (from ``preset.adaptive_start``, with memory K) at each target."""
     lams = preset.agw_lams if domain == "agw" else (preset.sam_lam,)
     k = preset.agw_memory if domain == "agw" else preset.sam_memory
     targets = preset.agw_targets if domain == "agw" else preset.sam_targets
     out = [Kind(BASELINE, 0.0)]
     for lam in lams:
         out += [Kind(f"λ={lam:g}", lam), Kind(f"λ={lam:g}, memory {k}", lam, k)]
-    out += [Kind(f"adaptive a={a:g}, memory {k}", 0.0, k, a) for a in targets]
+    start = preset.adaptive_start
+    out += [Kind(f"adaptive a={a:g}, memory {k}", start, k, a) for a in targets]
     return tuple(out)
 
 

@@ -207,7 +207,9 @@ def _setup_lines(out: Path, preset: MemoryPreset, seconds: float, command: str) 
         f"- Memory surrogate: fitted on the previous K episodes (AGW K = {k['agw']}, SaM "
         f"K = {k['sam']}; at most {preset.memory_pairs} remembered pairs) plus this "
         "episode's training split, scored on its held-out split.",
-        f"- Adaptive λ: from 0, λ ← clip(λ + {preset.lam_lr:g}·(A − a), 0, λ_max) after "
+        f"- Adaptive λ: from λ = {preset.adaptive_start:g} (stated before the runs; from 0 "
+        "λ stayed near 0 for two thirds of training), "
+        f"λ ← clip(λ + {preset.lam_lr:g}·(A − a), 0, λ_max) after "
         f"every episode, with memory K (AGW λ_max = {preset.agw_lam_max:g}, SaM λ_max = "
         f"{preset.sam_lam_max:g}).",
     ]

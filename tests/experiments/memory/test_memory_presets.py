@@ -40,3 +40,13 @@ def test_every_sad_kind_has_a_labelled_noise_matched_baseline():
     names = [k.name for k in memory.kinds(PRESETS["smoke"], "agw")]
     assert names == ["baseline", "λ=0.8", "λ=0.8, memory 5", "adaptive a=0.5, memory 5"]
     assert memory.control_label("λ=0.8") == "noise ≈ λ=0.8"
+
+
+def test_adaptive_kinds_start_from_the_stated_lambda_not_zero():
+    # issue 29, section 2: from 0 the rule left λ near 0 for two thirds of training
+    for p in PRESETS.values():
+        for domain in ("agw", "sam"):
+            adaptive = [k for k in memory.kinds(p, domain) if k.adaptive]
+            assert adaptive and all(k.lam == p.adaptive_start == 0.5 for k in adaptive)
+            ceiling = p.agw_lam_max if domain == "agw" else p.sam_lam_max
+            assert p.adaptive_start <= ceiling
