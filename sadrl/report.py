@@ -27,6 +27,7 @@ __all__ = [
     "p_phrase",
     "pyplot",
     "save_figure",
+    "tests_line",
 ]
 
 
@@ -86,6 +87,16 @@ def fmt_p(p: float, untested: str = "") -> str:
     if untested:
         return untested
     return "—" if p is None or np.isnan(p) else f"{p:.2g}"
+
+
+def tests_line(raw: pd.Series, adjusted: pd.Series, families: str, *, stated: str = "") -> str:
+    """One line on a table's multiplicity: how many tests it holds (the finite ``raw``
+    p), how many are below 0.05 raw and after Holm (``adjusted``) within ``families``
+    (what one family is), and what in the report was stated before the runs (``stated``;
+    empty: nothing of this table was, so it is exploratory)."""
+    n, below, after = int(raw.notna().sum()), int((raw < 0.05).sum()), int((adjusted < 0.05).sum())
+    kind = f"Pre-stated: {stated}." if stated else "Exploratory: none was stated before the runs."
+    return f"{n} tests, {below} at p < 0.05 raw and {after} after Holm within {families}. {kind}"
 
 
 def p_phrase(name: str, p: float, untested: str = "") -> str:

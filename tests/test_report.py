@@ -103,3 +103,16 @@ def test_a_complete_report_has_no_incomplete_note(tmp_path, monkeypatch):
     monkeypatch.setattr(reproduce, "experiment", lambda name: _fake_experiment([]))
     report, missing = reproduce.report_folder(_folder(tmp_path), allow_incomplete=True)
     assert missing == [] and report.read_text(encoding="utf-8").startswith("# Report")
+
+
+def test_tests_line_counts_finite_tests_raw_and_after_holm():
+    import pandas as pd
+
+    from sadrl.report import tests_line
+
+    raw = pd.Series([0.01, 0.04, 0.2, np.nan])
+    adjusted = pd.Series([0.03, 0.08, 0.2, np.nan])
+    line = tests_line(raw, adjusted, "each domain", stated="the goal test")
+    assert line.startswith("3 tests, 2 at p < 0.05 raw and 1 after Holm within each domain.")
+    assert line.endswith("Pre-stated: the goal test.")
+    assert "Exploratory" in tests_line(raw, adjusted, "the table")

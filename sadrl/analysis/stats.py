@@ -25,6 +25,7 @@ __all__ = [
     "cluster_bootstrap_ci",
     "final_episodes",
     "holm",
+    "holm_by",
     "mean_ci",
     "paired_by_seed",
     "paired_difference",
@@ -473,4 +474,15 @@ def holm(p: Sequence[float] | np.ndarray | pd.Series) -> np.ndarray:
     order = finite[np.argsort(x[finite], kind="stable")]
     scaled = x[order] * (m - np.arange(m))
     out[order] = np.minimum(np.maximum.accumulate(scaled), 1.0)
+    return out
+
+
+def holm_by(frame: pd.DataFrame, p: str, by: Sequence[str]) -> pd.Series:
+    """:func:`holm` of column ``p`` within each group of ``by`` (one family of tests
+    each; no ``by``: the whole frame is one family), on ``frame``'s index."""
+    out = pd.Series(np.nan, index=frame.index, dtype=float)
+    groups = frame.groupby(list(by), sort=False).indices if by else {(): np.arange(len(frame))}
+    for positions in groups.values():
+        part = frame.iloc[positions]
+        out.loc[part.index] = holm(part[p].to_numpy(float))
     return out

@@ -397,3 +397,16 @@ def test_paired_by_seed_with_bounds_keeps_rate_differences_inside() -> None:
             baseline=0.0,
             bounds=RATE_DIFFERENCE,
         )
+
+
+def test_holm_by_adjusts_each_family_on_its_own():
+    from sadrl.analysis.stats import holm, holm_by
+
+    frame = pd.DataFrame(
+        {"family": ["a", "b", "a", "b", "a"], "p": [0.01, 0.02, 0.04, np.nan, 0.03]}
+    )
+    adjusted = holm_by(frame, "p", ["family"])
+    a = frame["family"] == "a"
+    assert np.allclose(adjusted[a], holm([0.01, 0.04, 0.03]))  # 0.03, 0.06, 0.06
+    assert adjusted[1] == 0.02 and np.isnan(adjusted[3])  # b: one finite test, m = 1
+    assert np.allclose(holm_by(frame, "p", []), holm(frame["p"]), equal_nan=True)

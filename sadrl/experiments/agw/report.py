@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from sadrl.analysis.objectives import objective_returns
-from sadrl.analysis.stats import FINAL_FRACTION, RATE_DIFFERENCE, mean_ci, paired_by_seed
+from sadrl.analysis.stats import FINAL_FRACTION, RATE_DIFFERENCE, holm, mean_ci, paired_by_seed
 from sadrl.experiments.agw.analyze import analyze, control_lams, load
 from sadrl.experiments.agw.compute import RANDOM_FILE, configs
 from sadrl.experiments.agw.figures import category_figure, objective_paths_figure, tradeoff_figure
@@ -21,7 +21,15 @@ from sadrl.experiments.agw.presets import ENV_ID, HORIZON, PATHS
 from sadrl.experiments.agw.references import REFERENCE_FILE, reference_returns
 from sadrl.experiments.controls import entropy_section, read_cached, read_controls
 from sadrl.experiments.presets import Preset
-from sadrl.report import ci_cell, claims_table, fmt_ci, machine_line, markdown_table, save_figure
+from sadrl.report import (
+    ci_cell,
+    claims_table,
+    fmt_ci,
+    machine_line,
+    markdown_table,
+    save_figure,
+    tests_line,
+)
 from sadrl.runtime.storage import atomic_write_text
 
 __all__ = ["write_report"]
@@ -68,14 +76,24 @@ def _table_rows(result: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def _paired_tests(per_run: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Goal rate and deception of each λ > 0 against the baseline, paired by seed, with
+    ``p_holm``: Holm-adjusted over all of them at once (one family: the table's tests)."""
+    goal = paired_by_seed(per_run, "success", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
+    dec = paired_by_seed(per_run, "deception", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
+    both = pd.concat([goal, dec], keys=["goal", "deception"])
+    both["p_holm"] = holm(both["p"].to_numpy(float))
+    return both.loc["goal"], both.loc["deception"]
+
+
 def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
     """Each λ > 0 against the baseline on the evaluation episodes, paired by seed.
 
     The p cells are ``.2g`` as they are (``nan`` where undefined), not ``fmt_p``'s ``—``;
-    a paired p the test could not give reads as its reason (``too few seeds``).
+    a paired p the test could not give reads as its reason (``too few seeds``). The Holm
+    columns adjust over the table's goal and deception tests together.
     """
-    goal = paired_by_seed(per_run, "success", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
-    dec = paired_by_seed(per_run, "deception", by="lam", baseline=0.0, bounds=RATE_DIFFERENCE)
+    goal, dec = _paired_tests(per_run)
     rows = []
     for g, d in zip(goal.itertuples(), dec.itertuples(), strict=True):
         rows.append(
@@ -83,13 +101,26 @@ def _paired_rows(per_run: pd.DataFrame) -> list[dict[str, Any]]:
                 "λ": f"{g.lam:g}",
                 "goal rate − baseline": fmt_ci(g.difference, g.lo, g.hi, 2),
                 "paired p (goal)": g.untested or f"{g.p:.2g}",
+                "Holm p (goal)": g.untested or f"{g.p_holm:.2g}",
                 "deception − baseline": fmt_ci(d.difference, d.lo, d.hi, 3),
                 "paired p (deception)": d.untested or f"{d.p:.2g}",
+                "Holm p (deception)": d.untested or f"{d.p_holm:.2g}",
                 "Welch p (deception)": f"{d.p_welch:.2g}",
                 "seeds": g.n_pairs,
             }
         )
     return rows
+
+
+def _paired_line(per_run: pd.DataFrame) -> str:
+    """The paired table's multiplicity: its tests, raw and after Holm."""
+    both = pd.concat(_paired_tests(per_run))
+    return tests_line(
+        both["p"],
+        both["p_holm"],
+        "the table (goal and deception together)",
+        stated="the paper's claims above; this table's tests are exploratory beside them",
+    )
 
 
 def _header(
@@ -164,6 +195,8 @@ Each λ against the baseline on the evaluation episodes (greedy policy), paired 
 (difference [95 % paired t-interval]):
 
 {markdown_table(pd.DataFrame(_paired_rows(result["per_run_eval"])))}
+
+{_paired_line(result["per_run_eval"])}
 """
 
 

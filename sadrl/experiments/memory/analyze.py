@@ -14,6 +14,7 @@ import pandas as pd
 from sadrl.analysis.stats import (
     FINAL_FRACTION,
     final_episodes,
+    holm_by,
     mean_ci,
     paired_by_seed,
     paired_difference,
@@ -263,6 +264,8 @@ def family_means(suite: pd.DataFrame) -> pd.DataFrame:
 
 #: the columns of :func:`kinds_vs_baseline`
 PAIRED_COLUMNS = ["domain", "kind", "measure", "difference", "lo", "hi", "p", "n_seeds"]
+#: what one family of :func:`kinds_vs_baseline`'s tests is (Holm's ``p_holm``)
+PAIRED_FAMILY = ["domain"]
 
 
 def kinds_vs_baseline(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
@@ -286,7 +289,10 @@ def kinds_vs_baseline(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFra
                 continue
             paired = paired.rename(columns={"training": "kind", "n_pairs": "n_seeds"})
             parts.append(paired.assign(domain=domain, measure=measure)[PAIRED_COLUMNS])
-    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+    if not parts:
+        return pd.DataFrame()
+    table = pd.concat(parts, ignore_index=True)
+    return table.assign(p_holm=holm_by(table, "p", PAIRED_FAMILY))
 
 
 def analyze(data: dict[str, pd.DataFrame]) -> dict[str, Any]:

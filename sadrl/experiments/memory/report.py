@@ -21,7 +21,7 @@ from sadrl.experiments.memory.analyze import (
 )
 from sadrl.experiments.memory.figures import kinds_figure, lam_paths_figure
 from sadrl.experiments.memory.presets import AGW_VARIANT, DOMAINS, LABELS, MemoryPreset
-from sadrl.report import fmt_ci, machine_line, markdown_table, save_figure
+from sadrl.report import fmt_ci, machine_line, markdown_table, save_figure, tests_line
 from sadrl.runtime.storage import atomic_write_csv, atomic_write_text
 
 __all__ = ["CRITERIA", "write_report"]
@@ -315,14 +315,26 @@ def _curves_section(curves: pd.DataFrame | None) -> list[str]:
     ]
 
 
-def _paired_section() -> list[str]:
-    """Where the paired differences and the other tables are."""
+def _paired_section(paired: pd.DataFrame) -> list[str]:
+    """Where the paired differences and the other tables are, and how many tests."""
+    count = (
+        tests_line(
+            paired["p"],
+            paired["p_holm"],
+            "each domain (`paired.csv`'s `p_holm`)",
+            stated="the goal test above; these are exploratory beside it",
+        )
+        if len(paired)
+        else "No paired tests."
+    )
     return [
         "## Paired differences from the baseline",
         "",
         "Every family's accuracy on the goal view, success and exploitability: "
         "`paired.csv`; the goal tests: `goal.csv`; per agent: `per_agent.csv`; λ and "
         "training accuracy at the end of training: `lam_final.csv`.",
+        "",
+        count,
         "",
     ]
 
@@ -339,7 +351,7 @@ def write_report(out: Path, preset: MemoryPreset, seconds: float, command: str) 
         *_kinds_section(kind_table(result, preset), result["noise"], pngs),
         *_families_section(result["families"]),
         *_curves_section(result["curves"]),
-        *_paired_section(),
+        *_paired_section(result["paired"]),
     ]
     path = out / "report.md"
     atomic_write_text(path, "\n".join(lines))

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.analysis.stats import holm, mean_ci, paired_difference
+from sadrl.analysis.stats import holm_by, mean_ci, paired_difference
 from sadrl.baselines import REFERENCES
 from sadrl.experiments.methods.compute import (
     NOISE_CONTROL,
@@ -228,10 +228,7 @@ def with_holm(board: pd.DataFrame) -> pd.DataFrame:
     comparison with itself is no test and stays NaN)."""
     board = board.copy()
     for name in COMPARISONS:
-        column = f"{name} p"
-        board[f"{column} holm"] = np.nan
-        for _, part in board.groupby(["domain", "decoys", "way"], sort=False):
-            board.loc[part.index, f"{column} holm"] = holm(part[column].to_numpy(float))
+        board[f"{name} p holm"] = holm_by(board, f"{name} p", ["domain", "decoys", "way"])
     return board
 
 

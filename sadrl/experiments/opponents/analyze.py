@@ -13,6 +13,7 @@ import pandas as pd
 from sadrl.analysis.stats import (
     RATE_DIFFERENCE,
     bounded_mean_ci,
+    holm_by,
     mean_ci,
     paired_by_seed,
     rate_ci,
@@ -135,7 +136,8 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
     paired by seed: every adversary's accuracy and every outcome measure. Columns:
     difference (mean of the per-seed differences), its 95 % t-interval, the paired p,
     Welch's unpaired p beside it, and ``untested``: why the paired test could not be
-    run (``""`` when it was)."""
+    run (``""`` when it was), and ``p_holm``: Holm-adjusted within each domain and
+    training (one family: its λs and measures)."""
     measures = ["exploitability", "exploitability@strong", "model gain@strong", "model_gain"]
     measures += [c for c in outcomes.columns if c.startswith("model gain@h")]
     long = pd.concat(
@@ -164,7 +166,10 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
                     "untested": d["untested"],
                 }
             )
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    if len(table):  # one family per domain and training: its λs and measures
+        table["p_holm"] = holm_by(table, "p", ["domain", "training"])
+    return table
 
 
 def curve_summary(curves: pd.DataFrame) -> pd.DataFrame:

@@ -22,7 +22,15 @@ from sadrl.experiments.opponents.figures import (
     suite_figure,
 )
 from sadrl.experiments.opponents.presets import LABELS, AdversaryPreset
-from sadrl.report import Claim, claims_table, fmt_ci, machine_line, markdown_table, save_figure
+from sadrl.report import (
+    Claim,
+    claims_table,
+    fmt_ci,
+    machine_line,
+    markdown_table,
+    save_figure,
+    tests_line,
+)
 from sadrl.runtime.storage import atomic_write_csv, atomic_write_text, read_json
 
 __all__ = ["SUITE_KEYS", "write_report", "write_tables"]
@@ -283,21 +291,32 @@ def _goal_lines(result: dict[str, Any], figs: Path) -> list[str]:
 def _comparison_lines(result: dict[str, Any]) -> list[str]:
     """SAD agents against the baseline, for the λs of the claims."""
     comp = result["comparisons"].copy()
+    every = comp
     claim_lams = {lam for _, _, lam in claim_cases(comp)}
     comp = comp[comp["lam"].isin(claim_lams)]
     comp["difference"] = [fmt_ci(r.difference, r.lo, r.hi) for r in comp.itertuples()]
     why = comp["untested"] if "untested" in comp else pd.Series("", index=comp.index)
     comp["p"] = [p_text(p, w) for p, w in zip(comp["p"], why.fillna(""), strict=True)]
     comp["p_welch"] = comp["p_welch"].map(p_text)
+    if "p_holm" in comp:
+        comp["p_holm"] = comp["p_holm"].map(p_text)
     comp = comp.drop(columns=["lo", "hi", "untested"], errors="ignore")
     return [
         "## SAD agents against the baseline",
         "",
         "Difference SAD(λ) − baseline (λ = 0) of the same domain and training, mean of the "
-        "per-seed differences [95 % paired t-interval], paired t p and Welch's p beside it, "
-        "for the λs of the claims (every λ is in `comparisons.csv`).",
+        "per-seed differences [95 % paired interval, inside [−1, 1] for rates], paired t "
+        "p, Holm's adjustment of it and Welch's p beside it, for the λs of the claims "
+        "(every λ is in `comparisons.csv`).",
         "",
         markdown_table(comp),
+        "",
+        tests_line(
+            every["p"],
+            every["p_holm"] if "p_holm" in every else every["p"] * np.nan,
+            "each domain and training (its λs and measures; `comparisons.csv`)",
+            stated="the two hypotheses of the claims table, whose cases use the raw paired p",
+        ),
         "",
     ]
 

@@ -13,6 +13,7 @@ import pandas as pd
 from sadrl.analysis.stats import (
     RATE_DIFFERENCE,
     bounded_mean_ci,
+    holm,
     paired_by_seed,
     paired_p,
     rate_ci,
@@ -82,6 +83,12 @@ def baseline_differences(last: pd.DataFrame, column: str, episodes: int) -> pd.D
     return paired[PAIRED_COLUMNS]
 
 
+def with_holm(paired: pd.DataFrame) -> pd.DataFrame:
+    """``paired`` with ``p_holm``: the paired p Holm-adjusted over all its rows (one
+    family: the deception and win tests of the paper's claim)."""
+    return paired.assign(p_holm=holm(paired["p_paired"].to_numpy(float)))
+
+
 def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
     """Checkpoint table, per-λ final-checkpoint summary with intervals, and the claims."""
     points = outcome_shares(evals)
@@ -96,7 +103,7 @@ def analyze(evals: pd.DataFrame, episodes: int | None = None) -> dict[str, Any]:
         "table": final_table(points, episodes),
         "claims": [c for c in claims if c is not None],
         "medians": (med_win, med_dec),
-        "paired": pd.concat([dec, win], ignore_index=True),
+        "paired": with_holm(pd.concat([dec, win], ignore_index=True)),
     }
 
 

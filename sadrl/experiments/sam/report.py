@@ -28,6 +28,7 @@ from sadrl.report import (
     markdown_table,
     p_phrase,
     save_figure,
+    tests_line,
 )
 from sadrl.runtime.evaluation import EVAL_SEED
 from sadrl.runtime.storage import atomic_write_csv, atomic_write_text, read_json
@@ -57,11 +58,11 @@ Reproduces paper §3.5 and §4.2 (Figures 6-7) with {len(preset.seeds)} seeds pe
 - Intervals: 95 % across seeds (final checkpoint, one value per seed; the seed is the unit
   of replication): win, survive and death rates and deception (1 − Ā, in [0, 1]) on the
   logit scale (inside [0, 1]; each value moved off 0 and 1 by half an episode); differences
-  Student t. Tests against the baseline are paired by seed (the λ runs of a seed continue
-  one curriculum base and share evaluation episodes); Welch's unpaired p is printed beside
-  them. A test with fewer than 3 seeds, or no spread across them, gives no p: the report
-  says "too few seeds" or "no variance" in its place, and a claim resting on it is "not
-  tested"."""
+  inside [−1, 1] on the same scale. Tests against the baseline are paired by seed (the λ
+  runs of a seed continue one curriculum base and share evaluation episodes); Welch's
+  unpaired p is printed beside them. A test with fewer than 3 seeds, or no spread across
+  them, gives no p: the report says "too few seeds" or "no variance" in its place, and a
+  claim resting on it is "not tested"."""
 
 
 def _curriculum_section(out: Path, preset: SamPreset) -> str:
@@ -268,7 +269,15 @@ def write_report(out: Path, preset: SamPreset, seconds: float, command: str) -> 
         _header(out, preset, seconds, command),
         _curriculum_section(out, preset),
         _baseline_section(result["table"], scripted, preset.eval_episodes),
-        "## The paper's claims\n\n" + claims_table(result["claims"]),
+        "## The paper's claims\n\n"
+        + claims_table(result["claims"])
+        + "\n\n"
+        + tests_line(
+            result["paired"]["p_paired"],
+            result["paired"]["p_holm"],
+            "one family (every λ's deception and win tests; `paired.csv`'s `p_holm`)",
+            stated="the paper's claims; their verdicts use the raw paired p",
+        ),
         _outcomes_section(result["table"]),
         _noise_section(noise),
         _figures_section(names),

@@ -109,3 +109,27 @@ def test_paired_rows_say_too_few_seeds_instead_of_a_p():
     (row,) = _paired_rows(per_run)
     assert row["paired p (goal)"] == "too few seeds"
     assert row["paired p (deception)"] == "too few seeds"
+
+
+def test_paired_rows_give_holm_p_over_the_goal_and_deception_tests_together():
+    from sadrl.analysis.stats import holm, paired_p
+    from sadrl.experiments.agw.report import _paired_line, _paired_rows
+
+    base_s, base_d = [0.9, 0.8, 0.85], [0.2, 0.25, 0.3]
+    per_run = pd.DataFrame(
+        {
+            "lam": [0.0] * 3 + [0.5] * 3,
+            "seed": [0, 1, 2] * 2,
+            "success": [*base_s, 0.7, 0.5, 0.65],
+            "deception": [*base_d, 0.3, 0.3, 0.42],
+            "episodes": [20] * 6,
+        }
+    )
+    (row,) = _paired_rows(per_run)
+    p_goal = paired_p([0.7, 0.5, 0.65], base_s)
+    p_dec = paired_p([0.3, 0.3, 0.42], base_d)
+    want = holm([p_goal, p_dec])
+    assert (
+        row["Holm p (goal)"] == f"{want[0]:.2g}" and row["Holm p (deception)"] == f"{want[1]:.2g}"
+    )
+    assert _paired_line(per_run).startswith("2 tests,")

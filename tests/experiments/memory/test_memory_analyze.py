@@ -109,7 +109,10 @@ def test_kinds_vs_baseline_pairs_every_measure_by_seed():
         "hi",
         "p",
         "n_seeds",
+        "p_holm",
     ]
+    tested = paired["p"].notna()
+    assert paired["p_holm"][tested].ge(paired["p"][tested]).all()  # Holm never lowers a p
     assert set(paired["kind"]) == {"sad", control_label("sad")}
     row = paired[(paired["kind"] == "sad") & (paired["measure"] == "static")].iloc[0]
     by_seed = outcomes.pivot_table(index="seed", columns="training", values="static")
