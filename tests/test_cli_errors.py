@@ -55,6 +55,7 @@ BAD_TRAIN = [
     (["--horizon", "5"], "shorter than the env's step limit"),
     (["--lam", "2"], "lam must be in"),
     (["--reward", "timed"], "reward must be one of"),
+    (["--checkpoint-every", "-2"], "checkpoint_every must be an integer >= 0"),
 ]
 
 

@@ -71,6 +71,13 @@ class TrainConfig:
     checkpoints: int = field(
         default=0, metadata=_help("save this many checkpoints, evenly spaced in episodes")
     )
+    checkpoint_every: int | None = field(
+        default=None,
+        metadata=_help(
+            "write a resume checkpoint every this many episodes (0 or none: off); a killed "
+            "run started again goes on from its last one"
+        ),
+    )
     device: str = field(
         default="cpu", metadata=_help("torch device of the model: cpu, cuda, cuda:N, mps or auto")
     )
@@ -118,6 +125,13 @@ class TrainConfig:
             or (self.checkpoints < 0)
         ):
             raise InvalidParameterError(f"checkpoints must be >= 0, got {self.checkpoints!r}")
+        every = self.checkpoint_every
+        if every is not None and (
+            isinstance(every, bool) or not isinstance(every, numbers.Integral) or every < 0
+        ):
+            raise InvalidParameterError(
+                f"checkpoint_every must be an integer >= 0 (episodes; 0: off), got {every!r}"
+            )
         if self.episodes is not None and (
             isinstance(self.episodes, bool)
             or not isinstance(self.episodes, int)
@@ -130,6 +144,13 @@ class TrainConfig:
             if not isinstance(getattr(self, name), dict):
                 raise InvalidParameterError(f"{name} must be a JSON object (a dict)")
         check_algo_kwargs(self.algo_kwargs)
+        inexact = [k for k in ("use_sde", "act_per_episode") if self.algo_kwargs.get(k)]
+        if self.checkpoint_every and inexact:
+            # gSDE's noise matrix and LeanDQN's per-episode networks are not in a checkpoint
+            raise InvalidParameterError(
+                f"checkpoint_every cannot resume {inexact[0]} runs exactly (its state is not "
+                "saved): leave one of them out"
+            )
         if self.deception.objective == "info-reg" and self.algo != "ppo":
             raise InvalidParameterError(
                 f"objective='info-reg' is a term of PPO's policy loss: PPO only, not {self.algo}"

@@ -2,7 +2,9 @@
 
 The folder is built under a temporary name next to its destination and renamed at
 the end, so a run folder that exists is complete: ``config.json``,
-``episodes.parquet`` (one row per training episode) and ``model.zip``.
+``episodes.parquet`` (one row per training episode) and ``model.zip``. With
+``checkpoint_every`` the run also keeps a resume checkpoint beside it
+(:mod:`sadrl.training.resume`), from which a run killed part-way goes on.
 """
 
 from __future__ import annotations
@@ -10,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -33,6 +36,19 @@ from sadrl.training.callbacks import EpisodeCheckpoints, SadrlCallback
 from sadrl.training.config import TrainConfig, check_device
 from sadrl.training.factory import check_task_outcome, make_vec_env
 from sadrl.training.mode import attach_mode_policy
+from sadrl.training.resume import (
+    BUFFER_FILE,
+    MODEL_FILE,
+    SNAPSHOTS,
+    ResumeCheckpoints,
+    discard_resume,
+    latest_resume,
+    load_resume,
+    restore_env,
+    restore_random_states,
+    resume_folder,
+    write_resume,
+)
 from sadrl.wrappers.recording import EpisodeRecorder
 
 __all__ = [
@@ -73,6 +89,10 @@ LATER_FIELDS: tuple[str, ...] = (
     "beta",
 )
 _DEFAULTS = TrainConfig().to_dict()
+#: Fields that never change a run's results, left out of its name and of the comparison
+#: with a finished run: how often it writes resume checkpoints (a resumed run's episodes
+#: are an uninterrupted run's), so a run keeps its name with or without them.
+NOT_IDENTITY: tuple[str, ...] = ("checkpoint_every",)
 
 
 def _comparable(config: TrainConfig) -> dict[str, Any]:
@@ -80,6 +100,8 @@ def _comparable(config: TrainConfig) -> dict[str, Any]:
     (e.g. ``seed0/model.zip``), so a moved output folder still matches its runs; later
     fields at their defaults (:data:`LATER_FIELDS`) left out."""
     data = json.loads(json.dumps(config.to_dict(), sort_keys=True, default=str))
+    for name in NOT_IDENTITY:
+        data.pop(name, None)
     for name in LATER_FIELDS:
         if name in data and data[name] == _DEFAULTS[name]:
             del data[name]
@@ -201,20 +223,52 @@ def _check_tensorboard() -> None:
 EVENTS_PATTERN = "events.out.tfevents.*"
 
 
-def _tensorboard_logger(folder: Path) -> Any:
+def _tensorboard_logger(folder: Path, *, resumed: bool = False) -> Any:
     """SB3's logger writing TensorBoard events to ``folder`` (the run's own folder under
     ``--tensorboard``, so that every run of a sweep is a separate TensorBoard run).
 
     Called by the holder of the run's claim, the only process building it: events
     already in ``folder`` are a dead attempt's (killed part-way), removed so that the
-    folder holds this attempt's alone.
+    folder holds this attempt's alone -- unless this attempt resumes from a checkpoint
+    (``resumed``): then they are kept, as the run's history up to it (the steps the
+    killed attempt made after its last checkpoint appear twice).
     """
     from stable_baselines3.common.logger import configure
 
     for stale in folder.glob(EVENTS_PATTERN):
-        if stale.is_file() and not stale.is_symlink():
+        if not resumed and stale.is_file() and not stale.is_symlink():
             stale.unlink()
     return configure(str(folder), ["tensorboard"])
+
+
+def _resume(
+    config: TrainConfig, out: Path, model: BaseAlgorithm, venv: VecEnv
+) -> tuple[BaseAlgorithm, dict[str, Any], Path] | None:
+    """The model loaded from ``out``'s newest resume checkpoint, with ``venv`` put back
+    as it was, the checkpoint's state and its folder; None when there is none (or it
+    does not read back, with a warning). Called under the run's claim."""
+    folder = latest_resume(out)
+    state = None if folder is None else load_resume(folder)
+    if folder is None or state is None:
+        return None
+    stored = TrainConfig.from_dict(state["config"])
+    mine, theirs = _comparable(config), _comparable(stored)
+    if mine != theirs:
+        keys = sorted(k for k in mine if mine[k] != theirs.get(k))
+        raise ConfigMismatchError(
+            f"the resume checkpoint {folder} was made with other settings ({', '.join(keys)} "
+            f"differ); remove {resume_folder(out)} to train {out} from the beginning"
+        )
+    # the class of the run's own model (LeanDQN, InfoRegPPO), loaded with its saved
+    # counters and _last_obs (force_reset=False: the env goes on where it was)
+    loaded = type(model).load(
+        folder / MODEL_FILE, env=venv, device=config.device, force_reset=False
+    )
+    if (folder / BUFFER_FILE).is_file():
+        loaded.load_replay_buffer(folder / BUFFER_FILE)  # type: ignore[attr-defined]
+    # after load, which reseeded the env, the scorers and the model's action space
+    restore_env(venv, loaded, state["env"])
+    return loaded, state, folder
 
 
 def train(
@@ -231,9 +285,16 @@ def train(
     when this process holds the run's claim: a process that loses the run to another
     writes none, and an attempt's events replace those of an attempt killed before it.
 
+    With ``config.checkpoint_every`` a resume checkpoint is written beside ``out``
+    (:func:`~sadrl.training.resume.resume_folder`) every that many episodes. Whenever a
+    run starts and finds one (a killed attempt's), it goes on from it, whatever its own
+    ``checkpoint_every``, and ends with the episodes of an uninterrupted run; the
+    checkpoints are removed once the run folder is in place.
+
     Raises :class:`OutputError` if ``out`` holds anything already (nothing is
     overwritten) or cannot be written, and the library's named errors for a bad config
-    before any training starts.
+    before any training starts; a resume checkpoint of other settings is a
+    :class:`ConfigMismatchError`.
     """
     out = Path(out)
     check_destination(out)
@@ -248,29 +309,71 @@ def train(
         # the model is built before any folder is written: bad arguments fail here
         start, started = time.perf_counter(), utc_now()
         model = _build_model(config, venv)
-        if config.score_on == "mode":
-            attach_mode_policy(venv, model)
         if tensorboard is not None:
             _check_tensorboard()
         with building_folder(out) as tmp:
+            resumed = _resume(config, out, model, venv)  # under the claim: no one else writes
+            state: dict[str, Any] = {}
+            if resumed is not None:
+                model, state, folder = resumed
+                started = state["started"]
+            if config.score_on == "mode":
+                attach_mode_policy(venv, model)
             if tensorboard is not None:  # claimed: no other process writes these events
-                logger = _tensorboard_logger(Path(tensorboard) / out.name)
+                logger = _tensorboard_logger(
+                    Path(tensorboard) / out.name, resumed=resumed is not None
+                )
                 model.set_logger(logger)
             atomic_write_json(tmp / "config.json", config.to_dict())
             recorder = EpisodeRecorder(
                 run_id=out.name, env=config.env, algo=config.algo, lam=config.lam, seed=config.seed
             )
-            callbacks: list[BaseCallback] = [SadrlCallback(recorder, max_episodes=config.episodes)]
+            recorder.rows = list(state.get("rows", []))
+            sadrl = SadrlCallback(recorder, max_episodes=config.episodes)
+            sadrl.episodes = len(recorder.rows)
+            callbacks: list[BaseCallback] = [sadrl]
+            snapshots: EpisodeCheckpoints | None = None
             if config.checkpoints:
                 assert config.episodes is not None  # checked by TrainConfig
-                callbacks.append(
-                    EpisodeCheckpoints(tmp / "checkpoints", config.episodes, config.checkpoints)
+                snapshots = EpisodeCheckpoints(
+                    tmp / "checkpoints", config.episodes, config.checkpoints
                 )
+                snapshots.episodes, snapshots.saved = state.get("snapshots", (0, 0))
+                if resumed is not None and (folder / SNAPSHOTS).is_dir():
+                    shutil.copytree(folder / SNAPSHOTS, tmp / "checkpoints")
+                callbacks.append(snapshots)
+            spent = float(state.get("seconds", 0.0))
+            if config.checkpoint_every:
+
+                def checkpoint() -> None:
+                    write_resume(
+                        resume_folder(out),
+                        model,
+                        venv,
+                        episodes=len(recorder.rows),
+                        state={
+                            "config": config.to_dict(),
+                            "rows": recorder.rows,
+                            "snapshots": (snapshots.episodes, snapshots.saved)
+                            if snapshots is not None
+                            else (0, 0),
+                            "seconds": spent + time.perf_counter() - start,
+                            "started": started,
+                        },
+                        snapshots=tmp / "checkpoints",
+                    )
+
+                callbacks.append(
+                    ResumeCheckpoints(config.checkpoint_every, checkpoint, len(recorder.rows))
+                )
+            if resumed is not None:
+                restore_random_states(state["random"])  # last: nothing draws before learn
             model.learn(
-                total_timesteps=config.timesteps,
+                # SB3 adds the timesteps done to a resumed run's budget
+                total_timesteps=config.timesteps - (model.num_timesteps if state else 0),
                 callback=CallbackList(callbacks),
                 progress_bar=progress_bar,
-                reset_num_timesteps=True,
+                reset_num_timesteps=resumed is None,
             )
             save_model(model, tmp)
             recorder.write(tmp / "episodes.parquet")
@@ -279,12 +382,15 @@ def train(
             atomic_write_json(
                 tmp / TRAIN_FILE,
                 {
-                    "seconds": time.perf_counter() - start,
+                    # over every attempt, up to the checkpoint a resumed one went on from
+                    "seconds": spent + time.perf_counter() - start,
                     "timesteps": model.num_timesteps,
                     "lam_final": [s["lam"] for s in states],
+                    **({"resumed_at_episode": state["episodes"]} if state else {}),
                 },
             )
             atomic_write_json(tmp / PROVENANCE_FILE, provenance(started, utc_now()))
+        discard_resume(out)  # the run folder is in place: nothing to resume
     finally:
         if logger is not None:
             logger.close()
