@@ -7,21 +7,93 @@ job that dies (killed, out of time or memory) comes back as a failed outcome, an
 sweep that submitted it rebuilds the run when it is run again. With ``detach=True``
 the executor submits and returns at once (:class:`~sadrl.errors.Detached`): the jobs
 outlive the driver and write their run folders themselves, and running the same
-command again finds what finished and submits what is missing.
+command again finds what finished and submits what is missing -- except items whose
+recorded job (``sadrl-jobs.json`` in the executor's folder, item key -> job id) is still
+queued or running (``squeue``; for submitit's local cluster, the job's process alive).
 """
 
 from __future__ import annotations
 
+import getpass
+import hashlib
+import json
 import math
+import os
+import pickle
+import subprocess
 import time as clock
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 from sadrl.errors import Detached, InvalidParameterError
 from sadrl.runtime.executors import Outcome, remote_call
+from sadrl.runtime.storage import atomic_write_json
 
-__all__ = ["SlurmExecutor"]
+__all__ = ["JOBS_FILE", "QueueWarning", "SlurmExecutor", "active_jobs", "item_key"]
+
+#: The detached submissions' record in the executor's folder: ``{"jobs": {key: job id}}``.
+JOBS_FILE = "sadrl-jobs.json"
+
+
+class QueueWarning(UserWarning):
+    """The queue could not be read: every missing item is submitted again."""
+
+
+def item_key(item: Any) -> str:
+    """What identifies ``item`` across invocations: its ``key`` attribute when it has one
+    (a sweep's task: its run folder and evaluation), else a hash of its pickle."""
+    key = getattr(item, "key", None)
+    if isinstance(key, str):
+        return key
+    return "sha256:" + hashlib.sha256(pickle.dumps(item)).hexdigest()
+
+
+def _slurm_queue() -> set[str]:
+    """The ids of this user's jobs Slurm still holds (pending, running, completing...),
+    array tasks one by one (``squeue --array``: ``12345_7``)."""
+    result = subprocess.run(
+        ["squeue", "--noheader", "--array", "--user", getpass.getuser(), "--format=%i"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    return {line.strip() for line in result.stdout.splitlines() if line.strip()}
+
+
+def _first(ids: list[str]) -> str:
+    """The first three ids, and an ellipsis for the rest."""
+    return ", ".join(ids[:3]) + (", ..." if len(ids) > 3 else "")
+
+
+def _alive(job_id: str) -> bool:
+    """A submitit local job (its id is its process id) whose process still runs."""
+    try:
+        os.kill(int(job_id), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def active_jobs(cluster: str, ids: Iterable[str]) -> set[str] | None:
+    """Which of the job ``ids`` are still queued or running on ``cluster`` (Slurm: by
+    ``squeue``; submitit's local cluster: by process), or None when the queue cannot be
+    read (``squeue`` missing or failing)."""
+    ids = set(ids)
+    if not ids:
+        return set()
+    if cluster != "slurm":
+        return {i for i in ids if _alive(i)}
+    try:
+        queued = _slurm_queue()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return ids & queued
+
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -99,14 +171,54 @@ class SlurmExecutor:
                 items, lambda k: self._executor.submit(remote_call, fn, items[k]), cap
             )
             return
-        jobs = self._executor.map_array(remote_call, [fn] * len(items), items)
         if self.detach:
-            ids = ", ".join(j.job_id for j in jobs[:3]) + (", ..." if len(jobs) > 3 else "")
-            raise Detached(
-                f"submitted {len(jobs)} task(s) (jobs {ids}); logs in {self.folder}. Run the "
-                "same command again to collect what finished and submit what is missing"
-            )
+            self._detach(fn, items)
+        jobs = self._executor.map_array(remote_call, [fn] * len(items), items)
         yield from self._collect(items, jobs.__getitem__, len(items))
+
+    def _recorded(self) -> dict[str, str]:
+        """The detached submissions recorded in :data:`JOBS_FILE` (none if unreadable)."""
+        try:
+            data = json.loads((self.folder / JOBS_FILE).read_text(encoding="utf-8"))
+            jobs = data["jobs"]
+        except (OSError, ValueError, KeyError, TypeError):
+            return {}
+        if not isinstance(jobs, dict):
+            return {}
+        return {str(k): str(v) for k, v in jobs.items()}
+
+    def _detach(self, fn: Callable[[T], R], items: list[T]) -> NoReturn:
+        """Submit the items whose recorded job is no longer queued or running, record the
+        new jobs, and raise :class:`Detached` saying what was submitted and skipped."""
+        recorded = self._recorded()
+        keys = [item_key(item) for item in items]
+        active = active_jobs(self._executor.cluster, recorded.values())
+        if active is None:
+            warnings.warn(
+                "squeue could not be read: every run not finished is submitted again (a "
+                "duplicate of a queued one finds it claimed or finished and stops)",
+                QueueWarning,
+                stacklevel=4,
+            )
+            active = set()
+        waiting = {k: recorded[k] for k in keys if recorded.get(k) in active}
+        todo = [item for item, k in zip(items, keys, strict=True) if k not in waiting]
+        jobs = self._executor.map_array(remote_call, [fn] * len(todo), todo) if todo else []
+        kept = {k: v for k, v in recorded.items() if v in active}
+        new = {item_key(item): job.job_id for item, job in zip(todo, jobs, strict=True)}
+        atomic_write_json(self.folder / JOBS_FILE, {"jobs": kept | new})
+        note = f"submitted {len(jobs)} task(s)"
+        if jobs:
+            note += f" (jobs {_first([j.job_id for j in jobs])})"
+        if waiting:
+            note += (
+                f"; {len(waiting)} still queued or running (jobs "
+                f"{_first(sorted(set(waiting.values())))}), not submitted again"
+            )
+        raise Detached(
+            f"{note}; logs in {self.folder}. Run the same command again to collect what "
+            "finished and submit what is missing"
+        )
 
     def _collect(
         self, items: list[T], submit: Callable[[int], Any], cap: int

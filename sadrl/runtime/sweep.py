@@ -10,8 +10,9 @@ each run is claimed while it is built (see :mod:`sadrl.runtime.storage`), a run 
 holds or finished first is reported as done elsewhere (``elsewhere``, or ``skipped``
 when nothing is left to do), never as a failure, and a run killed part-way (e.g. by a
 wall-time limit) is rebuilt from scratch by the next sweep once its claim is stale.
-Every path handed to a worker is absolute, so a worker with another working directory
-(a cluster job, another host) writes where the sweep meant.
+Every path handed to a worker is absolute (the run folders and a config's
+``init_model``), so a worker with another working directory (a cluster job, another
+host) reads and writes where the sweep meant.
 
 Nothing stale is passed off as new: a finished run is one whose files read back whole
 (a damaged one is built again, with a warning); an evaluation made with other settings
@@ -90,6 +91,13 @@ class RunTask:
     def __post_init__(self) -> None:
         # absolute, not resolved: a symlinked mount point keeps the name every host knows
         object.__setattr__(self, "run_dir", Path(self.run_dir).absolute())
+
+    @property
+    def key(self) -> str:
+        """What identifies this task across invocations (the Slurm executor's record of
+        queued jobs): its run folder and evaluation settings."""
+        parts = [str(self.run_dir), self.eval_episodes, self.eval_checkpoints, self.deterministic]
+        return json.dumps(parts)
 
     def is_done(self) -> bool:
         """True when training and (if asked) evaluation are both finished, the evaluation
@@ -204,6 +212,16 @@ def discard_damaged_run(path: Path) -> None:
         shutil.rmtree(aside, ignore_errors=True)
 
 
+def _absolute_paths(config: TrainConfig) -> TrainConfig:
+    """``config`` with ``init_model`` made absolute against this process's working
+    directory: a worker with another one (a cluster job, another host) would not find a
+    relative path. Its run name is unchanged whenever the path has a folder part (names
+    use the path's last two parts)."""
+    if config.init_model is None or Path(config.init_model).is_absolute():
+        return config
+    return config.replace(init_model=str(Path(config.init_model).absolute()))
+
+
 def _evaluate(task: RunTask) -> None:
     evaluate_run(
         task.run_dir,
@@ -307,8 +325,8 @@ def run_sweep(
         raise OutputError(f"cannot write to {runs}: {err.strerror or err}") from None
     tasks = [
         RunTask(
-            c,
-            runs / run_name(c),
+            _absolute_paths(c),  # a worker elsewhere (a cluster job) reads them as meant
+            runs / run_name(c),  # the name of the config as given (it names by path tail)
             eval_episodes,
             eval_checkpoints,
             deterministic,

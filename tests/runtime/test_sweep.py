@@ -206,6 +206,23 @@ def test_the_paths_handed_to_workers_are_absolute(tmp_path, monkeypatch):
     assert RunTask(TINY, Path("x")).run_dir == Path.cwd() / "x"
 
 
+def test_a_relative_init_model_reaches_workers_absolute_under_the_same_run_name(
+    tmp_path, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)
+    configs = grid(TINY.replace(init_model="base/seed0/model.zip"), [0.5], [0, 1])
+    executor = _Recording()
+    run_sweep(configs, "out", executor=executor, progress=False)
+    model = str(tmp_path / "base" / "seed0" / "model.zip")
+    assert [t.config for t in executor.tasks] == [c.replace(init_model=model) for c in configs]
+    assert [t.run_dir.name for t in executor.tasks] == [run_name(c) for c in configs]
+    assert [run_name(t.config) for t in executor.tasks] == [run_name(c) for c in configs]
+    absolute = grid(TINY.replace(init_model=model), [0.5], [0])
+    executor = _Recording()
+    run_sweep(absolute, "out2", executor=executor, progress=False)
+    assert executor.tasks[0].config == absolute[0]  # an absolute path is left as it is
+
+
 def _finish(run_dir: Path, config: TrainConfig) -> None:
     """A finished run folder, as a duplicate on another host leaves it (its files read
     back; the model is a stand-in)."""
