@@ -38,6 +38,15 @@ def _seed_mean_curves(frame: pd.DataFrame, window: int) -> pd.DataFrame:
     )
 
 
+def _zoomed(lo: pd.Series, hi: pd.Series, margin: float = 0.08) -> tuple[float, float]:
+    """Axis limits around intervals of a measure in [0, 1]: the data's range with a
+    margin (room for the labels), never past [−0.02, 1.02]."""
+    low, high = float(np.nanmin(lo)), float(np.nanmax(hi))
+    if not np.isfinite(low) or not np.isfinite(high):
+        return (-0.02, 1.02)
+    return (max(-0.02, low - margin), min(1.02, high + margin))
+
+
 def tradeoff_figure(
     frame: pd.DataFrame, window: int = 50, final_fraction: float = FINAL_FRACTION
 ) -> Figure:
@@ -60,7 +69,7 @@ def tradeoff_figure(
     summary = summarize_by_lam(last, ["success", "deception"], rates=("success",))
     ax = axes[2]
     ax.plot(summary["deception"], summary["success"], color="0.6", zorder=1)
-    for _, row in summary.iterrows():
+    for k, (_, row) in enumerate(summary.iterrows()):
         ax.errorbar(
             row["deception"],
             row["success"],
@@ -74,12 +83,16 @@ def tradeoff_figure(
             capsize=3,
             zorder=2,
         )
+        # neighbouring λs alternate sides, on a white box, so that no label hides another
         ax.annotate(
-            f"{row['lam']:g}",
+            f"λ={row['lam']:g}",
             (row["deception"], row["success"]),
-            xytext=(4, 4),
+            xytext=(6, 6) if k % 2 == 0 else (-6, -12),
+            ha="left" if k % 2 == 0 else "right",
             textcoords="offset points",
             fontsize=8,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+            zorder=3,
         )
     axes[0].set(
         xlabel="training episode", ylabel=f"goal rate (rolling {window})", ylim=(-0.02, 1.02)
@@ -90,8 +103,8 @@ def tradeoff_figure(
     ax.set(
         xlabel="deception (final episodes)",
         ylabel="goal rate (final episodes)",
-        xlim=(-0.02, 1.02),
-        ylim=(-0.02, 1.02),
+        xlim=_zoomed(summary["deception_lo"], summary["deception_hi"]),
+        ylim=_zoomed(summary["success_lo"], summary["success_hi"]),
     )
     axes[0].legend(fontsize=7, ncol=2)
     for a in axes:

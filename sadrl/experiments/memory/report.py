@@ -180,7 +180,9 @@ def _write_tables(out: Path, result: dict[str, Any]) -> None:
 
 def _write_figures(out: Path, result: dict[str, Any]) -> tuple[str, str]:
     """Success against the strongest opponent, and the adaptive runs' λ: their names."""
-    panels = [(d, f"{LABELS[d]} ({GOAL_SUITE[d][0]} view)") for d in DOMAINS]
+    panels = [
+        (d, f"{LABELS[d]} ({GOAL_SUITE[d][0]} view, {GOAL_SUITE[d][1]} actions)") for d in DOMAINS
+    ]
     points = result["outcomes"].merge(result["strongest"], on=["domain", "training", "seed"])
     points = points.rename(columns={"training": "kind", "static": "success"})
     figs = out / "figures"

@@ -67,7 +67,9 @@ def suite_figure(
 
 
 def exploitability_figure(success: pd.DataFrame):
-    """Exploitability against λ per domain and measure, static-trained and co-adaptive."""
+    """Exploitability against λ per domain and measure, static-trained and co-adaptive
+    (each legend entry says what the agents were trained against; the intervals of a
+    difference of rates stay inside [−1, 1], so the axis stops at 1)."""
     from matplotlib.figure import Figure
 
     panels = [
@@ -90,7 +92,11 @@ def exploitability_figure(success: pd.DataFrame):
             if d.empty:
                 continue
             err = np.vstack([d["value"] - d["ci_low"], d["ci_high"] - d["value"]])
-            label = "trained vs static" if training == "static" else "trained vs learning"
+            label = (
+                "trained against the static opponent"
+                if training == "static"
+                else "trained against the learning opponent (co-adaptive)"
+            )
             ax.errorbar(
                 d["lam"] + shift,
                 d["value"],
@@ -100,7 +106,8 @@ def exploitability_figure(success: pd.DataFrame):
                 label=label,
             )
         ax.axhline(0, color="0.6", lw=0.8)
-        ax.set(xlabel="λ", ylabel="success static − learning", title=title)
+        ax.set(xlabel="λ", ylabel="success vs static − vs learning", title=title)
+        ax.set_ylim(min(-0.1, ax.get_ylim()[0]), min(1.05, max(ax.get_ylim()[1], 0.1)))
         ax.legend(fontsize="small")
     fig.tight_layout()
     return fig

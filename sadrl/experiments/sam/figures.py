@@ -70,7 +70,7 @@ def win_deception_figure(
     ax.set(
         xlabel="deception 1 − Ā",
         ylabel="win proportion",
-        title="Checkpoints against the equal-speed shark",
+        title="Checkpoints against the equal-speed shark (PPO, sampled actions)",
     )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
