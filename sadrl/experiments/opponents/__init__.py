@@ -17,7 +17,12 @@ at least 25 points, with the detour (extra steps) of successful episodes. Sharks
 Minnows: the suite runs on sampled and on deterministic (mean) actions; a shark that
 rolls its model forward through the dynamics is compared with the model-free lead
 shark at several horizons (model gain), at a shark speed calibrated so that the
-baseline is neither always caught nor never.
+baseline is neither always caught by the lead shark nor never. At the env's default
+speed the learning shark catches nearly every minnow (exploitability at its ceiling for
+every agent), so SaM's exploitability is also measured at the learning shark's own
+calibrated speed — the speed at which the baseline's win rate against the learning
+shark (after the warm-up) is nearest 0.5, ties to the faster, "met" in [0.2, 0.8] —
+as ``exploitability@calibrated``, the measure SaM's claim uses.
 
 The package: :mod:`.presets` (scales, the domains' opponents), :mod:`.configs` (the
 runs and each opponent's env keywords), :mod:`.calibration`, :mod:`.compute` (train,
@@ -39,10 +44,13 @@ from sadrl.experiments.opponents.analyze import (
 from sadrl.experiments.opponents.calibration import (
     CALIBRATION_FILE,
     EXPLOIT_TARGET,
+    LEARNING_RULE,
+    SAM_LEARNING,
     CalibrationTask,
     calibrate,
     calibration_task,
     choose_strength,
+    missing_parts,
 )
 from sadrl.experiments.opponents.claims import CLAIM_EXPLOIT, CLAIM_SUITES, EFFECTIVE
 from sadrl.experiments.opponents.compute import (
@@ -52,7 +60,9 @@ from sadrl.experiments.opponents.compute import (
     is_done,
     load_results,
     missing,
+    opponent_names,
     run,
+    task_done,
 )
 from sadrl.experiments.opponents.configs import (
     coadaptive_configs,
@@ -86,7 +96,9 @@ __all__ = [
     "HORIZONS",
     "KEYS",
     "LABELS",
+    "LEARNING_RULE",
     "PRESETS",
+    "SAM_LEARNING",
     "SAM_SPEEDS",
     "AdversaryPreset",
     "AgentTask",
@@ -104,9 +116,12 @@ __all__ = [
     "is_done",
     "load_results",
     "missing",
+    "missing_parts",
+    "opponent_names",
     "per_seed_outcomes",
     "run",
     "strength_kwargs",
+    "task_done",
     "without",
     "write_report",
 ]

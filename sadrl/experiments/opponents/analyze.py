@@ -76,7 +76,10 @@ def per_seed_outcomes(episodes: pd.DataFrame) -> pd.DataFrame:
     """Per agent: success against each opponent (the policy as trained) and the derived
     measures: ``exploitability`` (static − learning), at the calibrated AGW strength
     ``exploitability@strong`` and ``model gain@strong`` (random − learning observer), and
-    for SaM ``model_gain`` (lead − learning) and ``model gain@h<h>`` (lead − rollout)."""
+    for SaM ``exploitability@calibrated`` (static − learning shark at the learning
+    shark's calibrated speed: ``static@learn`` − ``learning@learn``), ``model_gain``
+    (lead − learning) and ``model gain@h<h>`` (lead − rollout). Where an opponent was
+    not played its measures are NaN."""
     if "policy" not in episodes:
         episodes = episodes.assign(policy="as trained")
     trained = episodes[episodes["policy"] != "deterministic"]
@@ -85,13 +88,21 @@ def per_seed_outcomes(episodes: pd.DataFrame) -> pd.DataFrame:
         index=KEYS, columns="opponent", values="success", aggfunc="mean"
     ).reset_index()
     wide.columns.name = None
-    for col in ("lead", "learning@strong", "static@strong", "random@strong"):
+    for col in (
+        "lead",
+        "learning@strong",
+        "static@strong",
+        "random@strong",
+        "static@learn",
+        "learning@learn",
+    ):
         if col not in wide:
             wide[col] = np.nan
     wide["exploitability"] = wide["static"] - wide["learning"]
     wide["model_gain"] = wide["lead"] - wide["learning"]
     wide["exploitability@strong"] = wide["static@strong"] - wide["learning@strong"]
     wide["model gain@strong"] = wide["random@strong"] - wide["learning@strong"]
+    wide["exploitability@calibrated"] = wide["static@learn"] - wide["learning@learn"]
     for col in [c for c in wide.columns if c.startswith("rollout@h")]:
         h = col.split("@h")[1]
         wide[f"model gain@h{h}"] = wide[f"lead@h{h}"] - wide[col]
@@ -138,7 +149,8 @@ def comparisons(outcomes: pd.DataFrame, suite: pd.DataFrame) -> pd.DataFrame:
     Welch's unpaired p beside it, and ``untested``: why the paired test could not be
     run (``""`` when it was), and ``p_holm``: Holm-adjusted within each domain and
     training (one family: its λs and measures)."""
-    measures = ["exploitability", "exploitability@strong", "model gain@strong", "model_gain"]
+    measures = ["exploitability", "exploitability@strong", "exploitability@calibrated"]
+    measures += ["model gain@strong", "model_gain"]
     measures += [c for c in outcomes.columns if c.startswith("model gain@h")]
     long = pd.concat(
         [suite.assign(measure=_suite_measure(suite), value=suite["accuracy"])]

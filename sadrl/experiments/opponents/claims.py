@@ -27,8 +27,12 @@ EFFECTIVE = 0.5
 #: The suite each domain's "harder to model" claim is judged on: AGW the goal-blind view
 #: (what the paper's observer sees); SaM the policy as trained (sampled).
 CLAIM_SUITES = {"agw": ("goal-blind", "greedy"), "sam": ("full", "sampled")}
-#: The exploitability each domain's claim is judged on.
-CLAIM_EXPLOIT = {"agw": "exploitability@strong", "sam": "exploitability"}
+#: The exploitability each domain's claim is judged on: AGW at the observer strength
+#: calibrated on the baseline; SaM at the learning shark's speed calibrated on the
+#: baseline (static − learning shark there). At the env's default speed SaM's plain
+#: ``exploitability`` sits at its ceiling (0.92–0.97 for every kind: the learning shark
+#: catches nearly always) and cannot tell agents apart (issue 29, section 2).
+CLAIM_EXPLOIT = {"agw": "exploitability@strong", "sam": "exploitability@calibrated"}
 
 
 def p_text(p: float, untested: str = "") -> str:
@@ -105,10 +109,11 @@ def exploit_claim(
     comp: pd.DataFrame, domain: str, training: str, lam: float, works: float
 ) -> Claim:
     """Less exploitable: the domain's :data:`CLAIM_EXPLOIT` measure (plain
-    ``exploitability`` where it was not measured) lower for SAD(λ) than for the
-    baseline, paired p < 0.05, while ``works`` is at least :data:`EFFECTIVE`."""
+    ``exploitability`` where the domain's was not measured; the claim names the one
+    used) lower for SAD(λ) than for the baseline, paired p < 0.05, while ``works`` is
+    at least :data:`EFFECTIVE`."""
     measure = CLAIM_EXPLOIT[domain]
-    if not (comp["measure"] == measure).any():
+    if not ((comp["domain"] == domain) & (comp["measure"] == measure)).any():
         measure = "exploitability"
     row = comp[_at(comp, domain, training, lam) & (comp["measure"] == measure)].iloc[0]
     why = _untested(row)

@@ -1,9 +1,12 @@
 """The opponents study's compute step: train what is missing (the domains' own agents
 and their co-adaptive copies), calibrate the opponents, then evaluate every agent
-against every opponent and run the adversary suite on it (cached per agent)."""
+against every opponent and run the adversary suite on it (cached per agent; an agent
+cached by older code, before some opponent was played, gets only the plays it lacks
+added)."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,7 +14,12 @@ from typing import Any
 import pandas as pd
 
 from sadrl.errors import RunFailedError
-from sadrl.experiments.opponents.calibration import CALIBRATION_FILE, calibrate
+from sadrl.experiments.opponents.calibration import (
+    CALIBRATION_FILE,
+    SAM_LEARNING,
+    calibrate,
+    missing_parts,
+)
 from sadrl.experiments.opponents.configs import (
     coadaptive_configs,
     static_configs,
@@ -42,9 +50,11 @@ __all__ = [
     "is_done",
     "load_results",
     "missing",
+    "opponent_names",
     "recognised",
     "run",
     "stems",
+    "task_done",
 ]
 
 
@@ -72,6 +82,10 @@ class AgentTask:
     warmup: int
     strong: tuple[float, ...]
     horizons: tuple[int, ...]
+    #: SaM: the learning shark's calibrated speed (``(speed,)``), at which the static and
+    #: the learning shark are also played (``static@learn``, ``learning@learn``); empty:
+    #: not played (AGW)
+    learn: tuple[float, ...] = ()
 
 
 def _plays(task: AgentTask, config: TrainConfig) -> list[tuple[str, str, TrainConfig, int, bool]]:
@@ -100,15 +114,61 @@ def _plays(task: AgentTask, config: TrainConfig) -> list[tuple[str, str, TrainCo
             (f"lead@h{h}", "sampled", lead, 0, False),
             (f"rollout@h{h}", "sampled", roll, task.warmup, False),
         ]
+    if task.learn:  # the learning shark at its calibrated speed, and the static one there
+        learn = with_env(static, **strength_kwargs(task.domain, task.learn))
+        plays += [
+            ("static@learn", "sampled", learn, 0, False),
+            ("learning@learn", "sampled", with_env(learn, **exploit), task.warmup, False),
+        ]
     return plays
+
+
+def opponent_names(task: AgentTask) -> list[str]:
+    """The opponents :func:`agent_task` plays for ``task``, in order (what a complete
+    cache of the agent holds), without loading its run."""
+    if task.domain == "agw":
+        return ["static", "learning", "static@strong", "learning@strong", "random@strong"]
+    names = ["static", "learning", "lead"]
+    names += [n for h in task.horizons for n in (f"lead@h{h}", f"rollout@h{h}")]
+    return names + (["static@learn", "learning@learn"] if task.learn else [])
+
+
+def _top_up(task: AgentTask, model: Any, plays: list[Any]) -> bool:
+    """Add to an agent's cache the plays it lacks (cached by older code), when the
+    suite's files are there and only non-judged opponents are missing; False (nothing
+    done) when the agent must be evaluated from scratch."""
+    stem = task.stem
+    if not is_done(task.domain, stem):
+        return False
+    cached = pd.read_parquet(stem + ".parquet")
+    have = set(cached["opponent"])
+    todo = [p for p in plays if p[0] not in have]
+    if any(p[0] == "static" for p in todo):
+        return False
+    name = Path(task.run_dir).name
+    frames = [cached]
+    for opponent, policy, cfg, warm, det in todo:
+        frame = evaluate_model(
+            model, cfg, task.episodes, deterministic=det, run_id=name, warmup=warm
+        )
+        frames.append(
+            frame.assign(
+                opponent=opponent, policy=policy, domain=task.domain, training=task.training
+            )
+        )
+    atomic_write_parquet(Path(stem + ".parquet"), pd.concat(frames, ignore_index=True))
+    return True
 
 
 def agent_task(task: AgentTask) -> str:
     """Evaluate one agent against every opponent and run the suites; cached per agent."""
     config, model = load_run_model(Path(task.run_dir))
     name = Path(task.run_dir).name
+    plays = _plays(task, config)
+    if _top_up(task, model, plays):
+        return name
     frames, tables, curves = [], [], []
-    for opponent, policy, cfg, warm, det in _plays(task, config):
+    for opponent, policy, cfg, warm, det in plays:
         if opponent != "static":  # only the static opponent's pairs are judged
             frame = evaluate_model(
                 model, cfg, task.episodes, deterministic=det, run_id=name, warmup=warm
@@ -154,6 +214,7 @@ def agent_tasks(out: Path, preset: AdversaryPreset, strong: dict[str, Any]) -> l
                         preset.warmup,
                         tuple(strong[domain]["level"]),
                         preset.horizons,
+                        tuple(strong[SAM_LEARNING]["level"]) if domain == "sam" else (),
                     )
                 )
     return tasks
@@ -177,21 +238,40 @@ def recognised(domain: str) -> bool:
     return declarations.recogniser(DOMAINS[domain].ENV_ID) is not None
 
 
-def is_done(domain: str, stem: str) -> bool:
+def is_done(domain: str, stem: str, opponents: Iterable[str] = ()) -> bool:
     """Whether the agent evaluated into ``stem`` has every file :func:`agent_task`
     writes: episodes (``.parquet``), suite (``.csv``) and, where the domain has a goal
-    recogniser, its curve (``.goal.csv``)."""
+    recogniser, its curve (``.goal.csv``); with ``opponents``, whether its episodes
+    hold every one of them too (an agent cached by older code may lack some)."""
     files = [".parquet", ".csv"] + ([".goal.csv"] if recognised(domain) else [])
-    return all(Path(stem + f).is_file() for f in files)
+    if not all(Path(stem + f).is_file() for f in files):
+        return False
+    wanted = set(opponents)
+    if not wanted:
+        return True
+    have = set(pd.read_parquet(stem + ".parquet", columns=["opponent"])["opponent"])
+    return wanted <= have
+
+
+def task_done(task: AgentTask) -> bool:
+    """Whether ``task``'s agent is cached with every opponent it plays."""
+    return is_done(task.domain, task.stem, opponent_names(task))
 
 
 def missing(out: Path, preset: AdversaryPreset) -> list[str]:
-    """The agents of ``preset`` whose evaluation against the opponents is not cached."""
+    """The agents of ``preset`` whose evaluation against the opponents is not cached
+    (or lacks an opponent: the learning shark at its calibrated speed, for agents
+    cached by older code), and the calibration while it lacks a part."""
+    learn = (1.0,)  # any speed: only the opponents' names are checked
     return [
         Path(stem).relative_to(out).as_posix()
         for domain, stem in stems(out, preset)
-        if not is_done(domain, stem)
-    ] + ([] if (out / CALIBRATION_FILE).is_file() else [CALIBRATION_FILE])
+        if not is_done(
+            domain,
+            stem,
+            opponent_names(AgentTask("", stem, domain, "", 0, 0, (), preset.horizons, learn)),
+        )
+    ] + ([CALIBRATION_FILE] if missing_parts(out) else [])
 
 
 def run(out: Path, preset: AdversaryPreset, *, executor: Executor, progress: bool = True) -> int:
@@ -199,7 +279,7 @@ def run(out: Path, preset: AdversaryPreset, *, executor: Executor, progress: boo
     evaluated."""
     _train(out, preset, executor, progress)
     strong = calibrate(out, preset, executor, progress)
-    todo = [t for t in agent_tasks(out, preset, strong) if not is_done(t.domain, t.stem)]
+    todo = [t for t in agent_tasks(out, preset, strong) if not task_done(t)]
     for task, outcome in executor.map_unordered(agent_task, todo):
         if not outcome.ok:
             raise RunFailedError(f"adversary evaluation of {task.run_dir} failed: {outcome.error}")

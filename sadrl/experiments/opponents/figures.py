@@ -75,7 +75,8 @@ def exploitability_figure(success: pd.DataFrame):
     panels = [
         ("agw", "exploitability", "AGW, paper's observer"),
         ("agw", "exploitability@strong", "AGW, calibrated observer"),
-        ("sam", "exploitability", "SaM, learning shark"),
+        ("sam", "exploitability", "SaM, learning shark, default speed"),
+        ("sam", "exploitability@calibrated", "SaM, learning shark, calibrated speed"),
     ]
     panels = [
         p for p in panels if ((success["domain"] == p[0]) & (success["measure"] == p[1])).any()

@@ -45,7 +45,10 @@ AGW_STRENGTHS: tuple[tuple[float, int], ...] = (
     (1.0, 1),
     (1.0, 2),
 )
-#: SaM shark speeds tried (fractions of the minnow's top speed) for the horizon study.
+#: SaM shark speeds tried (fractions of the minnow's top speed): against the lead shark
+#: for the horizon study, and against the learning shark for SaM's exploitability
+#: (:data:`~sadrl.experiments.opponents.calibration.LEARNING_RULE`). Every preset's
+#: tuple has at least two speeds, so that the rules choose.
 SAM_SPEEDS: tuple[float, ...] = (0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 #: Look-ahead horizons (steps of 0.1 s) of the lead and rollout sharks.
 HORIZONS: tuple[int, ...] = (5, 10, 20, 40)

@@ -12,8 +12,13 @@ import pandas as pd
 from sadrl.adversaries.families import FAMILIES
 from sadrl.analysis.suite import WITHIN_EPISODE
 from sadrl.experiments.opponents.analyze import analyze
-from sadrl.experiments.opponents.calibration import CALIBRATION_FILE
-from sadrl.experiments.opponents.claims import claim_cases, p_text
+from sadrl.experiments.opponents.calibration import (
+    CALIBRATION_FILE,
+    LEARNING_RULE,
+    MET_RANGE,
+    SAM_LEARNING,
+)
+from sadrl.experiments.opponents.claims import CLAIM_EXPLOIT, claim_cases, p_text
 from sadrl.experiments.opponents.compute import load_results
 from sadrl.experiments.opponents.exploit_report import exploit_lines
 from sadrl.experiments.opponents.figures import (
@@ -123,7 +128,9 @@ def _questions(result: dict[str, Any]) -> list[str]:
         "on the baseline, paired p < 0.05).  ",
         f"**Less exploitable?** {len(held_exploit)} of {len(exploit)} cases "
         f"hold{_not_tested(exploit)} (exploitability lower than the baseline's, paired "
-        "p < 0.05, for an agent that still does its task).",
+        "p < 0.05, for an agent that still does its task; AGW "
+        f"`{CLAIM_EXPLOIT['agw']}`, SaM `{CLAIM_EXPLOIT['sam']}`: each at the opponent "
+        "strength calibrated on the baseline).",
         "",
     ]
 
@@ -153,8 +160,8 @@ def _agw_calibration(rows: pd.DataFrame, cal: dict[str, Any]) -> list[str]:
 
 
 def _sam_calibration(rows: pd.DataFrame, cal: dict[str, Any]) -> list[str]:
-    """The shark speeds tried and the one chosen."""
-    sam_rows = rows[rows["domain"] == "sam"]
+    """The shark speeds tried against the lead shark and the one chosen."""
+    sam_rows = rows[rows["part"] == "sam"]
     if not len(sam_rows):
         return []
     t = sam_rows.groupby("level", sort=False)["lead"].mean().reset_index()
@@ -171,6 +178,38 @@ def _sam_calibration(rows: pd.DataFrame, cal: dict[str, Any]) -> list[str]:
     ]
 
 
+def _sam_learning_calibration(rows: pd.DataFrame, cal: dict[str, Any]) -> list[str]:
+    """The shark speeds tried against the learning shark and the one chosen (SaM's
+    exploitability); says so where the file predates this part."""
+    if SAM_LEARNING not in cal:
+        return [
+            f"The learning shark's speed is not calibrated (`{CALIBRATION_FILE}` predates "
+            f"its key `{SAM_LEARNING}`; the next `reproduce` adds it). Its rule, stated "
+            f"before the runs: {LEARNING_RULE}.",
+            "",
+        ]
+    part = rows[rows["part"] == SAM_LEARNING]
+    t = part.groupby("level", sort=False)["learning"].mean().reset_index()
+    t.insert(0, "shark speed", [f"{lv[0]:g}" for lv in t.pop("level")])
+    chosen = cal[SAM_LEARNING]
+    lo, hi = MET_RANGE
+    met = "met" if chosen["met"] else f"NOT met: the rate is outside [{lo:g}, {hi:g}]"
+    return [
+        "Sharks and Minnows, λ = 0 agents (mean over seeds): win rate against the "
+        "learning shark (after the warm-up, sampled actions) at each speed. At the env's "
+        "default speed (1) the learning shark catches nearly every minnow, so the plain "
+        "`exploitability` sits at its ceiling for every agent and cannot tell agents "
+        "apart; SaM's claim uses `exploitability@calibrated` (static − learning shark at "
+        "the speed chosen here).",
+        "",
+        markdown_table(t.round(3)),
+        "",
+        f"Chosen: speed {chosen['level'][0]:g}, by the rule (stated before the runs): "
+        f"{chosen['rule']} ({met}).",
+        "",
+    ]
+
+
 def _calibration_lines(out: Path) -> list[str]:
     """The opponent strengths calibrated on the baselines (nothing before calibration)."""
     path = out / CALIBRATION_FILE
@@ -179,11 +218,15 @@ def _calibration_lines(out: Path) -> list[str]:
     cal = read_json(path)
     rows = pd.DataFrame(cal["rows"])
     rows["level"] = [tuple(v) for v in rows["level"]]
+    # rows written before parts were recorded are their domain's own part
+    part = rows["part"] if "part" in rows else pd.Series(np.nan, index=rows.index)
+    rows["part"] = part.where(part.notna(), rows["domain"])
     return [
         "## Opponent strengths (calibrated on the baselines)",
         "",
         *_agw_calibration(rows, cal),
         *_sam_calibration(rows, cal),
+        *_sam_learning_calibration(rows, cal),
     ]
 
 

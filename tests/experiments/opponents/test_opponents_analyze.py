@@ -209,3 +209,54 @@ def test_ci_frame_keeps_a_difference_of_rates_inside_minus_one_one():
     rates = long.assign(measure="static")
     row = ci_frame(rates, ["lam", "measure"], "value", episodes=50).iloc[0]
     assert 0.0 < row["ci_low"] < row["value"] < row["ci_high"] < 1.0
+
+
+def _sam_rows(rates, seed=0, n=20):
+    return [
+        {
+            "domain": "sam",
+            "training": "static",
+            "lam": 0.0,
+            "seed": seed,
+            "opponent": opponent,
+            "policy": "sampled",
+            "success": i < p * n,
+        }
+        for opponent, p in rates.items()
+        for i in range(n)
+    ]
+
+
+def test_sam_exploitability_at_the_calibrated_speed_is_static_minus_learning_there():
+    rates = {"static": 0.95, "learning": 0.0, "static@learn": 0.9, "learning@learn": 0.45}
+    out = per_seed_outcomes(pd.DataFrame(_sam_rows(rates))).iloc[0]
+    assert out["exploitability"] == pytest.approx(0.95)  # at its ceiling: kept, not claimed
+    assert out["exploitability@calibrated"] == pytest.approx(0.45)
+    # an agent evaluated before the calibrated plays: NaN, not a number made up
+    old = per_seed_outcomes(pd.DataFrame(_sam_rows({"static": 0.9, "learning": 0.1}))).iloc[0]
+    assert np.isnan(old["exploitability@calibrated"])
+
+
+def test_sam_claim_is_judged_on_the_calibrated_exploitability():
+    from sadrl.experiments.opponents import CLAIM_EXPLOIT
+    from sadrl.experiments.opponents.claims import exploit_claim
+
+    assert CLAIM_EXPLOIT["sam"] == "exploitability@calibrated"
+    rows = []
+    for lam in (0.0, 0.5):
+        for seed in (0, 1, 2):
+            rates = {"static": 0.95, "learning": 0.02, "static@learn": 0.9}
+            # the baseline is exploited at the calibrated speed, SAD(0.5) much less
+            rates["learning@learn"] = 0.3 + 0.05 * seed if lam == 0 else 0.8 + 0.1 * (seed % 2)
+            rows += [r | {"lam": lam} for r in _sam_rows(rates, seed)]
+    episodes = pd.DataFrame(rows)
+    episodes = pd.concat([episodes, episodes.assign(training="learning")], ignore_index=True)
+    outcomes = per_seed_outcomes(episodes)
+    suite = pd.DataFrame(columns=["domain", "training", "lam", "seed", "adversary", "view"])
+    comp = comparisons(outcomes, suite.assign(policy=None, accuracy=None))
+    assert {"exploitability", "exploitability@calibrated"} <= set(comp["measure"])
+    claim = exploit_claim(comp, "sam", "static", 0.5, works=0.95)
+    assert "(exploitability@calibrated)" in claim.claim and claim.supported
+    # without the calibrated plays the claim falls back to the plain one, and says so
+    old = comp[comp["measure"] != "exploitability@calibrated"]
+    assert "(exploitability)" in exploit_claim(old, "sam", "static", 0.5, 0.95).claim

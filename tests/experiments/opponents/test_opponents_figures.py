@@ -45,6 +45,12 @@ def test_exploitability_figure_has_a_panel_per_measure_present():
         ]
     )
     assert len(exploitability_figure(success).axes) == 2
+    calibrated = success[success["domain"] == "sam"].assign(measure="exploitability@calibrated")
+    fig = exploitability_figure(pd.concat([success, calibrated], ignore_index=True))
+    assert [ax.get_title() for ax in fig.axes][1:] == [
+        "SaM, learning shark, default speed",
+        "SaM, learning shark, calibrated speed",
+    ]
 
 
 def test_goal_curve_figure_draws_a_line_per_lambda_and_chance():

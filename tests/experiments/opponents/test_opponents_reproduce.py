@@ -47,9 +47,14 @@ def test_reproduce_smoke_reuses_the_domain_runs(tmp_path, agw_smoke, sam_smoke):
     measures = {"static", "learning", "exploitability", "model_gain", "lead"}
     measures |= {"static@strong", "learning@strong", "random@strong", "exploitability@strong"}
     measures |= {"lead@h10", "rollout@h10", "model gain@h10", "model gain@strong"}
+    measures |= {"static@learn", "learning@learn", "exploitability@calibrated"}
     assert measures <= set(exploit["measure"])
     assert set(exploit.loc[exploit["measure"] == "lead", "domain"]) == {"sam"}
     assert set(exploit.loc[exploit["measure"] == "static@strong", "domain"]) == {"agw"}
+    assert set(exploit.loc[exploit["measure"] == "learning@learn", "domain"]) == {"sam"}
+    assert "exploitability@calibrated" in report and "sits at its ceiling" in report
     calibration = json.loads((out / "calibration.json").read_text())
     assert tuple(calibration["agw"]["level"]) in {(0.15, 1), (1.0, 1)}
     assert calibration["sam"]["level"][0] in {0.7, 1.0}
+    assert calibration["sam_learning"]["level"][0] in {0.7, 1.0}
+    assert "nearest 0.5" in calibration["sam_learning"]["rule"]
