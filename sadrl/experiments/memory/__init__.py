@@ -7,7 +7,9 @@ accuracy at a target), and judges every agent with the adversary suite of
 :mod:`sadrl.experiments.opponents`: success against the paper's opponent, the
 accuracy of every cross-episode opponent family (goal-blind in the grid world), the
 goal-recognition curve (grid world), exploitability at an opponent strength with power
-and the model gain (Sharks and Minnows). A noise-matched copy of the baseline (its
+(Sharks and Minnows: at the learning shark's speed, ``learning_strong`` — until the
+opponents study is rerun to calibrate it, a placeholder, the lead shark's speed) and the
+model gain (Sharks and Minnows). A noise-matched copy of the baseline (its
 action entropy matched to the agent's in the grid world, the agent's policy std copied
 in for Sharks and Minnows) is judged by the same opponents, so that noise alone cannot
 pass the goal.

@@ -131,6 +131,7 @@ def agent_tasks(out: Path, preset: MemoryPreset) -> list[opponents.AgentTask]:
             preset.warmup,
             preset.strength(domain),
             preset.horizons,
+            preset.learning_strength(domain),
         )
         for domain, kind, _, c in agents(preset, out)
     ]
@@ -239,7 +240,9 @@ def control_tasks(out: Path, preset: MemoryPreset) -> list[ControlTask]:
 
 
 def _agent_done(task: opponents.AgentTask) -> bool:
-    return opponents.is_done(task.domain, task.stem)
+    """Cached with every opponent it plays (older caches lack the learning shark at its
+    calibrated speed: :func:`opponents.agent_task` adds only those plays)."""
+    return opponents.task_done(task)
 
 
 def _control_done(task: ControlTask) -> bool:

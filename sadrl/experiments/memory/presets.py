@@ -97,6 +97,15 @@ class MemoryPreset(StudyPreset):
     #: opponent strengths: AGW (placement probability, obstacles), SaM (shark speed,);
     #: the paper preset's are those calibrated by ``reproduce adversaries --preset paper``
     strong: tuple[tuple[str, tuple[float, ...]], ...] = (("agw", (1.0, 1)), ("sam", (0.8,)))
+    #: the learning shark's speed, at which SaM's exploitability
+    #: (``exploitability@calibrated``: static − learning shark) is measured; set from
+    #: ``reproduce adversaries --preset paper``'s calibration.json (key ``sam_learning``)
+    #: once rerun. PLACEHOLDER, not calibrated for the learning shark: the lead shark's
+    #: calibrated speed (0.8) until then (``learning_calibrated`` says which)
+    learning_strong: tuple[tuple[str, tuple[float, ...]], ...] = (("sam", (0.8,)),)
+    #: whether ``learning_strong`` was calibrated for the learning shark (the report
+    #: says so either way); False while it is the lead shark's speed as a placeholder
+    learning_calibrated: bool = False
     #: the horizons (episodes watched) of the opponents' horizon curve
     horizons: tuple[int, ...] = opponents.HORIZONS
 
@@ -107,6 +116,11 @@ class MemoryPreset(StudyPreset):
     def strength(self, domain: str) -> tuple[float, ...]:
         """The opponent strength of ``domain``."""
         return dict(self.strong)[domain]
+
+    def learning_strength(self, domain: str) -> tuple[float, ...]:
+        """The learning opponent's own calibrated strength of ``domain`` (SaM: the
+        learning shark's speed); empty where the domain has none (AGW)."""
+        return dict(self.learning_strong).get(domain, ())
 
 
 #: The study's preset under its old name (``reproduce beyond``), kept for one release.

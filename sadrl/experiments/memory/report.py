@@ -217,6 +217,28 @@ def _setup_lines(out: Path, preset: MemoryPreset, seconds: float, command: str) 
     ]
 
 
+def _learning_speed(preset: MemoryPreset) -> str:
+    """The learning shark's speed of ``preset``, or ``—`` where it has none."""
+    speed = preset.learning_strength("sam")
+    return f"{speed[0]:g}" if speed else "—"
+
+
+def _learning_note(preset: MemoryPreset) -> str:
+    """Whether the learning shark's speed was calibrated for it, said plainly."""
+    if preset.learning_calibrated:
+        return (
+            " (calibrated by `reproduce adversaries --preset paper` on the baselines: the "
+            "speed at which their win rate against the learning shark is nearest 0.5)."
+        )
+    return (
+        ": NOT yet calibrated for the learning shark — a placeholder, the lead shark's "
+        "calibrated speed, to be set from `reproduce adversaries --preset paper`'s "
+        "calibration.json (`sam_learning`) once it is rerun. At the env's default speed "
+        "the learning shark catches nearly every minnow, so the exploitability there sits "
+        "at its ceiling and cannot tell kinds apart."
+    )
+
+
 def _judging_lines(preset: MemoryPreset) -> list[str]:
     """How every agent and its noise-matched baseline were judged, and the unit."""
     return [
@@ -229,7 +251,9 @@ def _judging_lines(preset: MemoryPreset) -> list[str]:
         f"(p, obstacles) = {preset.strength('agw')}, SaM shark speed "
         f"{preset.strength('sam')[0]:g}; for the paper preset these are what "
         "`reproduce adversaries --preset paper` calibrated (AGW: the strongest tried, its "
-        "25-point target not met).",
+        "25-point target not met). SaM's exploitability is measured against the static "
+        "and the learning shark at shark speed "
+        f"{_learning_speed(preset)}" + _learning_note(preset),
         "- Noise-matched baseline of each agent (same seed): AGW, the baseline with a "
         "random action at the probability whose mean action entropy matches the agent's "
         f"(bisection on {preset.search_episodes} episodes); SaM, the baseline with the "
@@ -259,7 +283,9 @@ def _goal_section(goal: pd.DataFrame) -> list[str]:
         "The strongest opponent is, per seed, the most accurate cross-episode family on the "
         "goal view (AGW goal-blind, greedy actions; SaM full view, sampled actions). "
         f"Exploitability: AGW `{GOAL_EXPLOIT['agw']}` (static − learning observer at the "
-        f"strength above), SaM `{GOAL_EXPLOIT['sam']}` (static − learning shark).",
+        f"strength above), SaM `{GOAL_EXPLOIT['sam']}` (static − learning shark at the "
+        "learning shark's speed above; the plain `exploitability`, at the default speed, "
+        "sits at its ceiling and is in `per_agent.csv` only).",
         "",
         *_reached_lines(goal),
         "",

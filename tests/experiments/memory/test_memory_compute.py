@@ -37,3 +37,10 @@ def test_each_sad_agent_has_one_noise_matched_baseline_of_its_seed(tmp_path):
     sad = [k for d in ("agw", "sam") for k in memory.kinds(p, d) if k.name != memory.BASELINE]
     assert len(tasks) == len(sad) * 2  # two seeds per domain
     assert all(t.base_run != t.sad_run and "controls" in t.stem for t in tasks)
+
+
+def test_sam_agents_play_the_learning_shark_at_its_speed(tmp_path):
+    p = PRESETS["smoke"]
+    tasks = memory.agent_tasks(tmp_path, p)
+    assert {t.learn for t in tasks if t.domain == "sam"} == {p.learning_strength("sam")}
+    assert {t.learn for t in tasks if t.domain == "agw"} == {()}

@@ -50,3 +50,16 @@ def test_adaptive_kinds_start_from_the_stated_lambda_not_zero():
             assert adaptive and all(k.lam == p.adaptive_start == 0.5 for k in adaptive)
             ceiling = p.agw_lam_max if domain == "agw" else p.sam_lam_max
             assert p.adaptive_start <= ceiling
+
+
+def test_the_learning_sharks_speed_is_a_placeholder_said_so_in_the_report():
+    from sadrl.experiments.memory.report import _judging_lines
+
+    for p in PRESETS.values():
+        assert p.learning_strength("sam") == (0.8,) == p.strength("sam")  # the lead shark's
+        assert p.learning_strength("agw") == ()
+        assert not p.learning_calibrated
+    text = " ".join(_judging_lines(PRESETS["paper"]))
+    assert "shark speed 0.8: NOT yet calibrated for the learning shark" in text
+    calibrated = dataclasses.replace(PRESETS["paper"], learning_calibrated=True)
+    assert "NOT yet" not in " ".join(_judging_lines(calibrated))
