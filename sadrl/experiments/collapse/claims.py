@@ -57,8 +57,8 @@ def _verdict(table: pd.DataFrame, present: list[str]) -> str:
         reasons = sorted({untested(table.loc[n]) for n in unknown})
         return f"not tested ({', '.join(reasons)}): {', '.join(unknown)}"
     return (
-        f"not supported: {', '.join(present)} still collapse or do not differ "
-        "from paper with a 95 % paired interval above 0"
+        f"not supported: {', '.join(present)} still collapse or are not shown to differ "
+        "from paper (no 95 % paired interval above 0; not shown is not the same)"
     )
 
 
