@@ -166,6 +166,11 @@ SECOND_TIER_TESTS = frozenset(
         "test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_early_kill",
         "test_workers_exit_when_their_parent_is_killed",
         "test_a_deterministic_sam_play_is_the_same_batched_or_one_episode_at_a_time",
+        # the four slowest of the fast tier (10-18 s each alone; make test was 326 s)
+        "test_no_updates_no_drift",
+        "test_evaluate_adversaries_writes_the_table_and_rejects_unknown_names",
+        "test_bench_prints_a_json_line_with_the_keys",
+        "test_unwritable_out_and_existing_out",
     }
 )
 
