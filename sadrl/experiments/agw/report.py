@@ -192,7 +192,8 @@ def _summary_section(result: dict[str, Any]) -> str:
 The numbers are in `summary.csv`.
 
 Each λ against the baseline on the evaluation episodes (greedy policy), paired by seed
-(difference [95 % paired t-interval]):
+(difference [95 % paired interval, on the logit scale of [−1, 1] so it stays inside];
+Holm's adjustment over the table's tests):
 
 {markdown_table(pd.DataFrame(_paired_rows(result["per_run_eval"])))}
 

@@ -100,7 +100,7 @@ def _collapse_rows(collapse: pd.DataFrame) -> pd.DataFrame:
             {
                 "variant": c["variant"],
                 "goal rate, λ ≥ 0.8": fmt_ci(c["goal_rate_high_lam"], c["lo"], c["hi"], 2),
-                "difference from paper [paired t]": ""
+                "difference from paper [paired, inside [−1, 1]]": ""
                 if c["variant"] == "paper"
                 else fmt_ci(c["diff_vs_paper"], c["diff_lo"], c["diff_hi"], 2),
                 "paired p": fmt_p(c["p_paired"], c["untested"]),

@@ -341,22 +341,21 @@ def _comparison_lines(result: dict[str, Any]) -> list[str]:
     why = comp["untested"] if "untested" in comp else pd.Series("", index=comp.index)
     comp["p"] = [p_text(p, w) for p, w in zip(comp["p"], why.fillna(""), strict=True)]
     comp["p_welch"] = comp["p_welch"].map(p_text)
-    if "p_holm" in comp:
-        comp["p_holm"] = comp["p_holm"].map(p_text)
+    comp["p_holm"] = comp["p_holm"].map(p_text)
     comp = comp.drop(columns=["lo", "hi", "untested"], errors="ignore")
     return [
         "## SAD agents against the baseline",
         "",
         "Difference SAD(λ) − baseline (λ = 0) of the same domain and training, mean of the "
-        "per-seed differences [95 % paired interval, inside [−1, 1] for rates], paired t "
-        "p, Holm's adjustment of it and Welch's p beside it, for the λs of the claims "
+        "per-seed differences [95 % paired t-interval], paired t p, Holm's adjustment of "
+        "it and Welch's p beside it, for the λs of the claims "
         "(every λ is in `comparisons.csv`).",
         "",
         markdown_table(comp),
         "",
         tests_line(
             every["p"],
-            every["p_holm"] if "p_holm" in every else every["p"] * np.nan,
+            every["p_holm"],
             "each domain and training (its λs and measures; `comparisons.csv`)",
             stated="the two hypotheses of the claims table, whose cases use the raw paired p",
         ),

@@ -54,12 +54,13 @@ def test_comparison_table_says_why_a_p_is_missing():
         [
             {"domain": "agw", "training": training, "lam": 0.8, "measure": "exploitability"}
             | {"difference": -0.1, "lo": -0.3, "hi": 0.1, "p": np.nan, "p_welch": np.nan}
-            | {"n_seeds": 2, "untested": "too few seeds"}
+            | {"n_seeds": 2, "untested": "too few seeds", "p_holm": np.nan}
             for training in ("static", "learning")
         ]
     )
     table = "\n".join(_comparison_lines({"comparisons": comp}))
     assert "| too few seeds | n/a | 2 |" in table and "untested" not in table
+    assert "0 tests, 0 at p < 0.05 raw and 0 after Holm" in table  # untested: no test
 
 
 def test_calibration_section_shows_the_learning_shark_or_says_it_is_not_calibrated(tmp_path):
