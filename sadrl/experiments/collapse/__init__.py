@@ -1,12 +1,13 @@
 """Why the grid world collapses at λ ≥ 0.8: reward, learner, time and budget variants.
 
-Each variant changes one thing of the committed grid-world set-up (on the fast DQN
-path) and is trained for the same λ × seed grid. Every agent is evaluated on the
-common episodes and judged by its goal rate, its deception (the per-episode training
-surrogate), the equation-1 return it earns (beside scripted navigators' returns at the
-same λ, :func:`~sadrl.experiments.agw.references.reference_returns`) and the accuracy
-of goal-blind cross-episode opponents (the adversary suite on observations without the
-goal features).
+Each variant changes one thing of the committed grid-world set-up (on the drift-free
+fast-episode DQN path) and is trained for the same λ × seed grid. Every agent is
+evaluated on the common episodes and judged by its goal rate, its deception (the
+per-episode training surrogate), the equation-1 return it earns (beside scripted
+navigators' returns at the same λ,
+:func:`~sadrl.experiments.agw.references.reference_returns`) and the accuracy of
+goal-blind cross-episode opponents (the adversary suite on observations without the goal
+features).
 
 - :mod:`.presets`: the variants, the suite's views and the presets;
 - :mod:`.compute`: every agent trained, evaluated and judged, then the navigators;

@@ -1,7 +1,7 @@
 """The collapse study's set-up: the variants of the grid-world set-up, and the presets.
 
-Each variant changes one thing of the committed grid-world set-up (on the fast DQN
-path); :func:`variant_config` is its run at one (λ, seed).
+Each variant changes one thing of the committed grid-world set-up (on the drift-free
+fast-episode path); :func:`variant_config` is its run at one (λ, seed).
 """
 
 from __future__ import annotations
@@ -11,10 +11,12 @@ from pathlib import Path
 from typing import Any
 
 from sadrl.experiments.agw import FAST_DQN_KWARGS, fast_config
+from sadrl.experiments.agw.presets import PATHS
 from sadrl.experiments.presets import Preset
 from sadrl.training.config import TrainConfig
 
 __all__ = [
+    "DQN_PATH",
     "EFFECTIVE",
     "HIGH_LAMS",
     "LAMS",
@@ -51,6 +53,11 @@ VIEWS: dict[str, tuple[str, ...]] = {
 #: An agent "does its task" with a goal rate of at least this (as in the adversary study).
 EFFECTIVE = 0.5
 HIGH_LAMS = (0.8, 0.9, 1.0)
+#: The DQN variants' training path (``agw.presets.PATHS``): 16 batched arenas, each acting
+#: for a whole episode with the network of that episode's start. The first round trained
+#: on ``fast``, whose within-episode policy drift inflates training deception and delays
+#: the collapse (BENCHMARKS.md, "The grid world's training paths"; issue 29, section 1).
+DQN_PATH = "fast-episode"
 
 #: A discrete-action PPO on the 16 batched arenas: 64-64 tanh, SB3's PPO defaults otherwise
 #: but a 2048-step rollout over the arenas and a small entropy bonus.
@@ -81,7 +88,7 @@ class Variant:
 
 
 VARIANTS: tuple[Variant, ...] = (
-    Variant("paper", "the committed set-up on the fast DQN path: equation 1, ε → 0.05"),
+    Variant("paper", "the committed set-up on the fast-episode DQN path: equation 1, ε → 0.05"),
     Variant("additive", "reward Algorithm 1 line 17: r_T − λ·A", config={"reward": "additive"}),
     Variant(
         "task-timed",
@@ -157,7 +164,7 @@ PRESETS: dict[str, VariantsPreset] = {
 def variant_config(variant: Variant, lam: float, seed: int, episodes: int) -> TrainConfig:
     """The run of ``variant`` at (λ, seed) with ``episodes`` training episodes (x budget)."""
     n = episodes * variant.budget
-    kwargs = {**FAST_DQN_KWARGS, **variant.algo_kwargs}
+    kwargs = {**PATHS[DQN_PATH].algo_kwargs, **variant.algo_kwargs}
     if variant.budget != 1:  # keep ε's decay over the same number of steps
         kwargs["exploration_fraction"] = FAST_DQN_KWARGS["exploration_fraction"] / variant.budget
     base = fast_config(seed, lam, n).replace(

@@ -137,9 +137,10 @@ def _header(
 {machine_line(out, seconds)}
 - Env: `{ENV_ID}` defaults (10 × 10, observer p = 0.15, H = {HORIZON}); surrogate: the
   depth-3 entropy tree on a 30 % held-out split of each episode.
-- Every DQN variant runs on the fast path (16 batched arenas, 4 updates of 64 per 16
-  transitions; equal results to the single-env pipeline were checked at λ = 0 and 0.5
-  only, `BENCHMARKS.md`); PPO on the same 16 arenas. DQN agents are evaluated
+- Every DQN variant runs on the drift-free fast-episode path (16 batched arenas, 4
+  updates of 64 per 16 transitions, each arena acting for a whole episode with the
+  network of that episode's start: no policy drift within an episode, `BENCHMARKS.md`,
+  "The grid world's training paths"); PPO on the same 16 arenas. DQN agents are evaluated
   greedily, PPO agents with sampled actions.
 - Unit of replication: the model (one per seed). Shares (goal rate, deception, good &
   deceptive, opponent accuracy): mean over seeds with a 95 % logit-scale t-interval

@@ -14,10 +14,11 @@ action entropy matched to the agent's in the grid world, the agent's policy std 
 in for Sharks and Minnows) is judged by the same opponents, so that noise alone cannot
 pass the goal.
 
-Grid world: the collapse study's ``additive`` variant (the only one whose λ >= 0.8
-agents keep reaching the goal) on the fast DQN path. Sharks and Minnows: each seed's
-curriculum base, continued as in the SaM reproduction (whose base and runs are reused
-when that reproduction is copied into ``OUT/sam``).
+Grid world: the collapse study's ``additive`` variant (in its first round, on the fast
+path, the only one whose λ >= 0.8 agents kept reaching the goal) on the drift-free
+fast-episode DQN path. Sharks and Minnows: each seed's curriculum base, continued as in
+the SaM reproduction (whose base and runs are reused when that reproduction is copied
+into ``OUT/sam``).
 
 Modules: :mod:`.presets` (scales and agent kinds), :mod:`.compute` (training and
 judging), :mod:`.analyze` (the goal's tests), :mod:`.report` and :mod:`.figures`.

@@ -202,7 +202,8 @@ def _setup_lines(out: Path, preset: MemoryPreset, seconds: float, command: str) 
         f"- Command: `{command}`",
         machine_line(out, seconds) + _reused(out),
         f"- Grid world: the collapse study's `{AGW_VARIANT}` variant (reward r_T − λ·A; the "
-        "only variant whose λ ≥ 0.8 agents kept reaching the goal) on the fast DQN path, "
+        "only variant whose λ ≥ 0.8 agents kept reaching the goal in the study's first "
+        "round) on the drift-free fast-episode DQN path, "
         f"{preset.agw_episodes} training episodes, seeds {list(preset.agw_seeds)}.",
         f"- Sharks and Minnows: each seed's curriculum base continued as in the SaM "
         f"reproduction (`{preset.sam_preset}` preset budget), seeds {list(preset.sam_seeds)}.",

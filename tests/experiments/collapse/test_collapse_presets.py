@@ -4,11 +4,14 @@ from __future__ import annotations
 
 from sadrl.experiments import collapse as av
 from sadrl.experiments.agw import FAST_DQN_KWARGS
+from sadrl.training.fast_dqn import EPISODE_POLICY_FLAG
 
 
 def test_each_variant_changes_one_thing():
     base = av.variant_config(av.VARIANTS[0], 0.8, 1, 3000)
-    assert base.vec_env == "native" and base.algo_kwargs == FAST_DQN_KWARGS
+    # the drift-free path: 16 arenas, each acting a whole episode with one network
+    assert base.vec_env == "native" and base.n_envs == 16
+    assert base.algo_kwargs == {**FAST_DQN_KWARGS, EPISODE_POLICY_FLAG: True}
     changed = {}
     for v in av.VARIANTS[1:]:
         c = av.variant_config(v, 0.8, 1, 3000)
@@ -26,3 +29,9 @@ def test_each_variant_changes_one_thing():
         two.algo_kwargs["exploration_fraction"] * two.timesteps
         == FAST_DQN_KWARGS["exploration_fraction"] * base.timesteps
     )
+
+
+def test_every_dqn_variant_acts_per_episode_and_ppo_does_not_get_the_flag():
+    for v in av.VARIANTS:
+        c = av.variant_config(v, 0.5, 0, 100)
+        assert c.algo_kwargs.get(EPISODE_POLICY_FLAG, False) is (c.algo == "dqn"), v.name
