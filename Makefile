@@ -2,6 +2,8 @@
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
+# make test's pytest-xdist workers (auto: one per CPU core); TEST_WORKERS=0 runs serially
+TEST_WORKERS ?= auto
 STAMP  := $(VENV)/.installed
 
 .PHONY: demo test test-all lint bench clean
@@ -19,7 +21,7 @@ demo: $(STAMP)
 	@echo "open runs/demo-agw/report.md"
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 test-all: $(STAMP)
 	$(BIN)/python -m pytest -q -m ""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import subprocess
 import sys
 from typing import Any, ClassVar
@@ -91,6 +93,21 @@ def run_sadrl(*args: str, timeout: float = 900) -> subprocess.CompletedProcess[s
     return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
 
 
+def run_main(*args: str) -> subprocess.CompletedProcess[str]:
+    """Run ``sadrl.cli.main`` in this process, as :func:`run_sadrl` runs the command, and
+    capture its exit code and output: the same answer without a new interpreter's 4-7 s
+    of imports (argparse's own errors exit through ``SystemExit``, caught here)."""
+    from sadrl.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as stop:
+            code = stop.code if isinstance(stop.code, int) else 1
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
 def _reproduce_smoke(root, name: str):
     out = root / name
     result = run_sadrl(
@@ -166,11 +183,10 @@ SECOND_TIER_TESTS = frozenset(
         "test_a_resumed_reproduction_with_another_preset_is_refused_even_after_an_early_kill",
         "test_workers_exit_when_their_parent_is_killed",
         "test_a_deterministic_sam_play_is_the_same_batched_or_one_episode_at_a_time",
-        # the four slowest of the fast tier (10-18 s each alone; make test was 326 s)
+        # three of the slowest of the fast tier (10-18 s each alone; make test was 326 s)
         "test_no_updates_no_drift",
         "test_evaluate_adversaries_writes_the_table_and_rejects_unknown_names",
         "test_bench_prints_a_json_line_with_the_keys",
-        "test_unwritable_out_and_existing_out",
     }
 )
 

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import pandas as pd
 import pytest
-from conftest import run_sadrl as run_cli
+from conftest import run_main as run_cli
+from conftest import run_sadrl
 
 from sadrl.cli import main
 
 
 def test_help_lists_the_commands():
-    result = run_cli("--help")
+    result = run_sadrl("--help")  # the real entry point, in a fresh interpreter
     assert result.returncode == 0
     assert "train" in result.stdout and "envs" in result.stdout
 

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import run_sadrl
+from conftest import run_main, run_sadrl
 
 from sadrl.cli import main
 from sadrl.runtime.evaluation import EVAL_FILE
@@ -224,7 +224,7 @@ def test_the_horizon_is_the_same_through_every_factory_path():
 def test_a_bad_horizon_in_a_config_file_is_one_line_and_exit_2(tmp_path):
     path = tmp_path / "h.toml"
     path.write_text('horizon = "abc"\n', encoding="utf-8")
-    result = run_sadrl("train", "--config", str(path), "--out", str(tmp_path / "o"))
+    result = run_main("train", "--config", str(path), "--out", str(tmp_path / "o"))
     assert result.returncode == 2
     assert "horizon" in result.stderr and "Traceback" not in result.stderr
 
