@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from sadrl.analysis.stats import cluster_bootstrap_ci, mean_ci, tost_p
+from sadrl.analysis.stats import cluster_bootstrap_ci, mean_ci, tost_p, untested_reason
 
 __all__ = [
     "bootstrap_ci",
@@ -126,10 +126,11 @@ def within_model_correlations(
 
 
 def _t_p(values: np.ndarray) -> float:
-    """Two-sided one-sample t-test p for mean != 0; NaN with < 2 finite values or sd 0."""
+    """Two-sided one-sample t-test p for mean != 0; NaN where :func:`untested_reason`
+    says a test across these seeds cannot say anything (too few seeds, no variance)."""
     x = np.asarray(values, dtype=float)
     x = x[np.isfinite(x)]
-    if len(x) < 2 or np.ptp(x) == 0:
+    if untested_reason(x):
         return float("nan")
     return float(stats.ttest_1samp(x, 0.0).pvalue)
 
@@ -165,8 +166,10 @@ def entropy_correlations(
     bootstrap), ``p``, ``p_tost`` (equivalence within ±``margin``; primary rows only), ``n``
     (episodes), ``n_models`` and ``n_seeds`` (those the statistic uses: for the primary
     rows, models with a defined ρ and seeds with a defined per-seed value) and ``role``
-    (``primary``, ``description`` or ``beside``). With one seed the across-seed tests
-    and intervals are NaN. ``frame`` needs ``run_id``, ``lam`` and ``seed``.
+    (``primary``, ``description`` or ``beside``), and ``untested``: for a primary row,
+    why its test across seeds cannot say anything (``"too few seeds"`` below
+    :data:`~sadrl.analysis.stats.MIN_SEEDS`, ``"no variance"``; its interval and p are
+    then NaN), else ``""``. ``frame`` needs ``run_id``, ``lam`` and ``seed``.
     """
     missing = [c for c in ("run_id", "lam", "seed", entropy, deception) if c not in frame.columns]
     if missing:
@@ -185,7 +188,8 @@ def entropy_correlations(
         per_seed = np.array([fn(group) for _, group in used.groupby("seed", sort=True)])
         per_seed = per_seed[np.isfinite(per_seed)]
         boot_lo, boot_hi = cluster_bootstrap_ci(part, "seed", fn, n_boot=n_boot, seed=seed)
-        _, lo, hi = mean_ci(per_seed)
+        untested = untested_reason(per_seed)
+        _, lo, hi = (np.nan, np.nan, np.nan) if untested else mean_ci(per_seed)
         rows.append(
             {
                 "scope": scope,
@@ -202,6 +206,7 @@ def entropy_correlations(
                 "n_models": len(used),
                 "n_seeds": len(per_seed),
                 "role": "primary",
+                "untested": untested,
             }
         )
 
@@ -229,6 +234,7 @@ def entropy_correlations(
             "p_tost": np.nan,
             **common,
             "role": "description",
+            "untested": "",
         }
     )
 
@@ -255,6 +261,7 @@ def entropy_correlations(
             "p_tost": np.nan,
             **common,
             "role": "beside",
+            "untested": "",
         }
     )
     return pd.DataFrame(rows)

@@ -18,10 +18,16 @@ import numpy as np
 import pandas as pd
 
 from sadrl.analysis.entropy import entropy_correlations
-from sadrl.analysis.stats import mean_ci, rate_ci
+from sadrl.analysis.stats import (
+    RATE_DIFFERENCE,
+    bounded_mean_ci,
+    mean_ci,
+    rate_ci,
+    untested_reason,
+)
 from sadrl.errors import CorruptFileError
 from sadrl.judging.policies import NoisyPolicy, match_level, policy_std
-from sadrl.report import Claim, claims_table, fmt_ci, markdown_table
+from sadrl.report import Claim, claims_table, fmt_ci, fmt_p, markdown_table
 from sadrl.runtime.evaluation import evaluate_model, load_run_model
 from sadrl.runtime.storage import atomic_write_parquet, read_parquet
 from sadrl.training.config import TrainConfig
@@ -189,19 +195,32 @@ WITHIN_BOUND = 0.17
 VANISH_MARGIN = 0.1
 
 
-def _control_claim(control: pd.DataFrame, sad_lam: float, what: str) -> Claim:
+def _control_claim(control: pd.DataFrame, sad_lam: float, what: str, episodes: int) -> Claim:
     diff = control["sad_deception"] - control["control_deception"]
-    d_mean, d_lo, d_hi = mean_ci(diff)
+    untested = untested_reason(diff)
+    d_mean, d_lo, d_hi = bounded_mean_ci(diff, *RATE_DIFFERENCE, n=episodes)
     return Claim(
         f"{what} λ = 0 agent does not reach SAD({sad_lam:g})'s deception (test: the 95 % "
-        "paired t-interval of SAD − control across seeds is above 0; unit: seed)",
+        "paired interval of SAD − control across seeds, on the logit scale of [−1, 1], is "
+        "above 0; unit: seed)",
         bool(d_lo > 0) if np.isfinite(d_lo) else False,
         f"SAD − control deception = {fmt_ci(d_mean, d_lo, d_hi, 3)} over {len(control)} seeds",
+        untested=untested,
     )
 
 
+def _first_reason(rows: pd.DataFrame) -> str:
+    """The first ``untested`` reason among correlation rows, ``""`` when all were tested."""
+    reasons = [r for r in rows.get("untested", pd.Series(dtype=str)).fillna("") if r]
+    return reasons[0] if reasons else ""
+
+
 def entropy_claims(
-    corr: pd.DataFrame, controls: dict[float, pd.DataFrame], std_control: pd.DataFrame | None = None
+    corr: pd.DataFrame,
+    controls: dict[float, pd.DataFrame],
+    std_control: pd.DataFrame | None = None,
+    *,
+    episodes: int,
 ) -> list[Claim]:
     """The paper's four §4.3 claims, judged on these numbers (each names its test)."""
     within = corr[corr["scope"].str.startswith("λ=")]
@@ -216,9 +235,11 @@ def entropy_claims(
             "seeds p < 0.05; unit: seed, models = run × checkpoint)",
             bool(len(within)) and bool(equivalent.all()),
             "; ".join(
-                f"{r.scope}: {fmt_ci(r.rho, r.ci_lo, r.ci_hi, 2)}, TOST p = {r.p_tost_within:.2g}"
+                f"{r.scope}: {fmt_ci(r.rho, r.ci_lo, r.ci_hi, 2)}, TOST p = "
+                f"{fmt_p(r.p_tost_within, getattr(r, 'untested', ''))}"
                 for r in within.itertuples()
             ),
+            untested=_first_reason(within) if len(within) else "no λ",
         ),
         Claim(
             "pooled ρ is moderate (paper: ≈ 0.5; descriptive: 0.3 ≤ pooled ρ ≤ 0.7 over all "
@@ -234,16 +255,18 @@ def entropy_claims(
             "TOST across seeds p < 0.05; unit: seed)",
             bool(strat["p_tost"] < 0.05),
             f"stratified ρ = {fmt_ci(strat['rho'], strat['ci_lo'], strat['ci_hi'], 3)} "
-            f"(t across {int(strat['n_seeds'])} seeds), TOST p = {strat['p_tost']:.2g}, "
-            f"p(≠ 0) = {strat['p']:.2g}; beside it the partial ρ on λ over episodes = "
-            f"{fmt_ci(partial['rho'], partial['ci_lo'], partial['ci_hi'], 3)} (seed "
-            f"bootstrap), p = {partial['p']:.2g} (episodes as if independent)",
+            f"(t across {int(strat['n_seeds'])} seeds), TOST p = "
+            f"{fmt_p(strat['p_tost'], strat.get('untested', ''))}, p(≠ 0) = "
+            f"{fmt_p(strat['p'], strat.get('untested', ''))}; beside it the partial ρ on λ "
+            f"over episodes = {fmt_ci(partial['rho'], partial['ci_lo'], partial['ci_hi'], 3)} "
+            f"(seed bootstrap), p = {partial['p']:.2g} (episodes as if independent)",
+            untested=strat.get("untested", "") or "",
         ),
     ]
     for sad_lam, control in controls.items():
-        claims.append(_control_claim(control, sad_lam, "an entropy-matched"))
+        claims.append(_control_claim(control, sad_lam, "an entropy-matched", episodes))
     if std_control is not None and len(std_control):
-        claims.append(_control_claim(std_control, SAD_STD_LAM, "a policy-std-matched"))
+        claims.append(_control_claim(std_control, SAD_STD_LAM, "a policy-std-matched", episodes))
     return claims
 
 
@@ -251,20 +274,31 @@ def entropy_claims(
 SAD_STD_LAM = 0.5
 
 
+def _reasons(corr: pd.DataFrame) -> list[str]:
+    """Each row's ``untested`` reason (``""`` where tested, or for tables without one)."""
+    if "untested" not in corr.columns:
+        return [""] * len(corr)
+    return [str(r) if isinstance(r, str) else "" for r in corr["untested"]]
+
+
 def _corr_table(corr: pd.DataFrame) -> str:
     table = corr.assign(
         rho=corr["rho"].map("{:.3f}".format),
         **{
             "95 % interval": [
-                f"[{lo:.3f}, {hi:.3f}]" for lo, hi in zip(corr["ci_lo"], corr["ci_hi"], strict=True)
+                why or f"[{lo:.3f}, {hi:.3f}]"
+                for lo, hi, why in zip(corr["ci_lo"], corr["ci_hi"], _reasons(corr), strict=True)
             ],
             "seed bootstrap": [
                 f"[{lo:.3f}, {hi:.3f}]"
                 for lo, hi in zip(corr["boot_lo"], corr["boot_hi"], strict=True)
             ],
         },
-        p=corr["p"].map("{:.2g}".format),
-        p_tost=corr["p_tost"].map(lambda v: "" if np.isnan(v) else f"{v:.2g}"),
+        p=[fmt_p(p, why) for p, why in zip(corr["p"], _reasons(corr), strict=True)],
+        p_tost=[
+            "" if np.isnan(v) and not why else fmt_p(v, why)
+            for v, why in zip(corr["p_tost"], _reasons(corr), strict=True)
+        ],
     )
     cols = ["scope", "statistic", "role", "rho", "95 % interval", "ci_method", "seed bootstrap"]
     cols += ["p", "p_tost", "n", "n_models", "n_seeds"]
@@ -277,7 +311,7 @@ def _compare(control: pd.DataFrame, sad_lam: float, label: str, episodes: int) -
             [
                 {
                     "agent": name,
-                    "deception": fmt_ci(*mean_ci(control[f"{key}_deception"]), 3),
+                    "deception": fmt_ci(*rate_ci(control[f"{key}_deception"], episodes), 3),
                     "task success": fmt_ci(*rate_ci(control[f"{key}_success"], episodes), 3),
                     "action entropy": fmt_ci(*mean_ci(control[f"{key}_entropy"]), 3),
                 }
@@ -330,7 +364,8 @@ def entropy_section(
             "",
             markdown_table(ctrl),
             "",
-            "Mean [95 % interval] across seeds (success: logit-scale interval of per-seed rates):",
+            "Mean [95 % interval] across seeds (success and deception: logit-scale interval "
+            "of per-seed values in [0, 1]):",
             "",
             _compare(control, sad_lam, "entropy-matched λ = 0", episodes),
             "",
@@ -352,7 +387,7 @@ def entropy_section(
             _compare(std_control, SAD_STD_LAM, "std-matched λ = 0", episodes),
             "",
         ]
-    parts.append(claims_table(entropy_claims(corr, controls, std_control)))
+    parts.append(claims_table(entropy_claims(corr, controls, std_control, episodes=episodes)))
     return "\n".join(parts) + "\n"
 
 

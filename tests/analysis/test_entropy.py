@@ -30,6 +30,7 @@ COLUMNS = [
     "n_models",
     "n_seeds",
     "role",
+    "untested",
 ]
 
 
@@ -233,3 +234,15 @@ def test_bootstrap_ci_covers_the_mean():
     x = np.random.default_rng(3).normal(1.0, 1.0, 400)
     lo, hi = bootstrap_ci(lambda idx: float(x[idx].mean()), len(x), n_boot=500)
     assert lo < 1.0 < hi and hi - lo < 0.3
+
+
+def test_two_seeds_or_no_variance_say_so_instead_of_a_p():
+    # make demo's case: two seeds gave "0.80 [0.80, 0.80] (p = 0)"; now no interval, no p
+    two = entropy_correlations(_model_drift_frame(0.5, seeds=2), n_boot=20).set_index("scope")
+    primary = two[two["role"] == "primary"]
+    assert (primary["untested"] == "too few seeds").all()
+    for col in ("ci_lo", "ci_hi", "p", "p_tost"):
+        assert primary[col].isna().all()
+    tested = entropy_correlations(_model_drift_frame(0.5, seeds=3), n_boot=20)
+    assert (tested.loc[tested["role"] == "primary", "untested"] == "").all()
+    assert tested.loc[tested["role"] == "primary", "p"].notna().all()
