@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sadrl.runtime.executors import Executor
-from sadrl.runtime.sweep import RunTask, run_sweep
+from sadrl.runtime.executors import Executor, LocalExecutor, SerialExecutor
+from sadrl.runtime.sweep import RunTask, check_sweep, run_sweep
 from sadrl.training.config import TrainConfig
 from sadrl.training.run import run_name
 
@@ -52,10 +52,14 @@ def sweep_experiment(
 ) -> Experiment:
     """An experiment that is one sweep of ``configs(preset, out)`` into ``out/runs``, each
     run evaluated on ``preset.eval_episodes`` episodes; ``prepare`` runs before it (e.g.
-    a curriculum base per seed) and ``finish`` after it (e.g. controls)."""
+    a curriculum base per seed; the sweep's configs are checked before it, so that a bad
+    one fails before anything is built) and ``finish`` after it (e.g. controls)."""
 
     def run(out: Path, preset: Any, *, executor: Executor, progress: bool = True) -> int:
         if prepare is not None:
+            # every run's config first: a bad one is an error before the step builds anything
+            local = isinstance(executor, (SerialExecutor, LocalExecutor))
+            check_sweep(configs(preset, out), device=local)
             prepare(out, preset, executor=executor, progress=progress)
         result = run_sweep(
             configs(preset, out),
