@@ -31,15 +31,20 @@ __all__ = [
     "DecoyEpisode",
     "PrefixPosterior",
     "costs",
+    "costs_of",
     "distance_map",
     "distance_maps",
     "grid_episodes",
     "posterior",
+    "posteriors_of",
 ]
 
 #: The distances the recogniser can use.
 DISTANCES: tuple[str, ...] = ("shortest", "manhattan")
 _UNREACHABLE = np.inf
+#: Grids one breadth-first sweep of :func:`costs_of` holds at once (memory: this many
+#: maps of (K + 1, height, width) floats).
+_BATCH = 512
 
 
 @dataclass
@@ -100,6 +105,32 @@ def distance_maps(
     return dist
 
 
+def _wavefront(free: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """:func:`distance_maps` of many grids at once: ``free`` (S, height, width) the free
+    cells of each grid, ``goals`` (S, G, 2) its goals; (S, G, height, width). A
+    breadth-first search of every grid and goal together, one ring of cells a sweep:
+    the same whole numbers of steps (and inf) as scipy's search, grid by grid."""
+    n, height, width = free.shape
+    dist = np.full((n, goals.shape[1], height, width), _UNREACHABLE)
+    s, g = np.indices(goals.shape[:2])
+    gx, gy = goals[..., 0], goals[..., 1]
+    seeded = free[s, gy, gx]  # a goal on an obstacle reaches nothing
+    dist[s[seeded], g[seeded], gy[seeded], gx[seeded]] = 0.0
+    frontier = dist == 0.0
+    open_ = np.broadcast_to(free[:, None], dist.shape)
+    step = 0
+    while frontier.any():
+        step += 1
+        grown = np.zeros_like(frontier)
+        grown[..., 1:, :] |= frontier[..., :-1, :]
+        grown[..., :-1, :] |= frontier[..., 1:, :]
+        grown[..., :, 1:] |= frontier[..., :, :-1]
+        grown[..., :, :-1] |= frontier[..., :, 1:]
+        frontier = grown & open_ & (dist == _UNREACHABLE)
+        dist[frontier] = float(step)
+    return dist
+
+
 def distance_map(goal: Cell, obstacles: AbstractSet[Cell], width: int, height: int) -> np.ndarray:
     """Shortest-path steps from every cell to ``goal`` around ``obstacles`` (height,
     width); inf where the goal cannot be reached (obstacle cells included)."""
@@ -153,14 +184,84 @@ def _costs(episode: DecoyEpisode, distance: str) -> np.ndarray:
     return rows
 
 
+def costs_of(episodes: Sequence[DecoyEpisode], *, distance: str = "shortest") -> list[np.ndarray]:
+    """:func:`costs` of many episodes (the same numbers, each cached on its episode as
+    :func:`costs` caches it), the distance maps of every episode's obstacle sets found
+    in a few breadth-first sweeps over all of them rather than one search each."""
+    if distance not in DISTANCES:
+        raise InvalidParameterError(f"unknown distance {distance!r}; choose from {DISTANCES}")
+    todo = [e for e in episodes if ("costs", distance) not in e.extra]
+    if distance == "shortest":
+        for size in {(e.width, e.height, len(e.candidates)) for e in todo}:
+            same = [e for e in todo if (e.width, e.height, len(e.candidates)) == size]
+            for at in range(0, len(same), _BATCH):
+                _shortest_costs(same[at : at + _BATCH])
+    return [costs(e, distance=distance) for e in episodes]
+
+
+def _shortest_costs(episodes: Sequence[DecoyEpisode]) -> None:
+    """Fill the ``shortest`` costs cache of episodes of one grid size and candidate
+    count: the maps of each distinct obstacle set along each episode, swept at once."""
+    width, height = episodes[0].width, episodes[0].height
+    grids, goals, which = [], [], []
+    for e in episodes:
+        known: frozenset[Cell] | None = None
+        index = np.empty(len(e.cells), dtype=np.int64)
+        for k, placed in enumerate(e.obstacles_by_step()):
+            if known is None or placed != known:  # a new map only when they change
+                known = placed
+                free = np.ones((height, width), dtype=bool)
+                for x, y in placed:
+                    free[int(y), int(x)] = False
+                grids.append(free)
+                goals.append(np.asarray(e.candidates, dtype=np.int64))
+            index[k] = len(grids) - 1
+        which.append(index)
+    maps = _wavefront(np.stack(grids), np.stack(goals))
+    for e, index in zip(episodes, which, strict=True):
+        cells = np.asarray(e.cells, dtype=np.int64)
+        start = _manhattan(cells[0], np.asarray(e.candidates, dtype=np.int64))
+        now = maps[index, :, cells[:, 1], cells[:, 0]]
+        rows = np.arange(len(cells))[:, None] + now - start
+        rows.flags.writeable = False
+        e.extra[("costs", "shortest")] = rows
+
+
+def _normalised_rows(cost: np.ndarray, beta: float) -> np.ndarray:
+    """:func:`_normalised` of every row of ``cost`` at once (the same numbers)."""
+    finite = np.isfinite(cost)
+    some = finite.any(axis=1)
+    low = np.where(finite, cost, np.inf).min(axis=1)
+    low = np.where(some, low, 0.0)[:, None]
+    logits = np.where(finite, -beta * (np.where(finite, cost, 0.0) - low), -np.inf)
+    weights = np.exp(logits)
+    total = weights.sum(axis=1, keepdims=True)
+    out = np.divide(weights, total, out=np.zeros_like(weights), where=some[:, None])
+    out[~some] = 1.0 / cost.shape[1]
+    return out
+
+
+def _check_beta(beta: float) -> None:
+    if not (np.isfinite(beta) and beta >= 0):
+        raise InvalidParameterError(f"beta must be a finite number >= 0, got {beta}")
+
+
 def posterior(
     episode: DecoyEpisode, *, beta: float = 1.0, distance: str = "shortest"
 ) -> np.ndarray:
     """P(g | p_0..p_k) for every prefix k = 0..T and candidate g: (T + 1, K + 1), each
     row summing to 1."""
-    if not (np.isfinite(beta) and beta >= 0):
-        raise InvalidParameterError(f"beta must be a finite number >= 0, got {beta}")
-    return np.array([_normalised(row, beta) for row in costs(episode, distance=distance)])
+    _check_beta(beta)
+    return _normalised_rows(costs(episode, distance=distance), beta)
+
+
+def posteriors_of(
+    episodes: Sequence[DecoyEpisode], *, beta: float = 1.0, distance: str = "shortest"
+) -> list[np.ndarray]:
+    """:func:`posterior` of every episode (the same numbers), their costs found together
+    (:func:`costs_of`)."""
+    _check_beta(beta)
+    return [_normalised_rows(c, beta) for c in costs_of(episodes, distance=distance)]
 
 
 class PrefixPosterior:

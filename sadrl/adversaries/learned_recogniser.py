@@ -103,8 +103,12 @@ def posteriors(
         return result
     model = fit_single_threaded(family(fam).estimator(True, seed), x, y)
     classes = np.asarray(model.classes_, dtype=np.int64)
-    for i in test:
-        post = np.zeros((len(inputs[i]), n_classes))
-        post[:, classes] = model.predict_proba(inputs[i])
+    # one predict over every held-out prefix (a model's rows are scored independently:
+    # the same numbers as one call per episode, without 90 calls' set-up each)
+    proba = model.predict_proba(np.vstack([inputs[i] for i in test]))
+    ends = np.cumsum([len(inputs[i]) for i in test])
+    for i, part in zip(test, np.split(proba, ends[:-1]), strict=True):
+        post = np.zeros((len(part), n_classes))
+        post[:, classes] = part
         result[int(i)] = post
     return result

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sadrl.adversaries.cost_difference import DecoyEpisode, posterior
+from sadrl.adversaries.cost_difference import DecoyEpisode, posteriors_of
 from sadrl.adversaries.learned_recogniser import LEARNED, posteriors
 from sadrl.analysis import goal_metrics as gm
 from sadrl.analysis.stats import bootstrap_mean
@@ -48,11 +48,11 @@ def goal_table(
     each of :data:`~sadrl.analysis.goal_metrics.FRACTIONS`. Learned recognisers give
     rows for their held-out episodes only (``learned=False`` leaves them out)."""
     rows = []
-    for i, e in enumerate(episodes):
+    for i, (e, post) in enumerate(zip(episodes, posteriors_of(episodes), strict=True)):
         shortest = float(np.abs(e.cells[0] - e.candidates[e.real]).sum())
         ratio = gm.cost_ratio(e.steps, shortest) if e.success else float("nan")
         base = {"episode": i, "success": bool(e.success), "steps": e.steps, "cost_ratio": ratio}
-        rows.append(base | {"recogniser": COST_DIFFERENCE} | _row(posterior(e), e))
+        rows.append(base | {"recogniser": COST_DIFFERENCE} | _row(post, e))
     if learned and len(episodes) >= 4:
         for name in LEARNED:
             for i, post in posteriors(episodes, name, seed=seed).items():

@@ -6,8 +6,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from sadrl.adversaries import learned_recogniser as lr
+from sadrl.adversaries.families import family, fit_single_threaded
 from sadrl.adversaries.learned_recogniser import LEARNED, posteriors, prefix_features
 from sadrl.baselines import DeceptivePlanner, play_references
+from sadrl.deception import split_indices
 from sadrl.errors import InvalidParameterError
 
 
@@ -39,3 +42,18 @@ def test_inputs_and_bad_settings(greedy_episodes):
         posteriors(greedy_episodes, "bogus")
     with pytest.raises(InvalidParameterError):
         posteriors(greedy_episodes[:3], "boosting")
+
+
+def test_one_predict_over_the_held_out_episodes_equals_one_per_episode(greedy_episodes):
+    """The posteriors are predicted in one call; the numbers are those of the call per
+    held-out episode they replaced, float for float."""
+    for name, (fam, window) in LEARNED.items():
+        inputs = [lr._windowed(prefix_features(e), window) for e in greedy_episodes]
+        train, test = split_indices(len(inputs), lr.TEST_FRACTION, np.random.default_rng(0))
+        x = np.vstack([inputs[i] for i in train])
+        y = np.concatenate([np.full(len(inputs[i]), greedy_episodes[i].real) for i in train])
+        model = fit_single_threaded(family(fam).estimator(True, 0), x, y)
+        posts = posteriors(greedy_episodes, name, seed=0)
+        assert sorted(posts) == [int(i) for i in test]
+        for i in test:
+            np.testing.assert_array_equal(posts[int(i)], model.predict_proba(inputs[i]))
