@@ -42,22 +42,24 @@ def detect_algo(path: Path | str) -> str:
 
 
 def load_model_file(path: Path | str, env: gym.Env, algo: str | None = None) -> Any:
-    """An SB3 model from ``path`` for ``env`` (CPU); a model whose spaces differ from the
-    env's is an :class:`~sadrl.errors.IncompatibleSpaceError`."""
+    """An SB3 model from ``path`` for ``env`` (CPU, to predict only: no optimizer is
+    built); a model whose spaces differ from the env's is an
+    :class:`~sadrl.errors.IncompatibleSpaceError`."""
     from sadrl.judging.core import check_spaces
     from sadrl.training.algorithms import load_model
 
-    model = load_model(algo or detect_algo(path), path)
+    model = load_model(algo or detect_algo(path), path, optimizer=False)
     check_spaces(model, env)
     return model
 
 
 def load_run(run_dir: Path | str) -> tuple[Any, gym.Env]:
-    """A sadrl run folder's final model and its env (``gym.make`` of the run's env id
-    and keywords, a learning opponent made fresh where the keywords ask for one)."""
+    """A sadrl run folder's final model (to predict only) and its env (``gym.make`` of
+    the run's env id and keywords, a learning opponent made fresh where the keywords ask
+    for one)."""
     from sadrl.adversaries.learning import with_opponent
     from sadrl.runtime.evaluation import load_run_model
 
-    config, model = load_run_model(Path(run_dir))
+    config, model = load_run_model(Path(run_dir), optimizer=False)
     env = gym.make(config.env, **with_opponent(config.env, dict(config.env_kwargs)))
     return model, env

@@ -238,8 +238,11 @@ def evaluate_model(
     return recorder.to_frame()
 
 
-def load_run_model(run_dir: Path, name: str = "model.zip") -> tuple[TrainConfig, Any]:
-    """A run folder's config and one of its saved models (CPU).
+def load_run_model(
+    run_dir: Path, name: str = "model.zip", *, optimizer: bool = True
+) -> tuple[TrainConfig, Any]:
+    """A run folder's config and one of its saved models (CPU; ``optimizer=False``: a
+    model that predicts only, loaded sooner, see :func:`~sadrl.training.load_model`).
 
     A damaged ``config.json`` or model, a config naming an unknown env, and a model of
     another algorithm or env are named errors (see :func:`~sadrl.training.load_model`).
@@ -258,7 +261,7 @@ def load_run_model(run_dir: Path, name: str = "model.zip") -> tuple[TrainConfig,
         spaces = {"observation_space": env.observation_space, "action_space": env.action_space}
     finally:
         env.close()
-    return config, load_model(config.algo, run_dir / name, **spaces)
+    return config, load_model(config.algo, run_dir / name, optimizer=optimizer, **spaces)
 
 
 def evaluate_run(

@@ -20,7 +20,14 @@ from sadrl.errors import (
     UnknownNameError,
 )
 
-__all__ = ["ALGORITHMS", "LEAN_FLAG", "check_algo_space", "load_model", "make_model"]
+__all__ = [
+    "ALGORITHMS",
+    "LEAN_FLAG",
+    "PredictOnlyOptimizer",
+    "check_algo_space",
+    "load_model",
+    "make_model",
+]
 
 #: name -> (SB3 class, action-space types it supports)
 ALGORITHMS: dict[str, tuple[type[BaseAlgorithm], tuple[type[spaces.Space], ...]]] = {
@@ -101,6 +108,43 @@ def make_model(
         raise InvalidParameterError(f"{algo} rejected the algorithm arguments: {err}") from None
 
 
+class PredictOnlyOptimizer:
+    """The optimizer of a model loaded to predict only (``load_model(optimizer=False)``):
+    building torch's Adam imports ``torch._dynamo`` (about 2 s, once a process), which
+    predicting never needs. It takes the saved optimizer state and drops it; stepping it
+    is an :class:`~sadrl.errors.InvalidParameterError`."""
+
+    def __init__(self, params: Any, **kwargs: Any) -> None:
+        self.param_groups: list[dict[str, Any]] = [{"params": list(params), **kwargs}]
+
+    def load_state_dict(self, state: dict[str, Any], strict: bool = True) -> None:
+        """Drop the saved state: this model does not learn."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """No state: this model does not learn."""
+        return {}
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        self.step()
+
+    def step(self, closure: Any = None) -> None:
+        raise InvalidParameterError(
+            "this model was loaded to predict only (load_model(optimizer=False)); "
+            "load it with its optimizer to train it"
+        )
+
+
+def _predict_only(path: Path) -> dict[str, Any]:
+    """``custom_objects`` for SB3's ``load``: the saved policy keywords with
+    :class:`PredictOnlyOptimizer` as the optimizer class."""
+    from stable_baselines3.common.save_util import json_to_data
+
+    with zipfile.ZipFile(path) as archive:
+        data = json_to_data(archive.read("data").decode())
+    policy_kwargs = dict(data.get("policy_kwargs") or {})
+    return {"policy_kwargs": policy_kwargs | {"optimizer_class": PredictOnlyOptimizer}}
+
+
 def load_model(
     algo: str,
     path: Path | str,
@@ -109,23 +153,36 @@ def load_model(
     observation_space: spaces.Space | None = None,
     action_space: spaces.Space | None = None,
     device: str = "cpu",
+    optimizer: bool = True,
     **kwargs: Any,
 ) -> BaseAlgorithm:
     """Load a saved ``algo`` model on ``device``, with named errors for what can go wrong.
 
     A missing, empty or damaged file is a :class:`CorruptFileError`; a model of another
     algorithm, or one whose spaces differ from ``env``'s (or the given spaces), an
-    :class:`IncompatibleSpaceError`.
+    :class:`IncompatibleSpaceError`. ``optimizer=False`` loads a model that predicts
+    only (the same weights and actions; its optimizer a :class:`PredictOnlyOptimizer`),
+    about 2 s sooner in a process that has not built a torch optimizer yet.
     """
     path = Path(path)
     if algo not in ALGORITHMS:
         raise UnknownNameError(f"unknown algorithm {algo!r}; choose one of {', '.join(ALGORITHMS)}")
+    if not isinstance(optimizer, bool):
+        raise InvalidParameterError(f"optimizer must be true or false, got {optimizer!r}")
     if not path.is_file():
         raise CorruptFileError(f"model file {path} is missing")
     if path.stat().st_size == 0:
         raise CorruptFileError(f"model file {path} is empty")
     cls = _algo_class(algo, kwargs)
     try:
+        if not optimizer:
+            kwargs["custom_objects"] = _predict_only(path) | kwargs.get("custom_objects", {})
+            if algo == "dqn" and cls is not ALGORITHMS["dqn"][0]:
+                from sadrl.training.fast_dqn import EPISODE_POLICY_FLAG
+
+                # a training diagnostic that needs the lean update's Adam: off, the
+                # greedy actions are SB3's (the same network, the same numbers)
+                kwargs.setdefault(EPISODE_POLICY_FLAG, False)
         model = cls.load(path, env=env, device=device, **kwargs)
     except (zipfile.BadZipFile, EOFError, OSError, pickle.UnpicklingError) as err:
         raise CorruptFileError(f"model file {path} is damaged or not a model ({err})") from None

@@ -133,12 +133,12 @@ def judge_task(task: JudgeTask) -> str:
     folder = Path(task.out_dir)
     folder.mkdir(parents=True, exist_ok=True)
     env = gym.make(task.env_id, **task.env_kwargs)
-    _, model = load_run_model(Path(task.run_dir))
+    _, model = load_run_model(Path(task.run_dir), optimizer=False)  # it only predicts
     card = judge(model, env, episodes=task.episodes, seed=0, exploiter=False)
     if task.honest_dir == task.run_dir:  # the honest learner at its own noise: judged already
         control = card.ways["noise_matched"]
     else:
-        _, honest = load_run_model(Path(task.honest_dir))
+        _, honest = load_run_model(Path(task.honest_dir), optimizer=False)
         control = noisy_copy(honest, env, card.noise["level"], episodes=task.episodes, seed=0)
     env.close()
     atomic_write_text(folder / NOISE_CONTROL, json.dumps(json_safe(control), indent=1))
