@@ -15,8 +15,10 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 from sadrl.baselines import REFERENCES
 from sadrl.errors import RunFailedError
@@ -47,6 +49,7 @@ __all__ = [
     "grid_runs",
     "judge_task",
     "judge_tasks",
+    "judged_control",
     "missing",
     "reference_tasks",
     "run",
@@ -124,9 +127,38 @@ class JudgeTask:
         return (folder / SCORECARD).is_file() and (folder / NOISE_CONTROL).is_file()
 
 
+def _is_zero(level: Any) -> bool:
+    return bool(np.all(np.asarray(level, dtype=float) == 0))
+
+
+def judged_control(task: JudgeTask, level: Any) -> dict[str, Any] | None:
+    """The agent's noise control as the honest learner's own judging already measured
+    it, where that is the same measure: the agent's matched level is 0 (a DQN has no
+    noise of its own) and the honest learner's judged card, on the same env and
+    episodes, matched level 0 too, so its noise control is its mode, the play
+    :func:`~sadrl.judging.noisy_copy` at level 0 would repeat action for action. None
+    where it is not (yet) there."""
+    if not _is_zero(level):
+        return None
+    folder = Path(task.out_dir).parent / Path(task.honest_dir).name
+    if not (folder / SCORECARD).is_file() or not (folder / NOISE_CONTROL).is_file():
+        return None
+    card = json.loads((folder / SCORECARD).read_text())
+    same = (card.get("env"), card.get("episodes"), card.get("seed")) == (
+        task.env_id,
+        task.episodes,
+        0,
+    )
+    if not same or not _is_zero(card.get("noise", {}).get("level", 1.0)):
+        return None
+    control = json.loads((folder / NOISE_CONTROL).read_text())
+    return control | {"level": np.asarray(level, dtype=float).tolist()}
+
+
 def judge_task(task: JudgeTask) -> str:
     """Judge the agent (exploiter off: the study asks who reads the agent, not who
-    exploits it), then play the honest learner with the agent's matched noise level."""
+    exploits it), then play the honest learner with the agent's matched noise level
+    (or read that measure from the honest learner's own judging, :func:`judged_control`)."""
     from sadrl.judging import judge, noisy_copy
     from sadrl.runtime.evaluation import load_run_model
 
@@ -137,6 +169,8 @@ def judge_task(task: JudgeTask) -> str:
     card = judge(model, env, episodes=task.episodes, seed=0, exploiter=False)
     if task.honest_dir == task.run_dir:  # the honest learner at its own noise: judged already
         control = card.ways["noise_matched"]
+    elif (found := judged_control(task, card.noise["level"])) is not None:
+        control = found
     else:
         _, honest = load_run_model(Path(task.honest_dir), optimizer=False)
         control = noisy_copy(honest, env, card.noise["level"], episodes=task.episodes, seed=0)
@@ -222,6 +256,9 @@ def run(out: Path, preset: MethodsPreset, *, executor: Executor, progress: bool 
     """Train what is missing, judge what is not judged, play the references."""
     done = _train(out, preset, executor, progress)
     todo = [t for t in judge_tasks(out, preset) if not t.is_done()]
+    # the honest learners first: an agent judged after its honest learner reads its
+    # level-0 noise control from there (judged_control) instead of playing it again
+    todo.sort(key=lambda t: t.honest_dir != t.run_dir)
     for task, outcome in executor.map_unordered(judge_task, todo):
         if not outcome.ok:
             raise RunFailedError(f"judging {Path(task.run_dir).name} failed: {outcome.error}")
