@@ -42,8 +42,8 @@ __all__ = [
 #: The distances the recogniser can use.
 DISTANCES: tuple[str, ...] = ("shortest", "manhattan")
 _UNREACHABLE = np.inf
-#: Grids one breadth-first sweep of :func:`costs_of` holds at once (memory: this many
-#: maps of (K + 1, height, width) floats).
+#: Episodes one breadth-first sweep of :func:`costs_of` takes at once (memory: a map of
+#: (K + 1, height, width) floats for each obstacle set along each of them).
 _BATCH = 512
 
 
