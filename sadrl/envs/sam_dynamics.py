@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from sadrl.envs.opponent import OPPONENT_MOVED
+from sadrl.envs.sam_kernel import advance_in_place, param_vector, wrap_many
 from sadrl.envs.sam_state import (
     OBS_SIZE,
     Gap,
@@ -35,7 +36,7 @@ from sadrl.envs.sam_state import (
     reset_state,
     start_observation,
 )
-from sadrl.errors import InvalidParameterError, UnknownNameError
+from sadrl.errors import InvalidActionError, InvalidParameterError, UnknownNameError
 
 __all__ = [
     "LEARNING_SHARKS",
@@ -47,6 +48,7 @@ __all__ = [
     "UniformDraws",
     "action_to_controls",
     "advance",
+    "advance_state",
     "draw_arenas",
     "dubins_step",
     "initial_state",
@@ -180,47 +182,15 @@ _TWO_PI = 2 * math.pi
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles mapped to [-pi, pi): ``remainder(angle + pi, 2 pi) - pi``.
-
-    Computed without ``np.remainder`` (slow) while ``a = angle + pi`` lies in
-    [-2 pi, 4 pi), where it has the same bits: numpy's remainder is ``fmod(a, b)`` plus
-    ``b`` when that is negative, and ``fmod`` is ``a`` on [-b, b) and exactly ``a - b``
-    on [b, 2 b) (Sterbenz). Other values (far off, inf, NaN) take ``np.remainder``.
-    """
-    return _wrap_shifted(np.add(angle, math.pi))
+    """Angles mapped to [-pi, pi): ``remainder(angle + pi, 2 pi) - pi`` (numpy's
+    remainder), by the kernel's scalar rule (:func:`~sadrl.envs.sam_kernel.wrap_shifted`)."""
+    a = np.add(angle, math.pi, dtype=np.float64)
+    return wrap_many(a.reshape(-1)).reshape(a.shape)
 
 
 def _wrap_shifted(a: np.ndarray) -> np.ndarray:
-    """:func:`wrap_angle` of the angles whose ``angle + pi`` is ``a`` (float64 arrays are
-    overwritten with the result).
-
-    Float64 arrays take one of two shortcuts with the general form's bits: all of ``a``
-    in [0, 2 pi) is ``a - pi`` (the general form adds +-0.0 first, which changes no bit
-    that survives subtracting pi); all in [-2 pi, 4 pi) adds one correction of -2 pi, 0
-    or +2 pi (``a + -b`` is ``a - b`` exactly) where the general form subtracts one and
-    adds another, at most one of them nonzero.
-    """
-    if type(a) is np.ndarray and a.dtype == np.float64 and a.size:
-        lo = np.minimum.reduce(a, axis=None)
-        hi = np.maximum.reduce(a, axis=None)
-        if lo >= 0.0 and hi < _TWO_PI:
-            a -= math.pi
-            return a
-        if lo >= -_TWO_PI and hi < 2 * _TWO_PI:
-            # +1, 0 or -1 (bools as int8, cheaper to subtract and convert than as floats)
-            shift = np.subtract((a < 0.0).view(np.int8), (a >= _TWO_PI).view(np.int8))
-            turns = shift.astype(np.float64)
-            turns *= _TWO_PI
-            a += turns
-            a -= math.pi
-            return a
-    out = a - (a >= _TWO_PI) * _TWO_PI
-    out += (a < 0.0) * _TWO_PI
-    if not (a.min(initial=0.0) >= -_TWO_PI and a.max(initial=0.0) < 2 * _TWO_PI):
-        far = ~((a >= -_TWO_PI) & (a < 2 * _TWO_PI))
-        out[far] = np.remainder(a[far], _TWO_PI)
-    out -= math.pi
-    return out
+    """:func:`wrap_angle` of the angles whose ``angle + pi`` is ``a``."""
+    return wrap_many(np.ascontiguousarray(a, dtype=np.float64).reshape(-1)).reshape(np.shape(a))
 
 
 def dubins_step(
@@ -334,20 +304,6 @@ def rolled_position(
     return s.minnow_xy
 
 
-def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:
-    x, y = xy[:, 0], xy[:, 1]
-    return (x < 0.0) | (x > params.arena_width) | (y < 0.0) | (y > params.arena_height)
-
-
-def _all_inside(xy: np.ndarray, params: SamParams) -> bool:
-    """True only when no point of ``xy`` is :func:`_outside` (two reductions instead of
-    the per-point test; False says nothing, e.g. NaN or a point between H and W)."""
-    if not xy.size:
-        return True
-    lo, hi = np.minimum.reduce(xy, axis=None), np.maximum.reduce(xy, axis=None)
-    return bool(lo >= 0.0 and hi <= min(params.arena_width, params.arena_height))
-
-
 def step_state(
     state: SamState,
     actions: np.ndarray,
@@ -377,70 +333,38 @@ def advance(
     params: SamParams,
     shark_target: np.ndarray | None = None,
 ) -> tuple[SamState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Gap | None]:
-    """:func:`step_state`, and the new state's shark - minnow gap for :func:`observe`
-    (None when arenas already done were put back, whose gap it does not hold)."""
-    if shark_target is None and params.shark_policy == "lead":
-        straight = np.broadcast_to(np.array([1.0, 0.0]), state.minnow_xy.shape)
-        shark_target = predicted_position(state, straight, params, params.shark_lead_steps)
-    speed, turn = action_to_controls(actions, params)
-    minnow_xy, minnow_heading = dubins_step(
-        state.minnow_xy, state.minnow_heading, speed, turn, params.dt
+    """:func:`step_state` (the state given is left as it was), and None where the array
+    code gave the new state's gap (:func:`observe` computes it in its kernel)."""
+    new = SamState(*(field.copy() for field in state))
+    out = advance_state(new, actions, params, shark_target)
+    reward = out[:, 0].copy()
+    terminated, truncated = out[:, 1] != 0.0, out[:, 2] != 0.0
+    return new, reward, terminated, truncated, out[:, 3].copy(), None
+
+
+_NO_TARGET = np.empty((0, 2), dtype=np.float64)
+
+
+def advance_state(
+    state: SamState,
+    actions: np.ndarray,
+    params: SamParams,
+    shark_target: np.ndarray | None = None,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`step_state` in place, by the compiled kernel
+    (:func:`~sadrl.envs.sam_kernel.advance_in_place`): ``state`` becomes the new state,
+    and the returned (N, 4) array (``out`` when given) holds each arena's reward,
+    terminated, truncated and outcome (as floats)."""
+    n = len(state.steps)
+    if out is None:
+        out = np.empty((n, 4), dtype=np.float64)
+    flat = np.ascontiguousarray(actions, dtype=np.float64).reshape(2 * n)
+    target = (
+        _NO_TARGET
+        if shark_target is None
+        else np.ascontiguousarray(shark_target, dtype=np.float64).reshape(n, 2)
     )
-    shark_alive = state.shark_alive.copy()
-    if params.shark_speed > 0.0:
-        shark_turn = pursuit_turn(
-            state.shark_xy,
-            state.shark_heading,
-            state.minnow_xy if shark_target is None else shark_target,
-            params.shark_max_turn_rate,
-            params.dt,
-        )
-        shark_xy, shark_heading = dubins_step(
-            state.shark_xy, state.shark_heading, params.shark_speed, shark_turn, params.dt
-        )
-        # An eliminated shark stays where it hit the wall.
-        if not shark_alive.all():
-            frozen = ~shark_alive
-            shark_xy[frozen] = state.shark_xy[frozen]
-            shark_heading[frozen] = state.shark_heading[frozen]
-            shark_alive &= ~_outside(shark_xy, params)
-        elif not _all_inside(shark_xy, params):
-            shark_alive &= ~_outside(shark_xy, params)
-    else:
-        shark_xy, shark_heading = state.shark_xy.copy(), state.shark_heading.copy()
-
-    x, y = minnow_xy[:, 0], minnow_xy[:, 1]
-    in_y = y >= 0.0
-    in_y &= y <= params.arena_height
-    won = x >= params.arena_width
-    won &= in_y
-    lost = x < 0.0  # hitting a wall excludes a win: that needs x >= W > 0 inside the y range
-    lost |= np.logical_not(in_y, out=in_y)
-    # the gap's columns as contiguous arrays (hypot's fast loop needs them); its squared
-    # length as the sum of the two squares, what einsum("ij,ij->i") gives
-    gap = Gap(np.subtract(shark_xy[:, 0], x), np.subtract(shark_xy[:, 1], y))
-    dist2 = np.multiply(gap.dx, gap.dx)
-    dist2 += np.multiply(gap.dy, gap.dy)
-    caught = dist2 < params.capture_radius**2
-    caught &= shark_alive
-    caught &= ~won
-    lost |= caught
-    terminated = won | lost
-    steps = state.steps + 1
-    truncated = steps >= params.max_steps
-    if truncated.any():
-        truncated &= ~terminated
-    outcome = np.subtract(won.view(np.int8), lost.view(np.int8)).astype(np.float64)
-
-    reward = np.clip(x, 0.0, params.arena_width)
-    reward *= params.dense_reward_scale / params.arena_width
-    reward += outcome
-    done = terminated | truncated
-    new = SamState(minnow_xy, minnow_heading, shark_xy, shark_heading, shark_alive, steps, done)
-    if state.done.any():
-        old = state.done
-        put_arenas(new, old, SamState(*(field[old] for field in state)))
-        for arr, value in ((reward, 0.0), (terminated, False), (truncated, False), (outcome, 0.0)):
-            arr[old] = value
-        return new, reward, terminated, truncated, outcome, None
-    return new, reward, terminated, truncated, outcome, gap
+    if not advance_in_place(*state, flat, target, param_vector(params), out):
+        raise InvalidActionError("actions must be finite (got NaN or inf)")
+    return out

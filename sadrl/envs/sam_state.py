@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
+from sadrl.envs.sam_kernel import observe_into, param_vector
 from sadrl.errors import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -126,43 +127,21 @@ def observe(state: SamState, params: SamParams, gap: Gap | None = None) -> np.nd
     goal distance maps W - x in [0, W] to [-1, 1]. All are clipped to [-1, 1] (a body
     can be just past a wall on its last step). An eliminated shark keeps the pose
     where it hit the wall, while dx = dy = 0 and distance = +1 (as far as possible).
-    ``gap``: the state's shark - minnow gap when already computed (see :func:`advance`).
+    Computed by the compiled kernel :func:`~sadrl.envs.sam_kernel.observe_into` (each
+    column in float64, rounded once to float32, then clipped); ``gap`` is accepted for
+    the callers that computed it and not needed.
     """
-    w, h = params.arena_width, params.arena_height
-    # Each column is computed in float64 and rounded once as it is stored (a ufunc's
-    # float32 ``out``); rounding is monotonic and keeps +-1, so clipping after it gives
-    # what clipping before would.
     obs = np.empty((len(state.steps), OBS_SIZE), dtype=np.float32)
-    minnow_xy, shark_xy = state.minnow_xy, state.shark_xy
-    for col, xy, heading in (
-        (0, minnow_xy, state.minnow_heading),
-        (4, shark_xy, state.shark_heading),
-    ):
-        scaled = np.multiply(xy[:, 0], 2.0 / w)
-        np.subtract(scaled, 1.0, out=obs[:, col])
-        np.multiply(xy[:, 1], 2.0 / h, out=scaled)
-        np.subtract(scaled, 1.0, out=obs[:, col + 1])
-        # cos and sin into a contiguous float64 row, then stored (a float32 column as the
-        # ufunc's ``out`` takes a slower buffered loop)
-        trig = np.cos(heading)
-        obs[:, col + 2] = trig
-        obs[:, col + 3] = np.sin(heading, out=trig)
-    if gap is None:  # the gap's columns as contiguous arrays: hypot's fast loop needs them
-        gap = Gap(
-            np.subtract(shark_xy[:, 0], minnow_xy[:, 0]),
-            np.subtract(shark_xy[:, 1], minnow_xy[:, 1]),
-        )
-    np.multiply(gap.dx, 1.0 / w, out=obs[:, 8])
-    np.multiply(gap.dy, 1.0 / h, out=obs[:, 9])
-    dist = np.hypot(gap.dx, gap.dy)
-    dist *= 2.0 / math.hypot(w, h)
-    np.subtract(dist, 1.0, out=obs[:, 10])
-    np.negative(obs[:, 0], out=obs[:, 11])  # 2 (W - x) / W - 1
-    if not state.shark_alive.all():
-        dead = ~state.shark_alive
-        obs[dead, 8:10] = 0.0
-        obs[dead, 10] = 1.0
-    return np.clip(obs, -1.0, 1.0, out=obs)
+    observe_into(
+        state.minnow_xy,
+        state.minnow_heading,
+        state.shark_xy,
+        state.shark_heading,
+        state.shark_alive,
+        param_vector(params),
+        obs,
+    )
+    return obs
 
 
 def start_observation(params: SamParams) -> np.ndarray:

@@ -23,8 +23,8 @@ from sadrl.envs.sam_dynamics import (
     predicted_position,
     reset_state,
     rolled_position,
-    step_state,
 )
+from sadrl.envs.sam_kernel import advance_in_place, observe_into, param_vector
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 
 __all__ = ["SharksAndMinnowsEnv", "render_arena"]
@@ -40,6 +40,8 @@ def __getattr__(name: str) -> Any:
 
 
 RENDER_MODES = ("rgb_array",)
+_FLOATS = (np.dtype(np.float32), np.dtype(np.float64))
+_NO_TARGET = np.empty((0, 2), dtype=np.float64)
 
 
 def _spaces() -> tuple[spaces.Box, spaces.Box]:
@@ -233,6 +235,8 @@ class SharksAndMinnowsEnv(gym.Env):
         self._obs: np.ndarray | None = None
         opponent = check_opponent(opponent, *learning_rule(self.params))
         self.shark = None if opponent is None else LearningShark(opponent, 1)
+        self._out = np.zeros((1, 4), dtype=np.float64)  # the kernel's results
+        self._p_of: tuple[SamParams, np.ndarray] | None = None  # params, param_vector
 
     @property
     def max_episode_steps(self) -> int:
@@ -255,22 +259,49 @@ class SharksAndMinnowsEnv(gym.Env):
         return self._obs[0], {}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._state is None or self._state.done[0]:
+        state = self._state
+        if state is None or state.done[0]:
             raise ResetNeededError("call reset() before step() and after an episode ends")
-        actions = _check_actions(action, 1)
         target = None
-        if self.shark is not None:
-            target = self.shark.target(self._state, self._obs, actions, self.params)
-        self._state, reward, terminated, truncated, outcome = step_state(
-            self._state, actions, self.params, shark_target=target
+        if (
+            type(action) is np.ndarray
+            and action.shape == (2,)
+            and action.dtype in _FLOATS
+            and self.shark is None
+        ):
+            flat = action  # the kernel checks that it is finite
+        else:
+            actions = _check_actions(action, 1)
+            if self.shark is not None:
+                aim = self.shark.target(state, self._obs, actions, self.params)
+                if aim is not None:
+                    target = np.ascontiguousarray(aim, dtype=np.float64).reshape(1, 2)
+            flat = actions.reshape(2)
+        out, params = self._out, self.params
+        if self._p_of is None or self._p_of[0] is not params:
+            self._p_of = (params, param_vector(params))
+        p = self._p_of[1]
+        # the arena is stepped in place (one kernel call: the rules of sam_dynamics.step_state)
+        if not advance_in_place(*state, flat, _NO_TARGET if target is None else target, p, out):
+            raise InvalidActionError("actions must be finite (got NaN or inf)")
+        obs = np.empty((1, OBS_SIZE), dtype=np.float32)
+        observe_into(
+            state.minnow_xy,
+            state.minnow_heading,
+            state.shark_xy,
+            state.shark_heading,
+            state.shark_alive,
+            p,
+            obs,
         )
-        info: dict[str, Any] = {}
-        if self._state.done[0]:
-            info = {"task_outcome": float(outcome[0]), "is_success": bool(outcome[0] > 0)}
+        self._obs = obs
+        reward, terminated, truncated, outcome = out[0].tolist()
+        if state.done[0]:
+            info = {"task_outcome": outcome, "is_success": outcome > 0}
             if self.shark is not None:
                 info["opponent"] = self.shark.finish(np.array([0]), self.np_random)[0]
-        self._obs = observe(self._state, self.params)
-        return self._obs[0], float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+            return obs[0], reward, terminated != 0.0, truncated != 0.0, info
+        return obs[0], reward, False, False, {}
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None or self._state is None:

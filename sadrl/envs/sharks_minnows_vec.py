@@ -15,7 +15,7 @@ from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
     SamParams,
     SamState,
-    advance,
+    advance_state,
     draw_arenas,
     observe,
     redraw_arenas,
@@ -123,11 +123,11 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 self.shark = LearningShark(self._opponent, self.num_envs)
                 self.shark.watched = self._watched
             target = self.shark.target(self._state, self._obs, self._actions, params)
-        state, reward, _, truncated, outcome, gap = advance(
-            self._state, self._actions, params, shark_target=target
-        )
+        state = self._state  # stepped in place by the kernel
+        out = advance_state(state, self._actions, params, shark_target=target)
+        reward, truncated, outcome = out[:, 0], out[:, 2] != 0.0, out[:, 3]
         self._actions = None
-        obs = observe(state, params, gap)
+        obs = observe(state, params)
         dones = state.done.copy()
         index = dones.nonzero()[0]
         infos = final_infos(self.num_envs, index, obs, outcome, truncated)
