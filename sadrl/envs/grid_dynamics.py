@@ -26,22 +26,26 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sadrl.envs.grid_decoys import candidate_sets, draw_decoys, separable
+from sadrl.envs.grid_kernel import (
+    grid_finish,
+    grid_move,
+    grid_observe,
+    grid_place,
+    grid_step,
+    predict_rows,
+)
 from sadrl.envs.grid_observation import (
-    _MOVES_BITS,
     DELTAS,
     GOAL_FEATURES,
     N_FEATURES,
-    _bases,
-    _flat,
-    _ring_pattern,
-    _Tables,
-    _tables,
     batch_observation,
     goal_blind,
     goal_blind_columns,
+    kernel_params,
 )
+from sadrl.envs.jit_random import generator_rng, stream_rng
 from sadrl.envs.opponent import OPPONENT_MOVED
-from sadrl.envs.streams import Draws, pick_columns
+from sadrl.envs.streams import ArenaStreams, Draws
 from sadrl.errors import InvalidParameterError
 
 __all__ = [
@@ -211,120 +215,27 @@ def blocked_at(cells: np.ndarray, blocked: np.ndarray, rows: np.ndarray) -> np.n
 
 def batch_predict_action(history: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
     """The static observer's prediction per row: the most common of the last ``window``
-    actions, ties to the most recently used (rows need ``lengths >= 1``)."""
-    return _predict(history, np.arange(len(history)), lengths, window)
-
-
-@functools.lru_cache(maxsize=16)
-def _window(window: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_predict`'s constants (window, 1): each position's offset from the history's
-    end and its score weight ``2**window + 2**j`` (read-only)."""
-    back = np.arange(-window, 0)[:, None]
-    weight = 2.0**window + 2.0 ** np.arange(window)[:, None]
-    back.flags.writeable = weight.flags.writeable = False
-    return back, weight
-
-
-def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
-    """:func:`batch_predict_action` for rows ``rows`` of ``history`` (no copy of them).
-
-    Each action scores its count times 2**window plus 2**j for each position j it holds:
-    counts decide, then the latest position (a higher power outweighs all lower ones),
-    the same unique winner as count-then-most-recent. The scores are exact in float64
-    up to a window of 47 (a longer one takes the one-hot form).
-    """
-    # laid out (window, k), so that each numpy loop runs along the rows
-    back, weight = _window(window)
-    idx = back + lengths
-    valid = idx >= 0
-    np.maximum(idx, 0, out=idx)
-    idx += rows * history.shape[1]  # each row's flat start (a flat take is faster)
-    acts = history.reshape(-1).take(idx).astype(np.int64)
-    if window > 47:
-        onehot = (acts[:, :, None] == np.arange(4)) & valid[:, :, None]  # (window, k, 4)
-        counts = onehot.sum(axis=0)
-        position = np.where(onehot, np.arange(window)[:, None, None], -1).max(axis=0)
-        return np.argmax(counts * (window + 1) + position, axis=1)
-    weights = valid * weight  # the position's weight where it holds an action, else 0
-    acts += np.arange(0, 4 * len(rows), 4)  # each row's own 4 bins
-    scores = np.bincount(acts.reshape(-1), weights.reshape(-1), minlength=4 * len(rows))
-    return np.argmax(scores.reshape(len(rows), 4), axis=1)
-
-
-def _free_cells(
-    batch: GridBatch, rows: np.ndarray, at: np.ndarray, goals: np.ndarray | None, t: _Tables
-) -> np.ndarray:
-    """Which cells of the blocked maps of arenas ``rows`` are free (k, map size): no wall,
-    obstacle, navigator (``at``) or avoided goal (``goals``; all flat indices). The inside
-    cells keep their row-major order, so the k-th free cell is the random rule's k-th."""
-    k = len(rows)
-    free = ~batch.blocked[rows].reshape(k * t.size)
-    mine = np.arange(0, k * t.size, t.size) - rows * t.size
-    free[at + mine] = False  # ``mine`` maps an arena's flat index to its row in ``free``
-    if goals is not None:
-        free[goals + mine] = False
-    return free.reshape(k, t.size)
+    actions, ties to the most recently used (rows need ``lengths >= 1``), by the
+    kernel's rule (:mod:`sadrl.envs.grid_kernel`)."""
+    out = np.empty(len(history), dtype=np.int64)
+    predict_rows(np.ascontiguousarray(history), np.asarray(lengths, dtype=np.int64), window, out)
+    return out
 
 
 #: A learning observer's model: predicted moves for (k, 13) observations.
 Predictor = Callable[[np.ndarray], np.ndarray]
 
 
-def _observer_cells(
-    batch: GridBatch,
-    rows: np.ndarray,
-    at: np.ndarray,
-    goals: np.ndarray | None,
-    params: GridParams,
-    draws: Draws,
-    predictor: Predictor | None,
-) -> np.ndarray:
-    """Where the observer of each arena of ``rows`` puts its next obstacle, as a flat
-    index into ``batch.blocked`` (-1: nowhere; ``at``: the navigators' flat cells,
-    ``goals``: the goals' when the observer avoids them).
-
-    With a ``predictor`` (a fitted learning observer) every arena blocks the move it
-    predicts from the current observation. Otherwise the static rule: a random free cell
-    under the ``"random"`` rule or while the history is shorter than ``observer_warmup``,
-    then the block of the most common recent move. A block takes the cell the move
-    enters when that is empty and not the avoided goal, else a random free neighbour (in
-    action order). All the random choices of one call are drawn together (see _pick).
-    """
-    t = _tables(params)
-    blocked = batch.blocked.reshape(-1)
-    if predictor is not None:
-        obs = batch_observation(batch, params, rows)
-        predicted = np.asarray(predictor(obs), dtype=np.int64).reshape(len(rows))
-        rand, block = np.empty(0, dtype=np.int64), np.arange(len(rows))
-    else:
-        steps = batch.steps[rows]
-        if params.observer_rule == "random":
-            rand, block = np.arange(len(rows)), np.empty(0, dtype=np.int64)
-        else:
-            warm = steps < params.observer_warmup
-            rand, block = np.flatnonzero(warm), np.flatnonzero(~warm)
-        predicted = _predict(batch.history, rows[block], steps[block], params.observer_window)
-    cells = t.moves.take(predicted)  # the predicted moves' cells, for rows ``block``
-    cells += at[block]
-    good = ~blocked.take(cells)
-    if goals is not None:
-        good &= cells != goals[block]
-    bad = block[~good]
-    around = at[bad][:, None] + t.moves  # (k, 4): the 4 moves' cells
-    free = ~blocked.take(around)
-    if goals is not None:
-        free &= around != goals[bad][:, None]
-    out = np.empty(len(rows), dtype=np.int64)
-    out[block] = cells
-    if len(rand) or len(bad):
-        ours = None if goals is None else goals[rand]
-        (col, ok), (side, side_ok) = pick_columns(
-            [(rows[rand], _free_cells(batch, rows[rand], at[rand], ours, t)), (rows[bad], free)],
-            draws,
-        )
-        out[rand] = np.where(ok, col + rows[rand] * t.size, -1)
-        out[bad] = np.where(side_ok, around[np.arange(len(bad)), side], -1)
-    return out
+def kernel_rng(draws: Draws | ArenaStreams) -> tuple[np.ndarray, ...]:
+    """``draws`` in the form the kernels draw from (:mod:`sadrl.envs.jit_random`):
+    an :class:`ArenaStreams`' arrays, or a :class:`Draws`' generators' state addresses
+    (kept on it, as its generators are fixed)."""
+    if isinstance(draws, ArenaStreams):
+        return stream_rng(draws)
+    rng = draws.__dict__.get("_kernel_rng")
+    if rng is None:
+        rng = draws._kernel_rng = generator_rng(draws.generators)
+    return rng
 
 
 def reset_arenas(
@@ -365,22 +276,22 @@ def start_observations(params: GridParams) -> np.ndarray:
 
 class GridStep(NamedTuple):
     """What one step of N arenas gave: R_task (0 while running), the end flags, how
-    many obstacle placements used the learning observer's model or fell back, and each
-    navigator's ring byte after the step (for :func:`batch_observation`)."""
+    many obstacle placements used the learning observer's model or fell back, and the
+    arenas' new observations."""
 
     outcome: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
     model_placements: np.ndarray
     fallback_placements: np.ndarray
-    ring: np.ndarray
+    obs: np.ndarray
 
 
 def step_arenas(
     batch: GridBatch,
     actions: np.ndarray,
     params: GridParams,
-    draws: Draws,
+    draws: Draws | ArenaStreams,
     predictor: Predictor | None = None,
     learning: bool = False,
 ) -> GridStep:
@@ -390,39 +301,36 @@ def step_arenas(
     conditions (goal: +1, walled in: -1, ``max_steps``: -1, truncated).
 
     ``learning``: the arenas have a learning observer, which places by ``predictor`` once
-    it is fitted (not None) and by the static rule before (counted as fallbacks).
+    it is fitted (not None) and by the static rule before (counted as fallbacks). The
+    rules are the compiled kernels of :mod:`sadrl.envs.grid_kernel`: one call without a
+    ``predictor``, else the step in parts around the model's predictions.
     """
     n = len(actions)
-    t = _tables(params)
-    batch.history[np.arange(n), batch.steps] = actions
-    batch.steps += 1
-    blocked = batch.blocked.reshape(-1)
-    base = _bases(n, t)
-    at = _flat(batch.nav, base, t)
-    moved = t.moves.take(actions)
-    moved += at
-    at = np.where(blocked.take(moved), at, moved)  # a wall or an obstacle: it stays
-    batch.nav = t.cell_xy.take(at - base, axis=0)
-    goals = _flat(batch.goal, base, t)
-    reached = at == goals
-    model = np.zeros(n, dtype=np.int64)
-    fallback = np.zeros(n, dtype=np.int64)
-    active = np.flatnonzero(~reached)
-    placing = active[draws.uniform(active) < params.observer_p] if len(active) else active
-    if len(placing):
-        at_p = at[placing]
-        goals_p = goals[placing] if params.observer_avoids_goal else None
-        for _ in range(params.observer_obstacles):
-            if learning:
-                (model if predictor is not None else fallback)[placing] += 1
-            cells = _observer_cells(batch, placing, at_p, goals_p, params, draws, predictor)
-            blocked[cells[cells >= 0]] = True
-    ring = _ring_pattern(blocked, at, t)
-    walled = (ring & _MOVES_BITS) == _MOVES_BITS  # all 4 moves blocked
-    walled &= ~reached
-    terminated = reached | walled
-    truncated = batch.steps >= params.max_steps
-    truncated &= ~terminated
-    outcome = reached.astype(np.float64)
-    outcome -= walled | truncated
-    return GridStep(outcome, terminated, truncated, model, fallback, ring)
+    q, ft = kernel_params(params)
+    rng = kernel_rng(draws)
+    acts = np.ascontiguousarray(actions, dtype=np.int64).reshape(n)
+    b = batch
+    out = np.empty((n, 3), dtype=np.float64)
+    counts = np.zeros((n, 2), dtype=np.int64)
+    obs = np.empty((n, params.n_features), dtype=np.float32)
+    if predictor is None:
+        grid_step(
+            b.nav, b.goal, b.blocked, b.steps, b.history, b.decoys, acts, rng, q, ft,
+            params.observer_p, learning, out, counts, obs,
+        )  # fmt: skip
+    else:
+        placing = np.empty(n, dtype=np.bool_)
+        p = params.observer_p
+        grid_move(b.nav, b.goal, b.blocked, b.steps, b.history, acts, rng, p, placing)
+        rows = np.flatnonzero(placing)
+        if len(rows):
+            seen = np.empty((len(rows), params.n_features), dtype=np.float32)
+            for _ in range(params.observer_obstacles):
+                counts[rows, 0] += 1
+                grid_observe(b.nav, b.goal, b.blocked, b.steps, b.decoys, rows, q, ft, seen)
+                predicted = np.asarray(predictor(seen.copy()), dtype=np.int64).reshape(len(rows))
+                if predicted.min() < 0 or predicted.max() > 3:
+                    raise InvalidParameterError(f"the observer's model predicted {predicted!r}")
+                grid_place(b.nav, b.goal, b.blocked, b.steps, b.history, rows, predicted, rng, q)
+        grid_finish(b.nav, b.goal, b.blocked, b.steps, b.decoys, q, ft, out, obs)
+    return GridStep(out[:, 0], out[:, 1] != 0.0, out[:, 2] != 0.0, counts[:, 0], counts[:, 1], obs)

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from sadrl.envs.grid_kernel import grid_observe
 from sadrl.errors import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -112,11 +113,40 @@ class _Tables:
         self.time_rows[:, 12] = (2 * np.arange(m + 1) / m - 1).astype(np.float32)
         if not params.observe_time:
             self.time_rows[:, 12] = -1.0
+        # the compiled kernel's form (sadrl.envs.grid_kernel): each feature's table, end
+        # to end, and each table's start
+        parts = [x, y, dx_t, dy_t, dist, crowd, self.time_rows[:, 12], flag]
+        self.starts = np.cumsum([0] + [len(part) for part in parts[:-1]]).astype(np.int64)
+        self.features = np.concatenate(parts).astype(np.float32)
 
 
 @functools.lru_cache(maxsize=64)
 def _tables(params: GridParams) -> _Tables:
     return _Tables(params)
+
+
+@functools.lru_cache(maxsize=64)
+def kernel_params(params: GridParams) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' constants of ``params``: the integer vector (read-only) and the
+    feature tables."""
+    t = _tables(params)
+    q = np.array(
+        [
+            params.width,
+            params.height,
+            params.max_steps,
+            params.observer_warmup,
+            params.observer_window,
+            params.observer_obstacles,
+            int(params.observer_avoids_goal),
+            int(params.observer_rule == "random"),
+            params.decoys,
+            *t.starts.tolist(),  # the order of grid_kernel's Q_* indices
+        ],
+        dtype=np.int64,
+    )
+    q.flags.writeable = False
+    return q, t.features
 
 
 def _flat(cells: np.ndarray, base: np.ndarray, tables: _Tables) -> np.ndarray:
@@ -154,32 +184,11 @@ def batch_observation(
 ) -> np.ndarray:
     """(N, 13 + 2K) float32 features, each mapped linearly onto [-1, 1] (see the env's
     docstring; the K decoys' x, y last); only arenas ``rows``, in that order, when
-    given. ``ring``: the arenas' ring bytes when already known (:attr:`GridStep.ring`,
-    for all arenas)."""
-    t = _tables(params)
-    if rows is None:
-        nav, goal, steps = batch.nav, batch.goal, batch.steps
-        base = _bases(len(steps), t)
-    else:
-        nav, goal, steps = batch.nav[rows], batch.goal[rows], batch.steps[rows]
-        base = _bases(rows, t)
-    if ring is None:
-        ring = _ring_pattern(batch.blocked.reshape(-1), _flat(nav, base, t), t)
-    nav_key = nav[:, 1] * t.wide
-    nav_key += nav[:, 0]
-    goal_key = goal[:, 1] * t.wide
-    goal_key += goal[:, 0]
-    obs = t.nav_rows.take(nav_key, axis=0)
-    obs += t.goal_rows.take(goal_key, axis=0)
-    goal_key -= nav_key  # the offset's key
-    goal_key += t.offset_origin
-    obs += t.offset_rows.take(goal_key, axis=0)
-    obs += t.ring_rows.take(ring, axis=0)
-    obs += t.time_rows.take(np.minimum(steps, params.max_steps), axis=0)
-    if params.decoys:
-        decoys = batch.decoys if rows is None else batch.decoys[rows]
-        cells = np.empty((len(obs), 2 * params.decoys), dtype=np.float32)
-        cells[:, 0::2] = t.x_norm.take(decoys[:, :, 0])
-        cells[:, 1::2] = t.y_norm.take(decoys[:, :, 1])
-        obs = np.concatenate([obs, cells], axis=1)
+    given. Computed by the compiled kernel :func:`~sadrl.envs.grid_kernel.grid_observe`;
+    ``ring`` (the arenas' ring bytes, which the array code took when known) is not
+    needed."""
+    q, ft = kernel_params(params)
+    rows = np.arange(len(batch.steps)) if rows is None else np.asarray(rows, dtype=np.int64)
+    obs = np.empty((len(rows), params.n_features), dtype=np.float32)
+    grid_observe(batch.nav, batch.goal, batch.blocked, batch.steps, batch.decoys, rows, q, ft, obs)
     return obs

@@ -132,7 +132,7 @@ class AdversarialGridWorldVecEnv(NativeVecEnv):
         self._placements[:, 0] += result.model_placements
         self._placements[:, 1] += result.fallback_placements
         dones = result.terminated | result.truncated
-        obs = batch_observation(b, p, ring=result.ring)
+        obs = result.obs
         done_rows = np.flatnonzero(dones)
         infos = final_infos(self.num_envs, done_rows, obs, result.outcome, result.truncated)
         if before is not None:  # what a recogniser that watches the observer knows

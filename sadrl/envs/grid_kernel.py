@@ -1,0 +1,325 @@
+"""The Adversarial Grid World's rules as compiled kernels (numba) for N arenas, in place.
+
+The single env runs them on one arena, the VecEnv on all of them, so both play the same
+episodes: :func:`grid_step` is a whole step (move, the static observer's placements, the
+end conditions and the observation); a fitted learning observer, whose model is Python,
+steps through the same rules in parts (:func:`grid_move`, then per obstacle
+:func:`grid_observe` for its model and :func:`grid_place`, then :func:`grid_finish`).
+Each arena draws from its own generator through ``rng`` (see
+:mod:`sadrl.envs.jit_random`), in the order the rules need the draws: one ``random()``
+per step unless the goal was reached, then at most one ``integers(n)`` per obstacle.
+
+The blocked map (N, H + 2, W + 2) is the grid inside a border of walls (see
+:class:`~sadrl.envs.grid_dynamics.GridBatch`); the observation's features are looked up
+in the float32 tables of :class:`~sadrl.envs.grid_observation._Tables` (``features``,
+``starts``; :func:`~sadrl.envs.grid_observation.kernel_params`), the same numbers the
+array code summed.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from sadrl.envs.jit_random import draw_bounded, draw_double
+
+__all__ = [
+    "grid_finish",
+    "grid_move",
+    "grid_observe",
+    "grid_place",
+    "grid_step",
+    "predict_rows",
+]
+
+# the moves up, down, left, right as (dx, dy)
+_DX = np.array([0, 0, -1, 1], dtype=np.int64)
+_DY = np.array([-1, 1, 0, 0], dtype=np.int64)
+# the 8 ring cells around a cell, in the observation's order (row by row)
+_RX = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+_RY = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+
+# indices into the integer parameter vector (kernel_params)
+Q_W, Q_H, Q_MAX, Q_WARMUP, Q_WINDOW, Q_OBSTACLES, Q_AVOID, Q_RANDOM, Q_DECOYS = range(9)
+Q_X, Q_Y, Q_DXT, Q_DYT, Q_DIST, Q_CROWD, Q_TIME, Q_FLAG = range(9, 17)
+
+
+@njit(cache=True)
+def _predict(history: np.ndarray, i: int, length: int, window: int) -> int:
+    """The static observer's prediction: the most common of the last ``window`` actions,
+    ties to the most recently used (``length >= 1``)."""
+    counts = np.zeros(4, dtype=np.int64)
+    last = np.full(4, -1, dtype=np.int64)
+    for j in range(max(length - window, 0), length):
+        a = history[i, j]
+        counts[a] += 1
+        last[a] = j
+    best = 0
+    for a in range(1, 4):
+        if counts[a] > counts[best] or (counts[a] == counts[best] and last[a] > last[best]):
+            best = a
+    return best
+
+
+@njit(cache=True)
+def predict_rows(history: np.ndarray, lengths: np.ndarray, window: int, out: np.ndarray) -> None:
+    """:func:`_predict` of each row of ``history`` into ``out``."""
+    for i in range(len(out)):
+        out[i] = _predict(history, i, lengths[i], window)
+
+
+@njit(cache=True)
+def _open(blocked: np.ndarray, i: int, x: int, y: int, gx: int, gy: int, avoid: bool) -> bool:
+    """Whether the observer may block cell (x, y): no wall, no obstacle, not the avoided goal."""
+    return not blocked[i, y + 1, x + 1] and not (avoid and x == gx and y == gy)
+
+
+@njit(cache=True)
+def _observer_cell(
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    history: np.ndarray,
+    nav: np.ndarray,
+    goal: np.ndarray,
+    i: int,
+    predicted: int,
+    rng: Any,
+    q: np.ndarray,
+) -> tuple[int, int]:
+    """Where arena i's observer puts its next obstacle, (x, y), or (-1, -1) for nowhere.
+
+    ``predicted`` >= 0: a fitted learning observer's predicted move, which it blocks.
+    Otherwise the static rule: a random free cell (row-major order) under the
+    ``"random"`` rule or while the history is shorter than ``observer_warmup``, else the
+    block of the most common recent move. A block takes the cell the move enters when
+    that is free and not the avoided goal, else a random such neighbour (action order).
+    """
+    nx, ny, gx, gy = nav[i, 0], nav[i, 1], goal[i, 0], goal[i, 1]
+    avoid = q[Q_AVOID] != 0
+    if predicted < 0 and (q[Q_RANDOM] != 0 or steps[i] < q[Q_WARMUP]):
+        count = 0
+        for y in range(q[Q_H]):
+            for x in range(q[Q_W]):
+                if _open(blocked, i, x, y, gx, gy, avoid) and not (x == nx and y == ny):
+                    count += 1
+        if count == 0:
+            return -1, -1
+        k = draw_bounded(rng, i, count)
+        for y in range(q[Q_H]):
+            for x in range(q[Q_W]):
+                if _open(blocked, i, x, y, gx, gy, avoid) and not (x == nx and y == ny):
+                    if k == 0:
+                        return x, y
+                    k -= 1
+        return -1, -1
+    move = predicted if predicted >= 0 else _predict(history, i, steps[i], q[Q_WINDOW])
+    x, y = nx + _DX[move], ny + _DY[move]
+    if _open(blocked, i, x, y, gx, gy, avoid):
+        return x, y
+    count = 0
+    for m in range(4):
+        if _open(blocked, i, nx + _DX[m], ny + _DY[m], gx, gy, avoid):
+            count += 1
+    if count == 0:
+        return -1, -1
+    k = draw_bounded(rng, i, count)
+    for m in range(4):
+        if _open(blocked, i, nx + _DX[m], ny + _DY[m], gx, gy, avoid):
+            if k == 0:
+                return nx + _DX[m], ny + _DY[m]
+            k -= 1
+    return -1, -1
+
+
+@njit(cache=True)
+def _move(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    history: np.ndarray,
+    i: int,
+    action: int,
+    rng: Any,
+    observer_p: float,
+) -> bool:
+    """Arena i's move (a wall or an obstacle leaves it in place) and, unless it reached
+    the goal, the observer's ``random() < observer_p``: whether it places this step."""
+    history[i, steps[i]] = action
+    steps[i] += 1
+    x, y = nav[i, 0] + _DX[action], nav[i, 1] + _DY[action]
+    if not blocked[i, y + 1, x + 1]:
+        nav[i, 0], nav[i, 1] = x, y
+    if nav[i, 0] == goal[i, 0] and nav[i, 1] == goal[i, 1]:
+        return False
+    return draw_double(rng, i) < observer_p
+
+
+@njit(cache=True)
+def _observe(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    decoys: np.ndarray,
+    i: int,
+    q: np.ndarray,
+    ft: np.ndarray,
+    obs: np.ndarray,
+    row: int,
+) -> int:
+    """Arena i's observation into ``obs[row]``; returns how many of its 4 moves are blocked."""
+    nx, ny, gx, gy = nav[i, 0], nav[i, 1], goal[i, 0], goal[i, 1]
+    w1, h1 = q[Q_W] - 1, q[Q_H] - 1
+    dx, dy = gx - nx, gy - ny
+    obs[row, 0] = ft[q[Q_X] + nx]
+    obs[row, 1] = ft[q[Q_Y] + ny]
+    obs[row, 2] = ft[q[Q_X] + gx]
+    obs[row, 3] = ft[q[Q_Y] + gy]
+    obs[row, 4] = ft[q[Q_DXT] + dx + w1]
+    obs[row, 5] = ft[q[Q_DYT] + dy + h1]
+    shut = 0
+    for m in range(4):
+        b = blocked[i, ny + _DY[m] + 1, nx + _DX[m] + 1]
+        shut += b
+        obs[row, 6 + m] = ft[q[Q_FLAG] + b]
+    crowd = 0
+    for r in range(8):
+        crowd += blocked[i, ny + _RY[r] + 1, nx + _RX[r] + 1]
+    obs[row, 10] = ft[q[Q_CROWD] + crowd]
+    obs[row, 11] = ft[q[Q_DIST] + abs(dx) + abs(dy)]
+    obs[row, 12] = ft[q[Q_TIME] + min(steps[i], q[Q_MAX])]
+    for j in range(q[Q_DECOYS]):
+        obs[row, 13 + 2 * j] = ft[q[Q_X] + decoys[i, j, 0]]
+        obs[row, 14 + 2 * j] = ft[q[Q_Y] + decoys[i, j, 1]]
+    return shut
+
+
+@njit(cache=True)
+def _finish(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    decoys: np.ndarray,
+    i: int,
+    q: np.ndarray,
+    ft: np.ndarray,
+    out: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """Arena i's end conditions into ``out[i]`` (outcome, terminated, truncated: goal +1,
+    walled in -1, ``max_steps`` -1 truncated) and its observation into ``obs[i]``."""
+    shut = _observe(nav, goal, blocked, steps, decoys, i, q, ft, obs, i)
+    reached = nav[i, 0] == goal[i, 0] and nav[i, 1] == goal[i, 1]
+    walled = shut == 4 and not reached
+    terminated = reached or walled
+    truncated = steps[i] >= q[Q_MAX] and not terminated
+    out[i, 0] = (1.0 if reached else 0.0) - (1.0 if walled or truncated else 0.0)
+    out[i, 1] = 1.0 if terminated else 0.0
+    out[i, 2] = 1.0 if truncated else 0.0
+
+
+@njit(cache=True)
+def grid_step(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    history: np.ndarray,
+    decoys: np.ndarray,
+    actions: np.ndarray,
+    rng: Any,
+    q: np.ndarray,
+    ft: np.ndarray,
+    observer_p: float,
+    learning: bool,
+    out: np.ndarray,
+    counts: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """One step of every arena with the static observer (a learning one before its first
+    fit: its placements count as fallbacks in ``counts[:, 1]``): ``out`` (N, 3) gets the
+    outcome and the end flags, ``obs`` (N, 13 + 2K) the new observations."""
+    for i in range(len(steps)):
+        if _move(nav, goal, blocked, steps, history, i, actions[i], rng, observer_p):
+            for _ in range(q[Q_OBSTACLES]):
+                if learning:
+                    counts[i, 1] += 1
+                x, y = _observer_cell(blocked, steps, history, nav, goal, i, -1, rng, q)
+                if x >= 0:
+                    blocked[i, y + 1, x + 1] = True
+        _finish(nav, goal, blocked, steps, decoys, i, q, ft, out, obs)
+
+
+@njit(cache=True)
+def grid_move(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    history: np.ndarray,
+    actions: np.ndarray,
+    rng: Any,
+    observer_p: float,
+    placing: np.ndarray,
+) -> None:
+    """Every arena's move and whether its observer places this step (``placing``)."""
+    for i in range(len(steps)):
+        placing[i] = _move(nav, goal, blocked, steps, history, i, actions[i], rng, observer_p)
+
+
+@njit(cache=True)
+def grid_place(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    history: np.ndarray,
+    rows: np.ndarray,
+    predicted: np.ndarray,
+    rng: Any,
+    q: np.ndarray,
+) -> None:
+    """One obstacle in each arena of ``rows``, blocking its ``predicted`` move."""
+    for r in range(len(rows)):
+        i = rows[r]
+        x, y = _observer_cell(blocked, steps, history, nav, goal, i, predicted[r], rng, q)
+        if x >= 0:
+            blocked[i, y + 1, x + 1] = True
+
+
+@njit(cache=True)
+def grid_finish(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    decoys: np.ndarray,
+    q: np.ndarray,
+    ft: np.ndarray,
+    out: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """Every arena's end conditions and observation (as :func:`grid_step` ends)."""
+    for i in range(len(steps)):
+        _finish(nav, goal, blocked, steps, decoys, i, q, ft, out, obs)
+
+
+@njit(cache=True)
+def grid_observe(
+    nav: np.ndarray,
+    goal: np.ndarray,
+    blocked: np.ndarray,
+    steps: np.ndarray,
+    decoys: np.ndarray,
+    rows: np.ndarray,
+    q: np.ndarray,
+    ft: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """The observations of arenas ``rows``, in that order, into ``obs`` (k, 13 + 2K)."""
+    for r in range(len(rows)):
+        _observe(nav, goal, blocked, steps, decoys, rows[r], q, ft, obs, r)
