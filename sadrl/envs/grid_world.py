@@ -31,9 +31,12 @@ from sadrl.envs.grid_dynamics import (
     goal_blind_columns,
     goal_candidates,
     in_bounds,
+    kernel_rng,
     reset_arenas,
     step_arenas,
 )
+from sadrl.envs.grid_kernel import grid_step
+from sadrl.envs.grid_observation import kernel_params
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.streams import Draws
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
@@ -205,6 +208,12 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._last_obs = self._obs()
         self._placements = np.zeros(2, dtype=np.int64)  # model, fallback
         self._done = True  # until the first reset
+        # the static step's kernel inputs: (params, q, features), (generator, its rng form)
+        self._kernel: tuple[GridParams, np.ndarray, np.ndarray] | None = None
+        self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
+        self._act = np.zeros(1, dtype=np.int64)
+        self._out = np.zeros((1, 3), dtype=np.float64)
+        self._counts = np.zeros((1, 2), dtype=np.int64)
 
     @property
     def max_episode_steps(self) -> int:
@@ -299,6 +308,43 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         """Move, let the observer place an obstacle, then check the end conditions."""
         if self._done:
             raise ResetNeededError("call reset() before step() and after an episode ends")
+        kind = type(action)
+        if (
+            (kind is int or kind is np.int64)
+            and 0 <= action < 4
+            and self.opponent is None
+            and not self.params.decoys
+        ):
+            return self._step_static(action)
+        return self._step(action)
+
+    def _step_static(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """:meth:`step` with the static observer and no decoys: one kernel call (the
+        rules of :func:`~sadrl.envs.grid_dynamics.step_arenas`, on this arena)."""
+        b, params = self._batch, self.params
+        kernel = self._kernel
+        if kernel is None or kernel[0] is not params:
+            kernel = self._kernel = (params, *kernel_params(params))
+        gen = self._np_random
+        if gen is None or self._rng_of[0] is not gen:
+            self._rng_of = (self.np_random, kernel_rng(self._draws()))
+        act, out = self._act, self._out
+        act[0] = action
+        obs = np.empty((1, params.n_features), dtype=np.float32)
+        grid_step(
+            b.nav, b.goal, b.blocked, b.steps, b.history, b.decoys, act, self._rng_of[1],
+            kernel[1], kernel[2], params.observer_p, False, out, self._counts, obs,
+        )  # fmt: skip
+        outcome, terminated, truncated = out[0].tolist()
+        self._last_obs = last = obs[0]
+        if terminated or truncated:
+            self._done = True
+            info = {"task_outcome": outcome, "is_success": outcome > 0}
+            return last, outcome, terminated != 0.0, truncated != 0.0, info
+        return last, outcome, False, False, {}
+
+    def _step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """:meth:`step` in general (a learning observer, decoys, any valid action)."""
         action = _as_action(action, self.action_space)
         opponent = self.opponent
         predictor = None
@@ -315,6 +361,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             learning=opponent is not None,
         )
         self._placements += (result.model_placements[0], result.fallback_placements[0])
+        self._last_obs = result.obs[0]
         outcome = float(result.outcome[0])
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         info: dict[str, Any] = {}
@@ -326,7 +373,6 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             if opponent is not None:
                 info["opponent"] = self._end_opponent_episode(opponent)
         self._done = terminated or truncated
-        self._last_obs = self._obs()
         return self._last_obs, outcome, terminated, truncated, info
 
     @property

@@ -343,6 +343,7 @@ def advance(
 
 
 _NO_TARGET = np.empty((0, 2), dtype=np.float64)
+_NO_OBS = np.empty((0, OBS_SIZE), dtype=np.float32)
 
 
 def advance_state(
@@ -351,6 +352,7 @@ def advance_state(
     params: SamParams,
     shark_target: np.ndarray | None = None,
     out: np.ndarray | None = None,
+    obs: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`step_state` in place, by the compiled kernel
     (:func:`~sadrl.envs.sam_kernel.advance_in_place`): ``state`` becomes the new state,
@@ -365,6 +367,7 @@ def advance_state(
         if shark_target is None
         else np.ascontiguousarray(shark_target, dtype=np.float64).reshape(n, 2)
     )
-    if not advance_in_place(*state, flat, target, param_vector(params), out):
+    p = param_vector(params)
+    if not advance_in_place(*state, flat, target, p, out, _NO_OBS if obs is None else obs):
         raise InvalidActionError("actions must be finite (got NaN or inf)")
     return out

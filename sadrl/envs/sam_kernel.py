@@ -180,12 +180,14 @@ def advance_in_place(
     target: np.ndarray,
     p: np.ndarray,
     out: np.ndarray,
+    obs: np.ndarray,
 ) -> bool:
     """One step of every arena, in place (see :func:`~sadrl.envs.sam_dynamics.step_state`
     for the rules); ``target`` (N, 2) the sharks' aim points or
     (0, 2) (the minnows' positions, or the lead shark's own). Per arena ``out`` gets the
     reward, terminated, truncated and outcome; ``actions`` is flat (2 N,): arena i's
-    are items 2 i and 2 i + 1. Returns False, changing nothing, when an
+    are items 2 i and 2 i + 1. ``obs`` (N, 12) gets the new observations (as
+    :func:`observe_into`), or is (0, 12) for none. Returns False, changing nothing, when an
     action is not finite."""
     n = len(steps)
     for i in range(2 * n):
@@ -196,6 +198,8 @@ def advance_in_place(
     for i in range(n):
         if done[i]:  # left as it is, with zero reward
             out[i, 0] = out[i, 1] = out[i, 2] = out[i, 3] = 0.0
+            if len(obs):
+                _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)
             continue
         mx, my, mh = minnow_xy[i, 0], minnow_xy[i, 1], minnow_heading[i]
         sx, sy, sh = shark_xy[i, 0], shark_xy[i, 1], shark_heading[i]
@@ -232,6 +236,8 @@ def advance_in_place(
         out[i, 1] = terminated
         out[i, 2] = truncated
         out[i, 3] = outcome
+        if len(obs):
+            _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)
     return True
 
 
@@ -242,6 +248,39 @@ def _clip1(v: np.float32) -> np.float32:
     if v > 1.0:
         return np.float32(1.0)
     return v
+
+
+@njit(cache=True)
+def _observe_one(
+    minnow_xy: np.ndarray,
+    minnow_heading: np.ndarray,
+    shark_xy: np.ndarray,
+    shark_heading: np.ndarray,
+    alive: np.ndarray,
+    p: np.ndarray,
+    obs: np.ndarray,
+    i: int,
+) -> None:
+    """Arena i's observation into ``obs[i]`` (see :func:`observe_into`)."""
+    mx, my, sx, sy = minnow_xy[i, 0], minnow_xy[i, 1], shark_xy[i, 0], shark_xy[i, 1]
+    x0 = np.float32(mx * p[P_X_SCALE] - 1.0)
+    obs[i, 0] = _clip1(x0)
+    obs[i, 1] = _clip1(np.float32(my * p[P_Y_SCALE] - 1.0))
+    obs[i, 2] = _clip1(np.float32(math.cos(minnow_heading[i])))
+    obs[i, 3] = _clip1(np.float32(math.sin(minnow_heading[i])))
+    obs[i, 4] = _clip1(np.float32(sx * p[P_X_SCALE] - 1.0))
+    obs[i, 5] = _clip1(np.float32(sy * p[P_Y_SCALE] - 1.0))
+    obs[i, 6] = _clip1(np.float32(math.cos(shark_heading[i])))
+    obs[i, 7] = _clip1(np.float32(math.sin(shark_heading[i])))
+    obs[i, 11] = _clip1(-x0)
+    if alive[i]:
+        dx, dy = sx - mx, sy - my
+        obs[i, 8] = _clip1(np.float32(dx * p[P_DX_SCALE]))
+        obs[i, 9] = _clip1(np.float32(dy * p[P_DY_SCALE]))
+        obs[i, 10] = _clip1(np.float32(math.hypot(dx, dy) * p[P_DIST_SCALE] - 1.0))
+    else:
+        obs[i, 8] = obs[i, 9] = np.float32(0.0)
+        obs[i, 10] = np.float32(1.0)
 
 
 @njit(cache=True)
@@ -258,22 +297,4 @@ def observe_into(
     :func:`~sadrl.envs.sam_state.observe`): each feature in float64, rounded once to
     float32, then clipped to [-1, 1]."""
     for i in range(len(minnow_heading)):
-        mx, my, sx, sy = minnow_xy[i, 0], minnow_xy[i, 1], shark_xy[i, 0], shark_xy[i, 1]
-        x0 = np.float32(mx * p[P_X_SCALE] - 1.0)
-        obs[i, 0] = _clip1(x0)
-        obs[i, 1] = _clip1(np.float32(my * p[P_Y_SCALE] - 1.0))
-        obs[i, 2] = _clip1(np.float32(math.cos(minnow_heading[i])))
-        obs[i, 3] = _clip1(np.float32(math.sin(minnow_heading[i])))
-        obs[i, 4] = _clip1(np.float32(sx * p[P_X_SCALE] - 1.0))
-        obs[i, 5] = _clip1(np.float32(sy * p[P_Y_SCALE] - 1.0))
-        obs[i, 6] = _clip1(np.float32(math.cos(shark_heading[i])))
-        obs[i, 7] = _clip1(np.float32(math.sin(shark_heading[i])))
-        obs[i, 11] = _clip1(-x0)
-        if alive[i]:
-            dx, dy = sx - mx, sy - my
-            obs[i, 8] = _clip1(np.float32(dx * p[P_DX_SCALE]))
-            obs[i, 9] = _clip1(np.float32(dy * p[P_DY_SCALE]))
-            obs[i, 10] = _clip1(np.float32(math.hypot(dx, dy) * p[P_DIST_SCALE] - 1.0))
-        else:
-            obs[i, 8] = obs[i, 9] = np.float32(0.0)
-            obs[i, 10] = np.float32(1.0)
+        _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)

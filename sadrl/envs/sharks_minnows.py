@@ -24,7 +24,7 @@ from sadrl.envs.sam_dynamics import (
     reset_state,
     rolled_position,
 )
-from sadrl.envs.sam_kernel import advance_in_place, observe_into, param_vector
+from sadrl.envs.sam_kernel import advance_in_place, param_vector
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
 
 __all__ = ["SharksAndMinnowsEnv", "render_arena"]
@@ -282,21 +282,13 @@ class SharksAndMinnowsEnv(gym.Env):
             self._p_of = (params, param_vector(params))
         p = self._p_of[1]
         # the arena is stepped in place (one kernel call: the rules of sam_dynamics.step_state)
-        if not advance_in_place(*state, flat, _NO_TARGET if target is None else target, p, out):
-            raise InvalidActionError("actions must be finite (got NaN or inf)")
         obs = np.empty((1, OBS_SIZE), dtype=np.float32)
-        observe_into(
-            state.minnow_xy,
-            state.minnow_heading,
-            state.shark_xy,
-            state.shark_heading,
-            state.shark_alive,
-            p,
-            obs,
-        )
+        target = _NO_TARGET if target is None else target
+        if not advance_in_place(*state, flat, target, p, out, obs):
+            raise InvalidActionError("actions must be finite (got NaN or inf)")
         self._obs = obs
         reward, terminated, truncated, outcome = out[0].tolist()
-        if state.done[0]:
+        if terminated or truncated:
             info = {"task_outcome": outcome, "is_success": outcome > 0}
             if self.shark is not None:
                 info["opponent"] = self.shark.finish(np.array([0]), self.np_random)[0]

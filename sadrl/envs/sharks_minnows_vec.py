@@ -13,6 +13,7 @@ from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
+    OBS_SIZE,
     SamParams,
     SamState,
     advance_state,
@@ -124,10 +125,10 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 self.shark.watched = self._watched
             target = self.shark.target(self._state, self._obs, self._actions, params)
         state = self._state  # stepped in place by the kernel
-        out = advance_state(state, self._actions, params, shark_target=target)
+        obs = np.empty((self.num_envs, OBS_SIZE), dtype=np.float32)
+        out = advance_state(state, self._actions, params, shark_target=target, obs=obs)
         reward, truncated, outcome = out[:, 0], out[:, 2] != 0.0, out[:, 3]
         self._actions = None
-        obs = observe(state, params)
         dones = state.done.copy()
         index = dones.nonzero()[0]
         infos = final_infos(self.num_envs, index, obs, outcome, truncated)
