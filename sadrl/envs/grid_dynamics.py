@@ -184,17 +184,57 @@ def goal_candidates(params: GridParams) -> list[Cell]:
 class GridBatch:
     """N arenas' state: navigator and goal cells (N, 2) as (x, y), the blocked map
     (N, H + 2, W + 2: the grid inside a border of walls), steps (N,), each arena's
-    action history (N, max_steps) and its decoy cells (N, K, 2)."""
+    action history (N, max_steps) and its decoy cells (N, K, 2).
+
+    The navigator, goal, steps and decoys are views of one int64 array, ``cells`` (N,
+    5 + 2K: nav x, y, goal x, y, steps, then each decoy's x, y), what the kernels of
+    :mod:`sadrl.envs.grid_kernel` take; assigning one of them writes into it.
+    """
 
     def __init__(self, n: int, params: GridParams) -> None:
-        self.nav = np.tile(np.array(START, dtype=np.int64), (n, 1))
-        self.goal = np.zeros((n, 2), dtype=np.int64)
+        self.cells = np.zeros((n, 5 + 2 * params.decoys), dtype=np.int64)
+        self.cells[:, 0:2] = START
         self.empty = np.ones((params.height + 2, params.width + 2), dtype=bool)
         self.empty[1:-1, 1:-1] = False  # an arena's blocked map without obstacles
         self.blocked = np.tile(self.empty, (n, 1, 1))
-        self.steps = np.zeros(n, dtype=np.int64)
         self.history = np.zeros((n, params.max_steps), dtype=np.int8)
-        self.decoys = np.zeros((n, params.decoys, 2), dtype=np.int64)  # (N, K, 2) cells
+
+    @property
+    def nav(self) -> np.ndarray:
+        """The navigators' cells (N, 2), a writable view."""
+        return self.cells[:, 0:2]
+
+    @nav.setter
+    def nav(self, value: np.ndarray) -> None:
+        self.cells[:, 0:2] = value
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal cells (N, 2), a writable view."""
+        return self.cells[:, 2:4]
+
+    @goal.setter
+    def goal(self, value: np.ndarray) -> None:
+        self.cells[:, 2:4] = value
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Steps taken in each arena's episode (N,), a writable view."""
+        return self.cells[:, 4]
+
+    @steps.setter
+    def steps(self, value: np.ndarray) -> None:
+        self.cells[:, 4] = value
+
+    @property
+    def decoys(self) -> np.ndarray:
+        """The decoy cells (N, K, 2), a writable view."""
+        n = len(self.cells)
+        return self.cells[:, 5:].reshape(n, (self.cells.shape[1] - 5) // 2, 2)
+
+    @decoys.setter
+    def decoys(self, value: np.ndarray) -> None:
+        self.decoys[...] = value
 
     @property
     def obstacles(self) -> np.ndarray:
@@ -309,28 +349,28 @@ def step_arenas(
     q, ft = kernel_params(params)
     rng = kernel_rng(draws)
     acts = np.ascontiguousarray(actions, dtype=np.int64).reshape(n)
-    b = batch
-    out = np.empty((n, 3), dtype=np.float64)
-    counts = np.zeros((n, 2), dtype=np.int64)
-    obs = np.empty((n, params.n_features), dtype=np.float32)
+    b, f = batch, params.n_features
+    out = np.zeros((n, 5), dtype=np.float64)  # outcome, the end flags, placements
+    obs = np.empty(n * f, dtype=np.float32)
     if predictor is None:
         grid_step(
-            b.nav, b.goal, b.blocked, b.steps, b.history, b.decoys, acts, rng, q, ft,
-            params.observer_p, learning, out, counts, obs,
-        )  # fmt: skip
+            b.cells, b.blocked, b.history, acts, rng, q, ft, params.observer_p, learning, out, obs
+        )
     else:
         placing = np.empty(n, dtype=np.bool_)
-        p = params.observer_p
-        grid_move(b.nav, b.goal, b.blocked, b.steps, b.history, acts, rng, p, placing)
+        grid_move(b.cells, b.blocked, b.history, acts, rng, params.observer_p, placing)
         rows = np.flatnonzero(placing)
         if len(rows):
-            seen = np.empty((len(rows), params.n_features), dtype=np.float32)
+            seen = np.empty(len(rows) * f, dtype=np.float32)
             for _ in range(params.observer_obstacles):
-                counts[rows, 0] += 1
-                grid_observe(b.nav, b.goal, b.blocked, b.steps, b.decoys, rows, q, ft, seen)
-                predicted = np.asarray(predictor(seen.copy()), dtype=np.int64).reshape(len(rows))
+                out[rows, 3] += 1.0
+                grid_observe(b.cells, b.blocked, rows, q, ft, seen)
+                predicted = np.asarray(predictor(seen.reshape(len(rows), f).copy()), dtype=np.int64)
+                predicted = predicted.reshape(len(rows))
                 if predicted.min() < 0 or predicted.max() > 3:
                     raise InvalidParameterError(f"the observer's model predicted {predicted!r}")
-                grid_place(b.nav, b.goal, b.blocked, b.steps, b.history, rows, predicted, rng, q)
-        grid_finish(b.nav, b.goal, b.blocked, b.steps, b.decoys, q, ft, out, obs)
-    return GridStep(out[:, 0], out[:, 1] != 0.0, out[:, 2] != 0.0, counts[:, 0], counts[:, 1], obs)
+                grid_place(b.cells, b.blocked, b.history, rows, predicted, rng, q)
+        grid_finish(b.cells, b.blocked, q, ft, out, obs)
+    counts = out[:, 3:].astype(np.int64)
+    ended = out[:, 1] != 0.0, out[:, 2] != 0.0
+    return GridStep(out[:, 0], *ended, counts[:, 0], counts[:, 1], obs.reshape(n, f))

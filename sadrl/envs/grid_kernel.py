@@ -9,8 +9,10 @@ Each arena draws from its own generator through ``rng`` (see
 :mod:`sadrl.envs.jit_random`), in the order the rules need the draws: one ``random()``
 per step unless the goal was reached, then at most one ``integers(n)`` per obstacle.
 
-The blocked map (N, H + 2, W + 2) is the grid inside a border of walls (see
-:class:`~sadrl.envs.grid_dynamics.GridBatch`); the observation's features are looked up
+An arena is a row of :class:`~sadrl.envs.grid_dynamics.GridBatch`'s arrays: ``cells``
+(N, 5 + 2K) int64, the navigator's x, y, the goal's x, y, the steps taken and the decoys'
+x, y; the blocked map (N, H + 2, W + 2), the grid inside a border of walls; the action
+history (N, max_steps). The observation's features are looked up
 in the float32 tables of :class:`~sadrl.envs.grid_observation._Tables` (``features``,
 ``starts``; :func:`~sadrl.envs.grid_observation.kernel_params`), the same numbers the
 array code summed.
@@ -34,6 +36,7 @@ __all__ = [
     "predict_rows",
 ]
 
+N_FEATURES = 13  # the observation's features before the decoys' cells
 # the moves up, down, left, right as (dx, dy)
 _DX = np.array([0, 0, -1, 1], dtype=np.int64)
 _DY = np.array([-1, 1, 0, 0], dtype=np.int64)
@@ -78,11 +81,9 @@ def _open(blocked: np.ndarray, i: int, x: int, y: int, gx: int, gy: int, avoid: 
 
 @njit(cache=True)
 def _observer_cell(
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
     history: np.ndarray,
-    nav: np.ndarray,
-    goal: np.ndarray,
     i: int,
     predicted: int,
     rng: Any,
@@ -96,9 +97,9 @@ def _observer_cell(
     block of the most common recent move. A block takes the cell the move enters when
     that is free and not the avoided goal, else a random such neighbour (action order).
     """
-    nx, ny, gx, gy = nav[i, 0], nav[i, 1], goal[i, 0], goal[i, 1]
+    nx, ny, gx, gy, steps = cells[i, 0], cells[i, 1], cells[i, 2], cells[i, 3], cells[i, 4]
     avoid = q[Q_AVOID] != 0
-    if predicted < 0 and (q[Q_RANDOM] != 0 or steps[i] < q[Q_WARMUP]):
+    if predicted < 0 and (q[Q_RANDOM] != 0 or steps < q[Q_WARMUP]):
         count = 0
         for y in range(q[Q_H]):
             for x in range(q[Q_W]):
@@ -114,7 +115,7 @@ def _observer_cell(
                         return x, y
                     k -= 1
         return -1, -1
-    move = predicted if predicted >= 0 else _predict(history, i, steps[i], q[Q_WINDOW])
+    move = predicted if predicted >= 0 else _predict(history, i, steps, q[Q_WINDOW])
     x, y = nx + _DX[move], ny + _DY[move]
     if _open(blocked, i, x, y, gx, gy, avoid):
         return x, y
@@ -135,10 +136,8 @@ def _observer_cell(
 
 @njit(cache=True)
 def _move(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
     history: np.ndarray,
     i: int,
     action: int,
@@ -147,76 +146,71 @@ def _move(
 ) -> bool:
     """Arena i's move (a wall or an obstacle leaves it in place) and, unless it reached
     the goal, the observer's ``random() < observer_p``: whether it places this step."""
-    history[i, steps[i]] = action
-    steps[i] += 1
-    x, y = nav[i, 0] + _DX[action], nav[i, 1] + _DY[action]
+    history[i, cells[i, 4]] = action
+    cells[i, 4] += 1
+    x, y = cells[i, 0] + _DX[action], cells[i, 1] + _DY[action]
     if not blocked[i, y + 1, x + 1]:
-        nav[i, 0], nav[i, 1] = x, y
-    if nav[i, 0] == goal[i, 0] and nav[i, 1] == goal[i, 1]:
+        cells[i, 0], cells[i, 1] = x, y
+    if cells[i, 0] == cells[i, 2] and cells[i, 1] == cells[i, 3]:
         return False
     return draw_double(rng, i) < observer_p
 
 
 @njit(cache=True)
 def _observe(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
-    decoys: np.ndarray,
     i: int,
     q: np.ndarray,
     ft: np.ndarray,
     obs: np.ndarray,
-    row: int,
+    at: int,
 ) -> int:
-    """Arena i's observation into ``obs[row]``; returns how many of its 4 moves are blocked."""
-    nx, ny, gx, gy = nav[i, 0], nav[i, 1], goal[i, 0], goal[i, 1]
+    """Arena i's observation into ``obs[at:at + 13 + 2K]`` (a flat buffer); returns how
+    many of its 4 moves are blocked."""
+    nx, ny, gx, gy = cells[i, 0], cells[i, 1], cells[i, 2], cells[i, 3]
     w1, h1 = q[Q_W] - 1, q[Q_H] - 1
     dx, dy = gx - nx, gy - ny
-    obs[row, 0] = ft[q[Q_X] + nx]
-    obs[row, 1] = ft[q[Q_Y] + ny]
-    obs[row, 2] = ft[q[Q_X] + gx]
-    obs[row, 3] = ft[q[Q_Y] + gy]
-    obs[row, 4] = ft[q[Q_DXT] + dx + w1]
-    obs[row, 5] = ft[q[Q_DYT] + dy + h1]
+    obs[at] = ft[q[Q_X] + nx]
+    obs[at + 1] = ft[q[Q_Y] + ny]
+    obs[at + 2] = ft[q[Q_X] + gx]
+    obs[at + 3] = ft[q[Q_Y] + gy]
+    obs[at + 4] = ft[q[Q_DXT] + dx + w1]
+    obs[at + 5] = ft[q[Q_DYT] + dy + h1]
     shut = 0
     for m in range(4):
         b = blocked[i, ny + _DY[m] + 1, nx + _DX[m] + 1]
         shut += b
-        obs[row, 6 + m] = ft[q[Q_FLAG] + b]
+        obs[at + 6 + m] = ft[q[Q_FLAG] + b]
     crowd = 0
     for r in range(8):
         crowd += blocked[i, ny + _RY[r] + 1, nx + _RX[r] + 1]
-    obs[row, 10] = ft[q[Q_CROWD] + crowd]
-    obs[row, 11] = ft[q[Q_DIST] + abs(dx) + abs(dy)]
-    obs[row, 12] = ft[q[Q_TIME] + min(steps[i], q[Q_MAX])]
-    for j in range(q[Q_DECOYS]):
-        obs[row, 13 + 2 * j] = ft[q[Q_X] + decoys[i, j, 0]]
-        obs[row, 14 + 2 * j] = ft[q[Q_Y] + decoys[i, j, 1]]
+    obs[at + 10] = ft[q[Q_CROWD] + crowd]
+    obs[at + 11] = ft[q[Q_DIST] + abs(dx) + abs(dy)]
+    obs[at + 12] = ft[q[Q_TIME] + min(cells[i, 4], q[Q_MAX])]
+    for j in range(2 * q[Q_DECOYS]):  # each decoy's x, y: cells[i, 5 + 2 j], [i, 6 + 2 j]
+        obs[at + 13 + j] = ft[q[Q_Y if j % 2 else Q_X] + cells[i, 5 + j]]
     return shut
 
 
 @njit(cache=True)
 def _finish(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
-    decoys: np.ndarray,
     i: int,
     q: np.ndarray,
     ft: np.ndarray,
     out: np.ndarray,
     obs: np.ndarray,
 ) -> None:
-    """Arena i's end conditions into ``out[i]`` (outcome, terminated, truncated: goal +1,
-    walled in -1, ``max_steps`` -1 truncated) and its observation into ``obs[i]``."""
-    shut = _observe(nav, goal, blocked, steps, decoys, i, q, ft, obs, i)
-    reached = nav[i, 0] == goal[i, 0] and nav[i, 1] == goal[i, 1]
+    """Arena i's end conditions into ``out[i, :3]`` (outcome, terminated, truncated: goal
+    +1, walled in -1, ``max_steps`` -1 truncated) and its observation into row i of the
+    flat ``obs``."""
+    shut = _observe(cells, blocked, i, q, ft, obs, i * (N_FEATURES + 2 * q[Q_DECOYS]))
+    reached = cells[i, 0] == cells[i, 2] and cells[i, 1] == cells[i, 3]
     walled = shut == 4 and not reached
     terminated = reached or walled
-    truncated = steps[i] >= q[Q_MAX] and not terminated
+    truncated = cells[i, 4] >= q[Q_MAX] and not terminated
     out[i, 0] = (1.0 if reached else 0.0) - (1.0 if walled or truncated else 0.0)
     out[i, 1] = 1.0 if terminated else 0.0
     out[i, 2] = 1.0 if truncated else 0.0
@@ -224,12 +218,9 @@ def _finish(
 
 @njit(cache=True)
 def grid_step(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
     history: np.ndarray,
-    decoys: np.ndarray,
     actions: np.ndarray,
     rng: Any,
     q: np.ndarray,
@@ -237,29 +228,27 @@ def grid_step(
     observer_p: float,
     learning: bool,
     out: np.ndarray,
-    counts: np.ndarray,
     obs: np.ndarray,
 ) -> None:
     """One step of every arena with the static observer (a learning one before its first
-    fit: its placements count as fallbacks in ``counts[:, 1]``): ``out`` (N, 3) gets the
-    outcome and the end flags, ``obs`` (N, 13 + 2K) the new observations."""
-    for i in range(len(steps)):
-        if _move(nav, goal, blocked, steps, history, i, actions[i], rng, observer_p):
+    fit: its placements count as fallbacks, ``out[:, 4]``): ``out`` (N, 5) gets the
+    outcome and the end flags (columns 0-2), ``obs`` (N (13 + 2K),) the new observations,
+    row after row."""
+    for i in range(len(cells)):
+        if _move(cells, blocked, history, i, actions[i], rng, observer_p):
             for _ in range(q[Q_OBSTACLES]):
                 if learning:
-                    counts[i, 1] += 1
-                x, y = _observer_cell(blocked, steps, history, nav, goal, i, -1, rng, q)
+                    out[i, 4] += 1.0
+                x, y = _observer_cell(cells, blocked, history, i, -1, rng, q)
                 if x >= 0:
                     blocked[i, y + 1, x + 1] = True
-        _finish(nav, goal, blocked, steps, decoys, i, q, ft, out, obs)
+        _finish(cells, blocked, i, q, ft, out, obs)
 
 
 @njit(cache=True)
 def grid_move(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
     history: np.ndarray,
     actions: np.ndarray,
     rng: Any,
@@ -267,16 +256,14 @@ def grid_move(
     placing: np.ndarray,
 ) -> None:
     """Every arena's move and whether its observer places this step (``placing``)."""
-    for i in range(len(steps)):
-        placing[i] = _move(nav, goal, blocked, steps, history, i, actions[i], rng, observer_p)
+    for i in range(len(cells)):
+        placing[i] = _move(cells, blocked, history, i, actions[i], rng, observer_p)
 
 
 @njit(cache=True)
 def grid_place(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
     history: np.ndarray,
     rows: np.ndarray,
     predicted: np.ndarray,
@@ -286,40 +273,35 @@ def grid_place(
     """One obstacle in each arena of ``rows``, blocking its ``predicted`` move."""
     for r in range(len(rows)):
         i = rows[r]
-        x, y = _observer_cell(blocked, steps, history, nav, goal, i, predicted[r], rng, q)
+        x, y = _observer_cell(cells, blocked, history, i, predicted[r], rng, q)
         if x >= 0:
             blocked[i, y + 1, x + 1] = True
 
 
 @njit(cache=True)
 def grid_finish(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
-    decoys: np.ndarray,
     q: np.ndarray,
     ft: np.ndarray,
     out: np.ndarray,
     obs: np.ndarray,
 ) -> None:
     """Every arena's end conditions and observation (as :func:`grid_step` ends)."""
-    for i in range(len(steps)):
-        _finish(nav, goal, blocked, steps, decoys, i, q, ft, out, obs)
+    for i in range(len(cells)):
+        _finish(cells, blocked, i, q, ft, out, obs)
 
 
 @njit(cache=True)
 def grid_observe(
-    nav: np.ndarray,
-    goal: np.ndarray,
+    cells: np.ndarray,
     blocked: np.ndarray,
-    steps: np.ndarray,
-    decoys: np.ndarray,
     rows: np.ndarray,
     q: np.ndarray,
     ft: np.ndarray,
     obs: np.ndarray,
 ) -> None:
-    """The observations of arenas ``rows``, in that order, into ``obs`` (k, 13 + 2K)."""
+    """The observations of arenas ``rows``, in that order, into the flat ``obs``."""
+    width = N_FEATURES + 2 * q[Q_DECOYS]
     for r in range(len(rows)):
-        _observe(nav, goal, blocked, steps, decoys, rows[r], q, ft, obs, r)
+        _observe(cells, blocked, rows[r], q, ft, obs, r * width)

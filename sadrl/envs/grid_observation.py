@@ -189,6 +189,6 @@ def batch_observation(
     needed."""
     q, ft = kernel_params(params)
     rows = np.arange(len(batch.steps)) if rows is None else np.asarray(rows, dtype=np.int64)
-    obs = np.empty((len(rows), params.n_features), dtype=np.float32)
-    grid_observe(batch.nav, batch.goal, batch.blocked, batch.steps, batch.decoys, rows, q, ft, obs)
-    return obs
+    obs = np.empty(len(rows) * params.n_features, dtype=np.float32)
+    grid_observe(batch.cells, batch.blocked, rows, q, ft, obs)
+    return obs.reshape(len(rows), params.n_features)

@@ -212,8 +212,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._kernel: tuple[GridParams, np.ndarray, np.ndarray] | None = None
         self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
         self._act = np.zeros(1, dtype=np.int64)
-        self._out = np.zeros((1, 3), dtype=np.float64)
-        self._counts = np.zeros((1, 2), dtype=np.int64)
+        self._out = np.zeros((1, 5), dtype=np.float64)
 
     @property
     def max_episode_steps(self) -> int:
@@ -330,18 +329,18 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             self._rng_of = (self.np_random, kernel_rng(self._draws()))
         act, out = self._act, self._out
         act[0] = action
-        obs = np.empty((1, params.n_features), dtype=np.float32)
+        obs = np.empty(params.n_features, dtype=np.float32)
         grid_step(
-            b.nav, b.goal, b.blocked, b.steps, b.history, b.decoys, act, self._rng_of[1],
-            kernel[1], kernel[2], params.observer_p, False, out, self._counts, obs,
+            b.cells, b.blocked, b.history, act, self._rng_of[1], kernel[1], kernel[2],
+            params.observer_p, False, out, obs,
         )  # fmt: skip
-        outcome, terminated, truncated = out[0].tolist()
-        self._last_obs = last = obs[0]
+        outcome, terminated, truncated, _, _ = out[0].tolist()
+        self._last_obs = obs
         if terminated or truncated:
             self._done = True
             info = {"task_outcome": outcome, "is_success": outcome > 0}
-            return last, outcome, terminated != 0.0, truncated != 0.0, info
-        return last, outcome, False, False, {}
+            return obs, outcome, terminated != 0.0, truncated != 0.0, info
+        return obs, outcome, False, False, {}
 
     def _step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """:meth:`step` in general (a learning observer, decoys, any valid action)."""
