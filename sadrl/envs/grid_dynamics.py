@@ -186,18 +186,19 @@ class GridBatch:
     (N, H + 2, W + 2: the grid inside a border of walls), steps (N,), each arena's
     action history (N, max_steps) and its decoy cells (N, K, 2).
 
-    The navigator, goal, steps and decoys are views of one int64 array, ``cells`` (N,
-    5 + 2K: nav x, y, goal x, y, steps, then each decoy's x, y), what the kernels of
-    :mod:`sadrl.envs.grid_kernel` take; assigning one of them writes into it.
+    The navigator, goal, steps, decoys and history are views of one int64 array,
+    ``cells`` (N, 5 + 2K + max_steps: nav x, y, goal x, y, steps, each decoy's x, y, then
+    the actions), what the kernels of :mod:`sadrl.envs.grid_kernel` take with the
+    blocked map; assigning one of them writes into it.
     """
 
     def __init__(self, n: int, params: GridParams) -> None:
-        self.cells = np.zeros((n, 5 + 2 * params.decoys), dtype=np.int64)
+        self._history_at = 5 + 2 * params.decoys
+        self.cells = np.zeros((n, self._history_at + params.max_steps), dtype=np.int64)
         self.cells[:, 0:2] = START
         self.empty = np.ones((params.height + 2, params.width + 2), dtype=bool)
         self.empty[1:-1, 1:-1] = False  # an arena's blocked map without obstacles
         self.blocked = np.tile(self.empty, (n, 1, 1))
-        self.history = np.zeros((n, params.max_steps), dtype=np.int8)
 
     @property
     def nav(self) -> np.ndarray:
@@ -230,11 +231,21 @@ class GridBatch:
     def decoys(self) -> np.ndarray:
         """The decoy cells (N, K, 2), a writable view."""
         n = len(self.cells)
-        return self.cells[:, 5:].reshape(n, (self.cells.shape[1] - 5) // 2, 2)
+        return self.cells[:, 5 : self._history_at].reshape(n, (self._history_at - 5) // 2, 2)
 
     @decoys.setter
     def decoys(self, value: np.ndarray) -> None:
         self.decoys[...] = value
+
+    @property
+    def history(self) -> np.ndarray:
+        """Each arena's actions (N, max_steps; the first ``steps`` of a row hold its
+        episode's), a writable view."""
+        return self.cells[:, self._history_at :]
+
+    @history.setter
+    def history(self, value: np.ndarray) -> None:
+        self.cells[:, self._history_at :] = value
 
     @property
     def obstacles(self) -> np.ndarray:
@@ -353,12 +364,10 @@ def step_arenas(
     out = np.zeros((n, 5), dtype=np.float64)  # outcome, the end flags, placements
     obs = np.empty(n * f, dtype=np.float32)
     if predictor is None:
-        grid_step(
-            b.cells, b.blocked, b.history, acts, rng, q, ft, params.observer_p, learning, out, obs
-        )
+        grid_step(b.cells, b.blocked, acts, rng, q, ft, params.observer_p, learning, out, obs)
     else:
         placing = np.empty(n, dtype=np.bool_)
-        grid_move(b.cells, b.blocked, b.history, acts, rng, params.observer_p, placing)
+        grid_move(b.cells, b.blocked, acts, rng, q, params.observer_p, placing)
         rows = np.flatnonzero(placing)
         if len(rows):
             seen = np.empty(len(rows) * f, dtype=np.float32)
@@ -369,7 +378,7 @@ def step_arenas(
                 predicted = predicted.reshape(len(rows))
                 if predicted.min() < 0 or predicted.max() > 3:
                     raise InvalidParameterError(f"the observer's model predicted {predicted!r}")
-                grid_place(b.cells, b.blocked, b.history, rows, predicted, rng, q)
+                grid_place(b.cells, b.blocked, rows, predicted, rng, q)
         grid_finish(b.cells, b.blocked, q, ft, out, obs)
     counts = out[:, 3:].astype(np.int64)
     ended = out[:, 1] != 0.0, out[:, 2] != 0.0

@@ -9,10 +9,10 @@ Each arena draws from its own generator through ``rng`` (see
 :mod:`sadrl.envs.jit_random`), in the order the rules need the draws: one ``random()``
 per step unless the goal was reached, then at most one ``integers(n)`` per obstacle.
 
-An arena is a row of :class:`~sadrl.envs.grid_dynamics.GridBatch`'s arrays: ``cells``
-(N, 5 + 2K) int64, the navigator's x, y, the goal's x, y, the steps taken and the decoys'
-x, y; the blocked map (N, H + 2, W + 2), the grid inside a border of walls; the action
-history (N, max_steps). The observation's features are looked up
+An arena is a row of :class:`~sadrl.envs.grid_dynamics.GridBatch`'s two arrays:
+``cells`` (N, 5 + 2K + max_steps) int64, the navigator's x, y, the goal's x, y, the
+steps taken, the decoys' x, y and the action history; ``blocked`` (N, H + 2, W + 2),
+the grid inside a border of walls. The observation's features are looked up
 in the float32 tables of :class:`~sadrl.envs.grid_observation._Tables` (``features``,
 ``starts``; :func:`~sadrl.envs.grid_observation.kernel_params`), the same numbers the
 array code summed.
@@ -47,16 +47,18 @@ _RY = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
 # indices into the integer parameter vector (kernel_params)
 Q_W, Q_H, Q_MAX, Q_WARMUP, Q_WINDOW, Q_OBSTACLES, Q_AVOID, Q_RANDOM, Q_DECOYS = range(9)
 Q_X, Q_Y, Q_DXT, Q_DYT, Q_DIST, Q_CROWD, Q_TIME, Q_FLAG = range(9, 17)
+Q_HISTORY = 17  # the column of cells where the action history starts
 
 
 @njit(cache=True)
-def _predict(history: np.ndarray, i: int, length: int, window: int) -> int:
-    """The static observer's prediction: the most common of the last ``window`` actions,
-    ties to the most recently used (``length >= 1``)."""
+def _predict(history: np.ndarray, i: int, start: int, length: int, window: int) -> int:
+    """The static observer's prediction: the most common of the last ``window`` actions
+    of row i's history (its ``length`` actions from column ``start`` on), ties to the most
+    recently used (``length >= 1``)."""
     counts = np.zeros(4, dtype=np.int64)
     last = np.full(4, -1, dtype=np.int64)
     for j in range(max(length - window, 0), length):
-        a = history[i, j]
+        a = history[i, start + j]
         counts[a] += 1
         last[a] = j
     best = 0
@@ -70,7 +72,7 @@ def _predict(history: np.ndarray, i: int, length: int, window: int) -> int:
 def predict_rows(history: np.ndarray, lengths: np.ndarray, window: int, out: np.ndarray) -> None:
     """:func:`_predict` of each row of ``history`` into ``out``."""
     for i in range(len(out)):
-        out[i] = _predict(history, i, lengths[i], window)
+        out[i] = _predict(history, i, 0, lengths[i], window)
 
 
 @njit(cache=True)
@@ -83,7 +85,6 @@ def _open(blocked: np.ndarray, i: int, x: int, y: int, gx: int, gy: int, avoid: 
 def _observer_cell(
     cells: np.ndarray,
     blocked: np.ndarray,
-    history: np.ndarray,
     i: int,
     predicted: int,
     rng: Any,
@@ -115,7 +116,7 @@ def _observer_cell(
                         return x, y
                     k -= 1
         return -1, -1
-    move = predicted if predicted >= 0 else _predict(history, i, steps, q[Q_WINDOW])
+    move = predicted if predicted >= 0 else _predict(cells, i, q[Q_HISTORY], steps, q[Q_WINDOW])
     x, y = nx + _DX[move], ny + _DY[move]
     if _open(blocked, i, x, y, gx, gy, avoid):
         return x, y
@@ -138,15 +139,15 @@ def _observer_cell(
 def _move(
     cells: np.ndarray,
     blocked: np.ndarray,
-    history: np.ndarray,
     i: int,
     action: int,
     rng: Any,
+    q: np.ndarray,
     observer_p: float,
 ) -> bool:
     """Arena i's move (a wall or an obstacle leaves it in place) and, unless it reached
     the goal, the observer's ``random() < observer_p``: whether it places this step."""
-    history[i, cells[i, 4]] = action
+    cells[i, q[Q_HISTORY] + cells[i, 4]] = action
     cells[i, 4] += 1
     x, y = cells[i, 0] + _DX[action], cells[i, 1] + _DY[action]
     if not blocked[i, y + 1, x + 1]:
@@ -220,7 +221,6 @@ def _finish(
 def grid_step(
     cells: np.ndarray,
     blocked: np.ndarray,
-    history: np.ndarray,
     actions: np.ndarray,
     rng: Any,
     q: np.ndarray,
@@ -235,11 +235,11 @@ def grid_step(
     outcome and the end flags (columns 0-2), ``obs`` (N (13 + 2K),) the new observations,
     row after row."""
     for i in range(len(cells)):
-        if _move(cells, blocked, history, i, actions[i], rng, observer_p):
+        if _move(cells, blocked, i, actions[i], rng, q, observer_p):
             for _ in range(q[Q_OBSTACLES]):
                 if learning:
                     out[i, 4] += 1.0
-                x, y = _observer_cell(cells, blocked, history, i, -1, rng, q)
+                x, y = _observer_cell(cells, blocked, i, -1, rng, q)
                 if x >= 0:
                     blocked[i, y + 1, x + 1] = True
         _finish(cells, blocked, i, q, ft, out, obs)
@@ -249,22 +249,21 @@ def grid_step(
 def grid_move(
     cells: np.ndarray,
     blocked: np.ndarray,
-    history: np.ndarray,
     actions: np.ndarray,
     rng: Any,
+    q: np.ndarray,
     observer_p: float,
     placing: np.ndarray,
 ) -> None:
     """Every arena's move and whether its observer places this step (``placing``)."""
     for i in range(len(cells)):
-        placing[i] = _move(cells, blocked, history, i, actions[i], rng, observer_p)
+        placing[i] = _move(cells, blocked, i, actions[i], rng, q, observer_p)
 
 
 @njit(cache=True)
 def grid_place(
     cells: np.ndarray,
     blocked: np.ndarray,
-    history: np.ndarray,
     rows: np.ndarray,
     predicted: np.ndarray,
     rng: Any,
@@ -273,7 +272,7 @@ def grid_place(
     """One obstacle in each arena of ``rows``, blocking its ``predicted`` move."""
     for r in range(len(rows)):
         i = rows[r]
-        x, y = _observer_cell(cells, blocked, history, i, predicted[r], rng, q)
+        x, y = _observer_cell(cells, blocked, i, predicted[r], rng, q)
         if x >= 0:
             blocked[i, y + 1, x + 1] = True
 

@@ -142,6 +142,7 @@ def kernel_params(params: GridParams) -> tuple[np.ndarray, np.ndarray]:
             int(params.observer_rule == "random"),
             params.decoys,
             *t.starts.tolist(),  # the order of grid_kernel's Q_* indices
+            5 + 2 * params.decoys,  # where the history starts in GridBatch.cells
         ],
         dtype=np.int64,
     )

@@ -208,8 +208,9 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._last_obs = self._obs()
         self._placements = np.zeros(2, dtype=np.int64)  # model, fallback
         self._done = True  # until the first reset
-        # the static step's kernel inputs: (params, q, features), (generator, its rng form)
-        self._kernel: tuple[GridParams, np.ndarray, np.ndarray] | None = None
+        # step's one-call path: (params, q, features, n_features, observer_p), and
+        # (generator, its rng form); None until set up (see _step)
+        self._kernel: tuple[GridParams, np.ndarray, np.ndarray, int, float] | None = None
         self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
         self._act = np.zeros(1, dtype=np.int64)
         self._out = np.zeros((1, 5), dtype=np.float64)
@@ -307,33 +308,33 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         """Move, let the observer place an obstacle, then check the end conditions."""
         if self._done:
             raise ResetNeededError("call reset() before step() and after an episode ends")
-        kind = type(action)
-        if (
+        kind, kernel = type(action), self._kernel
+        if not (
             (kind is int or kind is np.int64)
             and 0 <= action < 4
+            and kernel is not None
+            and kernel[0] is self.params
+            and self._rng_of[0] is self._np_random
             and self.opponent is None
-            and not self.params.decoys
         ):
-            return self._step_static(action)
-        return self._step(action)
-
-    def _step_static(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """:meth:`step` with the static observer and no decoys: one kernel call (the
-        rules of :func:`~sadrl.envs.grid_dynamics.step_arenas`, on this arena)."""
-        b, params = self._batch, self.params
-        kernel = self._kernel
-        if kernel is None or kernel[0] is not params:
-            kernel = self._kernel = (params, *kernel_params(params))
-        gen = self._np_random
-        if gen is None or self._rng_of[0] is not gen:
-            self._rng_of = (self.np_random, kernel_rng(self._draws()))
-        act, out = self._act, self._out
+            return self._step(action)
+        # The static observer without decoys: one call of the kernel the VecEnv runs,
+        # on this arena (the rules of grid_dynamics.step_arenas).
+        b, act, out = self._batch, self._act, self._out
         act[0] = action
-        obs = np.empty(params.n_features, dtype=np.float32)
+        obs = np.empty(kernel[3], dtype=np.float32)
         grid_step(
-            b.cells, b.blocked, b.history, act, self._rng_of[1], kernel[1], kernel[2],
-            params.observer_p, False, out, obs,
-        )  # fmt: skip
+            b.cells,
+            b.blocked,
+            act,
+            self._rng_of[1],
+            kernel[1],
+            kernel[2],
+            kernel[4],
+            False,
+            out,
+            obs,
+        )
         outcome, terminated, truncated, _, _ = out[0].tolist()
         self._last_obs = obs
         if terminated or truncated:
@@ -343,8 +344,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         return obs, outcome, False, False, {}
 
     def _step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """:meth:`step` in general (a learning observer, decoys, any valid action)."""
+        """:meth:`step` in general (a learning observer, decoys, any valid action); it
+        also prepares :meth:`step`'s one-call path (for the static observer without
+        decoys), which the next steps take."""
         action = _as_action(action, self.action_space)
+        params = self.params
+        if self.opponent is None and not params.decoys:
+            self._kernel = (params, *kernel_params(params), params.n_features, params.observer_p)
+            self._rng_of = (self.np_random, kernel_rng(self._draws()))
+        else:
+            self._kernel = None
         opponent = self.opponent
         predictor = None
         if opponent is not None:
