@@ -3,7 +3,7 @@
 Everything is measured in one process, one after another, so the ratios compare
 like with like on a shared, noisy machine. The last line printed is one JSON
 object (``ppo_speedup``, ``dqn_speedup``, ``surrogate_overhead``,
-``env_steps_per_s``, ``env_speedup``, ...).
+``env_steps_per_s``, ``env_speedup``, ``single_env_steps_per_s``, ...).
 """
 
 from __future__ import annotations
@@ -23,9 +23,7 @@ from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnvWrapper
 
-from sadrl.envs.grid_world import AdversarialGridWorldEnv
 from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
-from sadrl.envs.sharks_minnows import SharksAndMinnowsEnv
 from sadrl.envs.sharks_minnows_vec import SharksAndMinnowsVecEnv
 from sadrl.wrappers.env import SurrogateDeception
 from sadrl.wrappers.sb3 import SurrogateDeceptionVecEnv
@@ -105,26 +103,27 @@ def _references() -> dict[str, Any] | None:
 
 
 def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
-    """Env steps/s: pure-Python reference, sadrl's single env, sadrl's batched VecEnv.
+    """Env steps/s: pure-Python reference, sadrl's single env (through ``gym.make``, its
+    wrappers included), sadrl's batched VecEnv.
 
     Each of ``rounds`` rounds measures every env once, one after another, and each
     figure is the median over the rounds. ``sam_ratio``/``agw_ratio`` (batched over
-    reference) are the medians of the rounds' own ratios, so each ratio pairs two
-    measurements made within a second of each other: a single pair varied from 12× to
-    24× on an idle machine here. Only the steps are timed (with the resets episodes
-    make), not building an env or its first reset.
+    reference) and ``sam_single_ratio``/``agw_single_ratio`` (single env over
+    reference, the same actions) are the medians of the rounds' own ratios, so each
+    ratio pairs two measurements made within a second of each other: a single pair
+    varied from 12× to 24× on an idle machine here. Only the steps are timed (with the
+    resets episodes make), not building an env or its first reset.
     """
     per = max(steps // rounds, 1_000)
     rng = np.random.default_rng(0)
     sam_actions = rng.uniform(-1, 1, (per, 2)).astype(np.float32)
     agw_actions = rng.integers(0, 4, per)
-    single = max(per // 4, 500)  # the single envs are slow and only for the record
     batched = max(steps // 2048, 20)
     refs = _references()
     measures: dict[str, Callable[[], Callable[[], int]]] = {
-        "sam_single": lambda: _single_env(SharksAndMinnowsEnv(), sam_actions[:single]),
+        "sam_single": lambda: _single_env(gym.make(SAM), sam_actions),
         "sam_batched": lambda: _batched(2048, batched),
-        "agw_single": lambda: _single_env(AdversarialGridWorldEnv(), agw_actions[:single]),
+        "agw_single": lambda: _single_env(gym.make(AGW), agw_actions),
         "agw_batched": lambda: _batched(2048, batched, grid=True),
     }
     if refs is not None:
@@ -137,10 +136,11 @@ def env_throughput(steps: int, rounds: int = 5) -> dict[str, float | None]:
     out: dict[str, float | None] = {name: float(np.median(v)) for name, v in rates.items()}
     for env in ("sam", "agw"):
         if refs is None:
-            out[f"{env}_reference"] = out[f"{env}_ratio"] = None
-        else:
-            pairs = zip(rates[f"{env}_batched"], rates[f"{env}_reference"], strict=True)
-            out[f"{env}_ratio"] = float(np.median([b / r for b, r in pairs]))
+            out[f"{env}_reference"] = out[f"{env}_ratio"] = out[f"{env}_single_ratio"] = None
+            continue
+        for form, key in (("batched", f"{env}_ratio"), ("single", f"{env}_single_ratio")):
+            pairs = zip(rates[f"{env}_{form}"], rates[f"{env}_reference"], strict=True)
+            out[key] = float(np.median([b / r for b, r in pairs]))
     return out
 
 
@@ -253,6 +253,12 @@ def bench(quick: bool = False, scale: float = 1.0) -> dict[str, Any]:
         "env_steps_per_s": {"sam": envs["sam_batched"], "agw": envs["agw_batched"]},
         "env_reference_steps_per_s": {"sam": envs["sam_reference"], "agw": envs["agw_reference"]},
         "env_speedup": {"sam": envs["sam_ratio"], "agw": envs["agw_ratio"]},
+        "single_env_steps_per_s": {"sam": envs["sam_single"], "agw": envs["agw_single"]},
+        "single_env_reference_steps_per_s": {
+            "sam": envs["sam_reference"],
+            "agw": envs["agw_reference"],
+        },
+        "single_env_speedup": {"sam": envs["sam_single_ratio"], "agw": envs["agw_single_ratio"]},
         "env": envs,
         "training_steps_per_s": {k: v for k, v in train.items() if k != "surrogate_overhead"},
         "preset_seconds": walls,

@@ -13,11 +13,15 @@ def test_bench_prints_a_json_line_with_the_keys():
     data = json.loads(result.stdout.strip().splitlines()[-1])
     keys = ("ppo_speedup", "dqn_speedup", "surrogate_overhead", "env_steps_per_s")
     keys += ("env_reference_steps_per_s", "env_speedup", "preset_seconds")
-    keys += ("preset_measured_alone",)
+    keys += ("preset_measured_alone", "single_env_steps_per_s", "single_env_reference_steps_per_s")
+    keys += ("single_env_speedup",)
     for key in keys:
         assert key in data
     assert set(data["env_steps_per_s"]) == set(data["env_reference_steps_per_s"]) == {"sam", "agw"}
-    assert set(data["env_speedup"]) == {"sam", "agw"}
+    assert set(data["env_speedup"]) == set(data["single_env_speedup"]) == {"sam", "agw"}
+    single = data["single_env_steps_per_s"]
+    assert set(single) == set(data["single_env_reference_steps_per_s"]) == {"sam", "agw"}
+    assert all(v > 0 for v in single.values())
     assert 0.0 <= data["surrogate_overhead"] < 1.0
 
 
@@ -45,7 +49,7 @@ def test_a_reproduction_records_its_load_and_cores(tmp_path):
 
 def test_env_ratios_pair_the_measurements_of_each_round(monkeypatch):
     """Each figure is a median over rounds; a ratio is the median of the rounds' own
-    batched/reference ratios, not a ratio of medians."""
+    batched/reference (or single/reference) ratios, not a ratio of medians."""
     import itertools
 
     from sadrl import bench
@@ -63,7 +67,11 @@ def test_env_ratios_pair_the_measurements_of_each_round(monkeypatch):
     assert out["sam_batched"] == 100.0 and out["sam_reference"] == 10.0
     assert out["sam_ratio"] == 40.0  # rounds: 10, 40, 90 (a ratio of medians: 10)
     assert out["agw_ratio"] == 20.0  # rounds: 30, 10, 20
+    assert out["sam_single"] == 1.0
+    assert out["sam_single_ratio"] == 0.1  # rounds: 0.1, 0.1, 1
+    assert out["agw_single_ratio"] == 1.0 / 15.0  # rounds: 1/10, 1/30, 1/15
     monkeypatch.setattr(bench, "_references", lambda: None)
     values = itertools.chain.from_iterable(rounds)
     out = bench.env_throughput(3_000, rounds=3)
     assert out["sam_reference"] is None and out["agw_ratio"] is None
+    assert out["agw_single_ratio"] is None
