@@ -55,16 +55,30 @@ def _predict(history: np.ndarray, i: int, start: int, length: int, window: int) 
     """The static observer's prediction: the most common of the last ``window`` actions
     of row i's history (its ``length`` actions from column ``start`` on), ties to the most
     recently used (``length >= 1``)."""
-    counts = np.zeros(4, dtype=np.int64)
-    last = np.full(4, -1, dtype=np.int64)
+    # each action's count and latest position, in scalars (no allocation per call)
+    c0 = c1 = c2 = c3 = 0
+    l0 = l1 = l2 = l3 = -1
     for j in range(max(length - window, 0), length):
         a = history[i, start + j]
-        counts[a] += 1
-        last[a] = j
-    best = 0
-    for a in range(1, 4):
-        if counts[a] > counts[best] or (counts[a] == counts[best] and last[a] > last[best]):
-            best = a
+        if a == 0:
+            c0 += 1
+            l0 = j
+        elif a == 1:
+            c1 += 1
+            l1 = j
+        elif a == 2:
+            c2 += 1
+            l2 = j
+        else:
+            c3 += 1
+            l3 = j
+    best, count, last = 0, c0, l0
+    if c1 > count or (c1 == count and l1 > last):
+        best, count, last = 1, c1, l1
+    if c2 > count or (c2 == count and l2 > last):
+        best, count, last = 2, c2, l2
+    if c3 > count or (c3 == count and l3 > last):
+        best = 3
     return best
 
 
@@ -75,13 +89,13 @@ def predict_rows(history: np.ndarray, lengths: np.ndarray, window: int, out: np.
         out[i] = _predict(history, i, 0, lengths[i], window)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _open(blocked: np.ndarray, i: int, x: int, y: int, gx: int, gy: int, avoid: bool) -> bool:
     """Whether the observer may block cell (x, y): no wall, no obstacle, not the avoided goal."""
     return not blocked[i, y + 1, x + 1] and not (avoid and x == gx and y == gy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _observer_cell(
     cells: np.ndarray,
     blocked: np.ndarray,
@@ -135,7 +149,7 @@ def _observer_cell(
     return -1, -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _move(
     cells: np.ndarray,
     blocked: np.ndarray,
@@ -157,7 +171,7 @@ def _move(
     return draw_double(rng, i) < observer_p
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _observe(
     cells: np.ndarray,
     blocked: np.ndarray,
@@ -194,7 +208,7 @@ def _observe(
     return shut
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finish(
     cells: np.ndarray,
     blocked: np.ndarray,
