@@ -250,7 +250,7 @@ def _clip1(v: np.float32) -> np.float32:
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _observe_one(
     minnow_xy: np.ndarray,
     minnow_heading: np.ndarray,
