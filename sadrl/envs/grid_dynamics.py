@@ -31,6 +31,7 @@ from sadrl.envs.grid_kernel import (
     grid_move,
     grid_observe,
     grid_place,
+    grid_reset,
     grid_step,
     predict_rows,
 )
@@ -293,22 +294,29 @@ def reset_arenas(
     batch: GridBatch,
     rows: np.ndarray,
     candidates: np.ndarray,
-    draws: Draws,
-    params: GridParams | None = None,
+    draws: Draws | ArenaStreams,
+    params: GridParams,
+    obs: np.ndarray | None = None,
 ) -> np.ndarray:
     """Start new episodes in arenas ``rows``: navigator at the start, no obstacles, a goal
     drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array); returns
     the drawn indices into ``candidates``. With ``params.decoys`` the goal and its decoys
     are drawn as :func:`~sadrl.envs.grid_decoys.draw_decoys` says (no further draw
-    without decoys)."""
-    batch.nav[rows] = START
-    drawn = draws.integers(rows, np.full(len(rows), len(candidates), dtype=np.int64))
-    if params is not None and params.decoys:
+    without decoys). ``obs`` (flat, ``len(rows) * n_features``), without decoys: the
+    arenas' first observations are written there. The kernel
+    :func:`~sadrl.envs.grid_kernel.grid_reset` does all but the decoys."""
+    q, ft = kernel_params(params)
+    rows = np.asarray(rows, dtype=np.int64)
+    drawn = np.empty(len(rows), dtype=np.int64)
+    into = _NO_OBS if obs is None or params.decoys else obs
+    grid_reset(batch.cells, batch.blocked, rows, kernel_rng(draws), q, ft, candidates, drawn, into)
+    if params.decoys:
         drawn = draw_decoys(batch, rows, candidates, drawn, params, draws)
-    batch.goal[rows] = candidates.take(drawn, axis=0)
-    batch.blocked[rows] = batch.empty
-    batch.steps[rows] = 0
+        batch.goal[rows] = candidates.take(drawn, axis=0)
     return drawn
+
+
+_NO_OBS = np.empty(0, dtype=np.float32)
 
 
 @functools.lru_cache(maxsize=64)

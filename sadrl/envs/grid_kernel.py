@@ -32,6 +32,7 @@ __all__ = [
     "grid_move",
     "grid_observe",
     "grid_place",
+    "grid_reset",
     "grid_step",
     "predict_rows",
 ]
@@ -318,3 +319,33 @@ def grid_observe(
     width = N_FEATURES + 2 * q[Q_DECOYS]
     for r in range(len(rows)):
         _observe(cells, blocked, rows[r], q, ft, obs, r * width)
+
+
+@njit(cache=True)
+def grid_reset(
+    cells: np.ndarray,
+    blocked: np.ndarray,
+    rows: np.ndarray,
+    rng: Any,
+    q: np.ndarray,
+    ft: np.ndarray,
+    candidates: np.ndarray,
+    drawn: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """New episodes in arenas ``rows``: the navigator at (0, 0), no obstacles, no steps, a
+    goal drawn as ``integers(len(candidates))`` (the index into ``drawn``); their first
+    observations into the flat ``obs``, unless it is empty (decoys are drawn after)."""
+    h, w = q[Q_H], q[Q_W]
+    width = N_FEATURES + 2 * q[Q_DECOYS]
+    for r in range(len(rows)):
+        i = rows[r]
+        k = draw_bounded(rng, i, len(candidates))
+        drawn[r] = k
+        cells[i, 0] = cells[i, 1] = cells[i, 4] = 0
+        cells[i, 2], cells[i, 3] = candidates[k, 0], candidates[k, 1]
+        for y in range(h + 2):
+            for x in range(w + 2):
+                blocked[i, y, x] = y == 0 or y == h + 1 or x == 0 or x == w + 1
+        if len(obs):
+            _observe(cells, blocked, i, q, ft, obs, r * width)

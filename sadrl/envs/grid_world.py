@@ -82,6 +82,9 @@ def learning_rule(params: GridParams) -> tuple[bool, str]:
     return params.observer_rule == "surrogate", f"observer_rule={params.observer_rule!r}"
 
 
+_ROW0 = np.zeros(1, dtype=np.int64)
+
+
 def _as_action(action: Any, space: spaces.Discrete) -> int:
     """``action`` as an int of ``space`` (an int, a numpy integer or a 0-d integer
     array); anything else, booleans included, is an :class:`InvalidActionError`."""
@@ -204,6 +207,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.metadata = declared(self.params)
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
         self._batch = GridBatch(1, self.params)
+        self._batch_of: GridParams | None = None  # the params self._batch was made for
         self._batch.goal[0] = self._candidates[-1]  # a placeholder until reset
         self._last_obs = self._obs()
         self._placements = np.zeros(2, dtype=np.int64)  # model, fallback
@@ -214,6 +218,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
         self._act = np.zeros(1, dtype=np.int64)
         self._out = np.zeros((1, 5), dtype=np.float64)
+        self._out_row = self._out.reshape(5)  # a view, read each step
 
     @property
     def max_episode_steps(self) -> int:
@@ -294,14 +299,17 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start a new episode: navigator at the start, no obstacles, a new goal."""
         super().reset(seed=seed)
-        self._batch = GridBatch(1, self.params)
-        rows = np.zeros(1, dtype=np.int64)
-        reset_arenas(self._batch, rows, self._candidates, self._draws(), self.params)
+        params = self.params
+        if self._batch_of is not params:  # the arena's arrays, kept while params are
+            self._batch, self._batch_of = GridBatch(1, params), params
+        obs = np.empty(params.n_features, dtype=np.float32)
+        reset_arenas(self._batch, _ROW0, self._candidates, self._draws(), params, obs)
         self._placements[:] = 0
         self._done = False
+        if not params.decoys:
+            self._last_obs = obs
+            return obs, {}
         self._last_obs = self._obs()
-        if not self.params.decoys:
-            return self._last_obs, {}
         return self._last_obs, {"candidates": self.candidates}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -335,7 +343,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             out,
             obs,
         )
-        outcome, terminated, truncated, _, _ = out[0].tolist()
+        outcome, terminated, truncated, _, _ = self._out_row.tolist()
         self._last_obs = obs
         if terminated or truncated:
             self._done = True

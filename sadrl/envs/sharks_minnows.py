@@ -236,6 +236,7 @@ class SharksAndMinnowsEnv(gym.Env):
         opponent = check_opponent(opponent, *learning_rule(self.params))
         self.shark = None if opponent is None else LearningShark(opponent, 1)
         self._out = np.zeros((1, 4), dtype=np.float64)  # the kernel's results
+        self._out_row = self._out.reshape(4)  # a view, read each step
         self._p_of: tuple[SamParams, np.ndarray] | None = None  # params, param_vector
 
     @property
@@ -287,7 +288,7 @@ class SharksAndMinnowsEnv(gym.Env):
         if not advance_in_place(*state, flat, target, p, out, obs):
             raise InvalidActionError("actions must be finite (got NaN or inf)")
         self._obs = obs
-        reward, terminated, truncated, outcome = out[0].tolist()
+        reward, terminated, truncated, outcome = self._out_row.tolist()
         if terminated or truncated:
             info = {"task_outcome": outcome, "is_success": outcome > 0}
             if self.shark is not None:
