@@ -22,7 +22,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from sadrl.envs.opponent import OPPONENT_MOVED
-from sadrl.envs.sam_kernel import advance_in_place, param_vector, wrap_many
+from sadrl.envs.sam_kernel import (
+    advance_in_place,
+    controls_many,
+    dubins_many,
+    param_vector,
+    pursuit_many,
+    wrap_many,
+)
 from sadrl.envs.sam_state import (
     OBS_SIZE,
     Gap,
@@ -188,11 +195,6 @@ def wrap_angle(angle: np.ndarray) -> np.ndarray:
     return wrap_many(a.reshape(-1)).reshape(a.shape)
 
 
-def _wrap_shifted(a: np.ndarray) -> np.ndarray:
-    """:func:`wrap_angle` of the angles whose ``angle + pi`` is ``a``."""
-    return wrap_many(np.ascontiguousarray(a, dtype=np.float64).reshape(-1)).reshape(np.shape(a))
-
-
 def dubins_step(
     xy: np.ndarray, heading: np.ndarray, speed: np.ndarray | float, turn_rate: np.ndarray, dt: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -201,38 +203,25 @@ def dubins_step(
     Over the step the car follows an arc; its displacement is the arc's chord,
     ``speed * dt * sinc(w dt / 2)`` along the mid-step heading ``heading + w dt / 2``
     (a straight line when w = 0). Exact, so the turning radius is speed / w for any dt.
+    The kernel's rule (:func:`~sadrl.envs.sam_kernel.dubins`), car by car.
     """
-    half = np.multiply(turn_rate, 0.5 * dt)
-    chord = np.sin(half)
-    if half.all():  # no zero turn (the common case), without the masked forms
-        chord /= half
-    else:
-        nonzero = half != 0.0
-        np.divide(chord, half, out=chord, where=nonzero)
-        chord[~nonzero] = 1.0
-    chord *= speed
-    chord *= dt
-    mid = np.add(heading, half)
-    new_xy = np.empty_like(xy)
-    arm = np.cos(mid)
-    np.multiply(arm, chord, out=new_xy[:, 0])
-    np.sin(mid, out=arm)
-    np.multiply(arm, chord, out=new_xy[:, 1])
-    new_xy += xy
-    mid += half
-    mid += math.pi
-    return new_xy, _wrap_shifted(mid)
+    xy = np.asarray(xy, dtype=np.float64)
+    heading = np.asarray(heading, dtype=np.float64)
+    n = len(heading)
+    speed = np.ascontiguousarray(np.broadcast_to(np.asarray(speed, dtype=np.float64), (n,)))
+    turn = np.ascontiguousarray(np.broadcast_to(np.asarray(turn_rate, dtype=np.float64), (n,)))
+    new_xy, new_heading = np.empty((n, 2)), np.empty(n)
+    dubins_many(xy, heading, speed, turn, float(dt), new_xy, new_heading)
+    return new_xy, new_heading
 
 
 def action_to_controls(actions: np.ndarray, params: SamParams) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left)."""
-    a = np.clip(actions, -1.0, 1.0)
-    speed = np.add(a[:, 0], 1.0)
-    speed *= 0.5 * (params.minnow_v_max - params.minnow_v_min)
-    speed += params.minnow_v_min
-    turn_rate = np.multiply(a[:, 1], speed)
-    turn_rate *= 1.0 / params.minnow_turn_radius
-    return speed, turn_rate
+    """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left),
+    by the kernel's rule (:func:`~sadrl.envs.sam_kernel.controls`)."""
+    a = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+    speed, turn = np.empty(len(a)), np.empty(len(a))
+    controls_many(a, param_vector(params), speed, turn)
+    return speed, turn
 
 
 def pursuit_turn(
@@ -243,15 +232,19 @@ def pursuit_turn(
     dt: float,
 ) -> np.ndarray:
     """Pure pursuit: the turn rate that points the shark at the target after ``dt``, clipped
-    to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn)."""
-    dy = np.subtract(target_xy[:, 1], shark_xy[:, 1])  # contiguous, for arctan2's fast loop
-    dx = np.subtract(target_xy[:, 0], shark_xy[:, 0])
-    bearing = np.arctan2(dy, dx)
-    bearing -= shark_heading
-    bearing += math.pi
-    error = _wrap_shifted(bearing)
-    error *= 1.0 / dt
-    return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
+    to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn); the kernel's
+    rule (:func:`~sadrl.envs.sam_kernel.pursuit`), shark by shark."""
+    heading = np.asarray(shark_heading, dtype=np.float64)
+    out = np.empty(len(heading))
+    pursuit_many(
+        np.asarray(shark_xy, dtype=np.float64),
+        heading,
+        np.asarray(target_xy, dtype=np.float64),
+        float(max_turn_rate),
+        float(dt),
+        out,
+    )
+    return out
 
 
 def predicted_position(

@@ -23,7 +23,17 @@ from numba import njit
 if TYPE_CHECKING:
     from sadrl.envs.sam_dynamics import SamParams
 
-__all__ = ["OUT_COLUMNS", "advance_in_place", "observe_into", "param_vector", "wrap_many"]
+__all__ = [
+    "OUT_COLUMNS",
+    "advance_in_place",
+    "controls_many",
+    "dubins_many",
+    "observe_into",
+    "observe_rows",
+    "param_vector",
+    "pursuit_many",
+    "wrap_many",
+]
 
 _PI = math.pi
 _TWO_PI = 2 * math.pi
@@ -199,7 +209,9 @@ def advance_in_place(
         if done[i]:  # left as it is, with zero reward
             out[i, 0] = out[i, 1] = out[i, 2] = out[i, 3] = 0.0
             if len(obs):
-                _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)
+                _observe_one(
+                    minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i, i
+                )
             continue
         mx, my, mh = minnow_xy[i, 0], minnow_xy[i, 1], minnow_heading[i]
         sx, sy, sh = shark_xy[i, 0], shark_xy[i, 1], shark_heading[i]
@@ -237,7 +249,7 @@ def advance_in_place(
         out[i, 2] = truncated
         out[i, 3] = outcome
         if len(obs):
-            _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)
+            _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i, i)
     return True
 
 
@@ -260,27 +272,28 @@ def _observe_one(
     p: np.ndarray,
     obs: np.ndarray,
     i: int,
+    row: int,
 ) -> None:
-    """Arena i's observation into ``obs[i]`` (see :func:`observe_into`)."""
+    """Arena i's observation into ``obs[row]`` (see :func:`observe_into`)."""
     mx, my, sx, sy = minnow_xy[i, 0], minnow_xy[i, 1], shark_xy[i, 0], shark_xy[i, 1]
     x0 = np.float32(mx * p[P_X_SCALE] - 1.0)
-    obs[i, 0] = _clip1(x0)
-    obs[i, 1] = _clip1(np.float32(my * p[P_Y_SCALE] - 1.0))
-    obs[i, 2] = _clip1(np.float32(math.cos(minnow_heading[i])))
-    obs[i, 3] = _clip1(np.float32(math.sin(minnow_heading[i])))
-    obs[i, 4] = _clip1(np.float32(sx * p[P_X_SCALE] - 1.0))
-    obs[i, 5] = _clip1(np.float32(sy * p[P_Y_SCALE] - 1.0))
-    obs[i, 6] = _clip1(np.float32(math.cos(shark_heading[i])))
-    obs[i, 7] = _clip1(np.float32(math.sin(shark_heading[i])))
-    obs[i, 11] = _clip1(-x0)
+    obs[row, 0] = _clip1(x0)
+    obs[row, 1] = _clip1(np.float32(my * p[P_Y_SCALE] - 1.0))
+    obs[row, 2] = _clip1(np.float32(math.cos(minnow_heading[i])))
+    obs[row, 3] = _clip1(np.float32(math.sin(minnow_heading[i])))
+    obs[row, 4] = _clip1(np.float32(sx * p[P_X_SCALE] - 1.0))
+    obs[row, 5] = _clip1(np.float32(sy * p[P_Y_SCALE] - 1.0))
+    obs[row, 6] = _clip1(np.float32(math.cos(shark_heading[i])))
+    obs[row, 7] = _clip1(np.float32(math.sin(shark_heading[i])))
+    obs[row, 11] = _clip1(-x0)
     if alive[i]:
         dx, dy = sx - mx, sy - my
-        obs[i, 8] = _clip1(np.float32(dx * p[P_DX_SCALE]))
-        obs[i, 9] = _clip1(np.float32(dy * p[P_DY_SCALE]))
-        obs[i, 10] = _clip1(np.float32(math.hypot(dx, dy) * p[P_DIST_SCALE] - 1.0))
+        obs[row, 8] = _clip1(np.float32(dx * p[P_DX_SCALE]))
+        obs[row, 9] = _clip1(np.float32(dy * p[P_DY_SCALE]))
+        obs[row, 10] = _clip1(np.float32(math.hypot(dx, dy) * p[P_DIST_SCALE] - 1.0))
     else:
-        obs[i, 8] = obs[i, 9] = np.float32(0.0)
-        obs[i, 10] = np.float32(1.0)
+        obs[row, 8] = obs[row, 9] = np.float32(0.0)
+        obs[row, 10] = np.float32(1.0)
 
 
 @njit(cache=True)
@@ -297,4 +310,68 @@ def observe_into(
     :func:`~sadrl.envs.sam_state.observe`): each feature in float64, rounded once to
     float32, then clipped to [-1, 1]."""
     for i in range(len(minnow_heading)):
-        _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i)
+        _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i, i)
+
+
+@njit(cache=True)
+def dubins_many(
+    xy: np.ndarray,
+    heading: np.ndarray,
+    speed: np.ndarray,
+    turn: np.ndarray,
+    dt: float,
+    new_xy: np.ndarray,
+    new_heading: np.ndarray,
+) -> None:
+    """:func:`dubins` of each car (``speed`` and ``turn`` one per car) into the outputs."""
+    half_dt = 0.5 * dt
+    for i in range(len(heading)):
+        new_xy[i, 0], new_xy[i, 1], new_heading[i] = dubins(
+            xy[i, 0], xy[i, 1], heading[i], speed[i], turn[i], dt, half_dt
+        )
+
+
+@njit(cache=True)
+def controls_many(actions: np.ndarray, p: np.ndarray, speed: np.ndarray, turn: np.ndarray) -> None:
+    """:func:`controls` of each action (N, 2) into ``speed`` and ``turn``."""
+    for i in range(len(speed)):
+        speed[i], turn[i] = controls(actions[i, 0], actions[i, 1], p)
+
+
+@njit(cache=True)
+def pursuit_many(
+    shark_xy: np.ndarray,
+    heading: np.ndarray,
+    target_xy: np.ndarray,
+    limit: float,
+    dt: float,
+    out: np.ndarray,
+) -> None:
+    """:func:`pursuit` of each shark toward its target into ``out``."""
+    inv_dt = 1.0 / dt
+    for i in range(len(heading)):
+        out[i] = pursuit(
+            shark_xy[i, 0],
+            shark_xy[i, 1],
+            heading[i],
+            target_xy[i, 0],
+            target_xy[i, 1],
+            limit,
+            inv_dt,
+        )
+
+
+@njit(cache=True)
+def observe_rows(
+    minnow_xy: np.ndarray,
+    minnow_heading: np.ndarray,
+    shark_xy: np.ndarray,
+    shark_heading: np.ndarray,
+    alive: np.ndarray,
+    rows: np.ndarray,
+    p: np.ndarray,
+    obs: np.ndarray,
+) -> None:
+    """The observations of arenas ``rows``, in that order, into ``obs`` (k, 12)."""
+    for r in range(len(rows)):
+        _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, rows[r], r)

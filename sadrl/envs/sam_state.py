@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol
 
 import numpy as np
 
-from sadrl.envs.sam_kernel import observe_into, param_vector
+from sadrl.envs.sam_kernel import observe_into, observe_rows, param_vector
 from sadrl.errors import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -161,13 +161,10 @@ def redraw_arenas(
     ``put_arenas(state, rows, fresh)`` and ``observe(fresh)`` of ``fresh =
     draw_arenas(draws, rows, params)``, without building ``fresh``.
 
-    The observations start from ``start_obs`` (:func:`start_observation` of ``params``),
-    whose columns do not depend on the heights, and compute the four that do (y of each,
-    dy, distance) as :func:`observe` computes them (clipped again, which keeps the rest).
-    ``rows`` must be distinct.
+    The observations are the kernel's (:func:`~sadrl.envs.sam_kernel.observe_rows`,
+    :func:`observe`'s rule); ``start_obs``, the template the array code started from, is
+    not needed. ``rows`` must be distinct.
     """
-    if start_obs is None:
-        start_obs = start_observation(params)
     lo, hi = params.spawn_margin, params.arena_height - params.spawn_margin
     heights = draws.uniforms(rows, 2)
     heights *= hi - lo
@@ -184,18 +181,15 @@ def redraw_arenas(
     state.steps[rows] = 0
     state.done[rows] = False
 
-    w, h = params.arena_width, params.arena_height
     obs = np.empty((len(rows), OBS_SIZE), dtype=np.float32)
-    obs[:] = start_obs
-    scaled = np.multiply(minnow_y, 2.0 / h)
-    np.subtract(scaled, 1.0, out=obs[:, 1])
-    np.multiply(shark_y, 2.0 / h, out=scaled)
-    np.subtract(scaled, 1.0, out=obs[:, 5])
-    dx = np.full(len(rows), shark_x, dtype=np.float64)  # as float64: the state's columns
-    dx -= minnow_x
-    dy = np.subtract(shark_y, minnow_y)
-    np.multiply(dy, 1.0 / h, out=obs[:, 9])
-    dist = np.hypot(dx, dy)
-    dist *= 2.0 / math.hypot(w, h)
-    np.subtract(dist, 1.0, out=obs[:, 10])
-    return np.clip(obs, -1.0, 1.0, out=obs)
+    observe_rows(
+        state.minnow_xy,
+        state.minnow_heading,
+        state.shark_xy,
+        state.shark_heading,
+        state.shark_alive,
+        np.asarray(rows, dtype=np.int64),
+        param_vector(params),
+        obs,
+    )
+    return obs

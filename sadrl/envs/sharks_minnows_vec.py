@@ -20,7 +20,6 @@ from sadrl.envs.sam_dynamics import (
     draw_arenas,
     observe,
     redraw_arenas,
-    start_observation,
 )
 from sadrl.envs.sharks_minnows import (
     LearningShark,
@@ -82,7 +81,6 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._obs: np.ndarray | None = None
         self.shark: LearningShark | None = None
         self._watched: np.ndarray | None = None
-        self._start: tuple[SamParams, np.ndarray] | None = None  # start_observation of params
 
     @property
     def state(self) -> SamState | None:
@@ -140,9 +138,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 reports = self.shark.finish(index, self._opponent_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report
-            if self._start is None or self._start[0] is not params:
-                self._start = (params, start_observation(params))
-            obs[index] = redraw_arenas(self._draws, state, index, params, self._start[1])
+            obs[index] = redraw_arenas(self._draws, state, index, params)
         self._state = state
         self._obs = obs.copy()
         return obs, reward.astype(np.float32), dones, infos
