@@ -1,15 +1,18 @@
-"""Adversarial Grid World (paper section 3.4) as batched array functions (no gym).
+"""Adversarial Grid World (paper section 3.4) as batched functions (no gym).
 
 Every function works on N arenas at once, so the single env (N = 1) and the batched
-VecEnv run exactly the same code. Cells are ``(x, y)`` with ``y = 0`` the top row;
-actions are 0 = up, 1 = down, 2 = left, 3 = right.
+VecEnv run exactly the same code: the rules are the compiled kernels of
+:mod:`sadrl.envs.grid_kernel`, which these functions call. Cells are ``(x, y)`` with
+``y = 0`` the top row; actions are 0 = up, 1 = down, 2 = left, 3 = right.
 
 Each arena draws its random numbers from its own generator, one draw at a time in the
 order the rules need them, so arena i of the VecEnv replays the single env's episodes
-for the same seed and actions, whatever runs beside it. The single env draws through
-:class:`~sadrl.envs.streams.Draws` (Generator calls); the VecEnv through
-:class:`~sadrl.envs.streams.ArenaStreams`, the same PCG64 streams held as arrays and
-drawn for all arenas at once, bit for bit the same.
+for the same seed and actions, whatever runs beside it. The single env's generator is
+a :class:`~sadrl.envs.streams.Draws` (numpy Generators, drawn in the kernel through
+their own bit-generator functions); the VecEnv's an
+:class:`~sadrl.envs.streams.ArenaStreams`, the same PCG64 streams held as arrays,
+stepped in the kernel as it steps them (:mod:`sadrl.envs.jit_random`), bit for bit the
+same.
 
 The observation is built in :mod:`sadrl.envs.grid_observation` (its public names are
 re-exported here), the decoy draws in :mod:`sadrl.envs.grid_decoys`.

@@ -1,9 +1,10 @@
-"""Adversarial Grid World (paper section 3.4): a thin ``gym.Env`` shell over the array code.
+"""Adversarial Grid World (paper section 3.4): a thin ``gym.Env`` shell over the kernels.
 
-The dynamics live in :mod:`sadrl.envs.grid_dynamics` as batched array functions; this
-env runs them on a batch of one arena, as the VecEnv
-(:mod:`sadrl.envs.grid_world_vec`) runs them on many, so both play the same episodes
-for the same seed. Cells are ``(x, y)`` with ``y = 0`` the top row; actions are
+The dynamics live in :mod:`sadrl.envs.grid_dynamics` and its compiled kernels
+(:mod:`sadrl.envs.grid_kernel`); this env runs them on a batch of one arena, as the
+VecEnv (:mod:`sadrl.envs.grid_world_vec`) runs them on many, so both play the same
+episodes for the same seed. A step with the static observer and no decoys is one
+kernel call. Cells are ``(x, y)`` with ``y = 0`` the top row; actions are
 0 = up, 1 = down, 2 = left, 3 = right.
 """
 

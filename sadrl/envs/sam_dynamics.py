@@ -1,7 +1,8 @@
-"""Sharks and Minnows as pure, batched array functions (no gym).
+"""Sharks and Minnows as batched functions (no gym).
 
 Every function works on N arenas at once, so the single env (N = 1) and the
-batched VecEnv run exactly the same arithmetic. Only resets draw random numbers,
+batched VecEnv run exactly the same arithmetic: the rules are the compiled kernel of
+:mod:`sadrl.envs.sam_kernel`, which these functions call. Only resets draw random numbers,
 and each arena draws from its own generator: the randomness of arena i never
 depends on how many other arenas run beside it.
 
