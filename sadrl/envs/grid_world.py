@@ -238,7 +238,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     @goal.setter
     def goal(self, cell: Cell) -> None:
-        self._batch.goal[0] = cell
+        self._batch.goal[0] = self._on_grid(cell)
 
     @property
     def decoys(self) -> tuple[Cell, ...]:
@@ -250,8 +250,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     def decoys(self, cells: tuple[Cell, ...]) -> None:
         if len(cells) != self.params.decoys:
             raise InvalidParameterError(f"this env has {self.params.decoys} decoys")
+        for cell in cells:
+            self._on_grid(cell)
         self._batch.decoys[0] = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         self._last_obs = self._obs()
+
+    def _on_grid(self, cell: Cell) -> Cell:
+        """``cell``, checked to lie on the grid (the kernels index their tables by it)."""
+        if not (len(cell) == 2 and in_bounds((int(cell[0]), int(cell[1])), self.params)):
+            raise InvalidParameterError(f"cell {cell!r} is not on the grid")
+        return cell
 
     @property
     def candidates(self) -> tuple[Cell, ...] | None:

@@ -1,5 +1,6 @@
-"""The batched VecEnvs' array generators (ArenaStreams) replay numpy's Generator calls bit
-for bit, and the VecEnvs' fast paths give what the direct forms give."""
+"""The batched VecEnvs' array generators (ArenaStreams) and the kernels' draws replay
+numpy's Generator calls bit for bit, and the VecEnvs' fast paths give what the direct
+forms give."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 from grid_rules import observation, predict_action
 from gymnasium.error import Error as GymError
 from gymnasium.utils.seeding import np_random
+from numba import njit
 
 from sadrl.envs.grid_dynamics import (
     GridBatch,
@@ -18,6 +20,7 @@ from sadrl.envs.grid_dynamics import (
     batch_predict_action,
 )
 from sadrl.envs.grid_world_vec import AdversarialGridWorldVecEnv
+from sadrl.envs.jit_random import draw_bounded, draw_double, generator_rng, stream_rng
 from sadrl.envs.sam_dynamics import (
     SamParams,
     SamState,
@@ -216,3 +219,60 @@ def test_tabulated_features_equal_the_rules(kwargs: dict) -> None:
         cells = {(int(x), int(y)) for y, x in zip(*np.nonzero(b.obstacles[i]), strict=True)}
         want = observation(tuple(b.nav[i]), tuple(b.goal[i]), cells, int(b.steps[i]), params)
         np.testing.assert_array_equal(obs[i], want)
+
+
+@njit
+def _kernel_draws(rng, n, highs, rounds, out):
+    k = 0
+    for j in range(rounds):
+        for i in range(n):
+            out[k] = draw_double(rng, i)
+            out[k + 1] = draw_bounded(rng, i, highs[(i + j) % len(highs)])
+            k += 2
+
+
+@pytest.mark.parametrize("form", ["generators", "streams"])
+def test_kernel_draws_are_numpys_generator_calls(form: str) -> None:
+    """Inside a compiled kernel, ``draw_double``/``draw_bounded`` are ``random()`` and
+    ``integers(n)`` bit for bit, and leave every generator (its 32-bit buffer included)
+    where those calls would, in both forms (numpy Generators, ArenaStreams' arrays)."""
+    seeds, rounds = SEEDS[:8], 300
+    highs = np.array(HIGHS, dtype=np.int64)
+    want_gens = [np_random(s)[0] for s in seeds]
+    want = []
+    for j in range(rounds):
+        for i, gen in enumerate(want_gens):
+            want += [gen.random(), float(gen.integers(highs[(i + j) % len(highs)]))]
+    got = np.empty(len(want))
+    if form == "generators":
+        gens = [np_random(s)[0] for s in seeds]
+        _kernel_draws(generator_rng(gens), len(seeds), highs, rounds, got)
+        assert [g.bit_generator.state for g in gens] == [g.bit_generator.state for g in want_gens]
+    else:
+        streams = ArenaStreams(len(seeds))
+        streams.seed(np.arange(len(seeds)), seeds)
+        _kernel_draws(stream_rng(streams), len(seeds), highs, rounds, got)
+        _same_state(streams, want_gens)
+    np.testing.assert_array_equal(got, np.array(want))
+
+
+def test_single_grid_env_follows_a_replaced_generator() -> None:
+    """The single env's one-call step draws from ``np_random`` as it is now: replaced
+    mid-episode, the new generator is the one that advances (as the general step does)."""
+    import gymnasium as gym
+
+    runs = []
+    for fast in (True, False):
+        env = gym.make("sadrl/AdversarialGridWorld-v0", observer_p=1.0).unwrapped
+        env.reset(seed=3)
+        trace = []
+        for t in range(30):
+            if t == 10:
+                env.np_random = np.random.default_rng(11)
+            action = t % 4 if fast else np.array(t % 4)  # a 0-d array takes the general step
+            obs, r, te, tr, _ = env.step(action)
+            trace.append((obs.tobytes(), r, te, tr))
+            if te or tr:
+                break
+        runs.append((trace, env.np_random.bit_generator.state))
+    assert runs[0] == runs[1]
