@@ -47,7 +47,7 @@ from sadrl.envs.grid_observation import (
     goal_blind_columns,
     kernel_params,
 )
-from sadrl.envs.jit_random import generator_rng, stream_rng
+from sadrl.envs.jit_random import GeneratorForm, stream_rng
 from sadrl.envs.opponent import OPPONENT_MOVED
 from sadrl.envs.streams import ArenaStreams, Draws
 from sadrl.errors import InvalidParameterError
@@ -284,13 +284,14 @@ Predictor = Callable[[np.ndarray], np.ndarray]
 def kernel_rng(draws: Draws | ArenaStreams) -> tuple[np.ndarray, ...]:
     """``draws`` in the form the kernels draw from (:mod:`sadrl.envs.jit_random`):
     an :class:`ArenaStreams`' arrays, or a :class:`Draws`' generators' state addresses
-    (kept on it, as its generators are fixed)."""
+    (a :class:`~sadrl.envs.jit_random.GeneratorForm` kept on it, rebuilt when its
+    generators change, and by a copy or an unpickling)."""
     if isinstance(draws, ArenaStreams):
         return stream_rng(draws)
-    rng = draws.__dict__.get("_kernel_rng")
-    if rng is None:
-        rng = draws._kernel_rng = generator_rng(draws.generators)
-    return rng
+    form = draws.__dict__.get("_kernel_form")
+    if form is None or form.generators != draws.generators:
+        form = draws._kernel_form = GeneratorForm(draws.generators)
+    return form.rng
 
 
 def reset_arenas(
@@ -372,10 +373,11 @@ def step_arenas(
     rng = kernel_rng(draws)
     acts = np.ascontiguousarray(actions, dtype=np.int64).reshape(n)
     b, f = batch, params.n_features
-    out = np.zeros((n, 5), dtype=np.float64)  # outcome, the end flags, placements
+    flat_out = np.zeros(n * 5, dtype=np.float64)  # per arena: outcome, end flags, placements
+    out = flat_out.reshape(n, 5)
     obs = np.empty(n * f, dtype=np.float32)
     if predictor is None:
-        grid_step(b.cells, b.blocked, acts, rng, q, ft, params.observer_p, learning, out, obs)
+        grid_step(b.cells, b.blocked, acts, rng, q, ft, params.observer_p, learning, flat_out, obs)
     else:
         placing = np.empty(n, dtype=np.bool_)
         grid_move(b.cells, b.blocked, acts, rng, q, params.observer_p, placing)
@@ -390,7 +392,7 @@ def step_arenas(
                 if predicted.min() < 0 or predicted.max() > 3:
                     raise InvalidParameterError(f"the observer's model predicted {predicted!r}")
                 grid_place(b.cells, b.blocked, rows, predicted, rng, q)
-        grid_finish(b.cells, b.blocked, q, ft, out, obs)
+        grid_finish(b.cells, b.blocked, q, ft, flat_out, obs)
     counts = out[:, 3:].astype(np.int64)
     ended = out[:, 1] != 0.0, out[:, 2] != 0.0
     return GridStep(out[:, 0], *ended, counts[:, 0], counts[:, 1], obs.reshape(n, f))

@@ -162,7 +162,8 @@ def _move(
 ) -> bool:
     """Arena i's move (a wall or an obstacle leaves it in place) and, unless it reached
     the goal, the observer's ``random() < observer_p``: whether it places this step."""
-    cells[i, q[Q_HISTORY] + cells[i, 4]] = action
+    if cells[i, 4] < q[Q_MAX]:  # always, for an env that stops at max_steps; never past the row
+        cells[i, q[Q_HISTORY] + cells[i, 4]] = action
     cells[i, 4] += 1
     x, y = cells[i, 0] + _DX[action], cells[i, 1] + _DY[action]
     if not blocked[i, y + 1, x + 1]:
@@ -219,7 +220,7 @@ def _finish(
     out: np.ndarray,
     obs: np.ndarray,
 ) -> None:
-    """Arena i's end conditions into ``out[i, :3]`` (outcome, terminated, truncated: goal
+    """Arena i's end conditions into ``out[5 i:5 i + 3]`` (outcome, terminated, truncated: goal
     +1, walled in -1, ``max_steps`` -1 truncated) and its observation into row i of the
     flat ``obs``."""
     shut = _observe(cells, blocked, i, q, ft, obs, i * (N_FEATURES + 2 * q[Q_DECOYS]))
@@ -227,9 +228,9 @@ def _finish(
     walled = shut == 4 and not reached
     terminated = reached or walled
     truncated = cells[i, 4] >= q[Q_MAX] and not terminated
-    out[i, 0] = (1.0 if reached else 0.0) - (1.0 if walled or truncated else 0.0)
-    out[i, 1] = 1.0 if terminated else 0.0
-    out[i, 2] = 1.0 if truncated else 0.0
+    out[5 * i] = (1.0 if reached else 0.0) - (1.0 if walled or truncated else 0.0)
+    out[5 * i + 1] = 1.0 if terminated else 0.0
+    out[5 * i + 2] = 1.0 if truncated else 0.0
 
 
 @njit(cache=True)
@@ -246,14 +247,15 @@ def grid_step(
     obs: np.ndarray,
 ) -> None:
     """One step of every arena with the static observer (a learning one before its first
-    fit: its placements count as fallbacks, ``out[:, 4]``): ``out`` (N, 5) gets the
-    outcome and the end flags (columns 0-2), ``obs`` (N (13 + 2K),) the new observations,
-    row after row."""
+    fit: its placements count as fallbacks, item 4): ``out`` (5 N,) gets each arena's
+    outcome and end flags (items 5 i to 5 i + 2; 5 i + 3 and 5 i + 4 count the model's
+    and the fallback's placements), ``obs`` (N (13 + 2K),) the new observations, row
+    after row."""
     for i in range(len(cells)):
         if _move(cells, blocked, i, actions[i], rng, q, observer_p):
             for _ in range(q[Q_OBSTACLES]):
                 if learning:
-                    out[i, 4] += 1.0
+                    out[5 * i + 4] += 1.0
                 x, y = _observer_cell(cells, blocked, i, -1, rng, q)
                 if x >= 0:
                     blocked[i, y + 1, x + 1] = True

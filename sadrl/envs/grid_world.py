@@ -214,12 +214,12 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self._placements = np.zeros(2, dtype=np.int64)  # model, fallback
         self._done = True  # until the first reset
         # step's one-call path: (params, q, features, n_features, observer_p), and
-        # (generator, its rng form); None until set up (see _step)
+        # (generator, its GeneratorForm: rebuilt, not copied, by pickling); None until
+        # set up (see _step)
         self._kernel: tuple[GridParams, np.ndarray, np.ndarray, int, float] | None = None
         self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
         self._act = np.zeros(1, dtype=np.int64)
-        self._out = np.zeros((1, 5), dtype=np.float64)
-        self._out_row = self._out.reshape(5)  # a view, read each step
+        self._out = np.zeros(5, dtype=np.float64)  # the kernel's results (no view of it kept)
 
     @property
     def max_episode_steps(self) -> int:
@@ -344,7 +344,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             b.cells,
             b.blocked,
             act,
-            self._rng_of[1],
+            self._rng_of[1].rng,
             kernel[1],
             kernel[2],
             kernel[4],
@@ -352,7 +352,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             out,
             obs,
         )
-        outcome, terminated, truncated, _, _ = self._out_row.tolist()
+        outcome, terminated, truncated, _, _ = out.tolist()
         self._last_obs = obs
         if terminated or truncated:
             self._done = True
@@ -368,7 +368,9 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         params = self.params
         if self.opponent is None and not params.decoys:
             self._kernel = (params, *kernel_params(params), params.n_features, params.observer_p)
-            self._rng_of = (self.np_random, kernel_rng(self._draws()))
+            draws = self._draws()
+            kernel_rng(draws)  # its GeneratorForm, kept on it
+            self._rng_of = (self.np_random, draws._kernel_form)
         else:
             self._kernel = None
         opponent = self.opponent

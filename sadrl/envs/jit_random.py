@@ -25,7 +25,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic, overload
 
-__all__ = ["draw_bounded", "draw_double", "generator_rng", "stream_rng"]
+__all__ = ["GeneratorForm", "draw_bounded", "draw_double", "generator_rng", "stream_rng"]
 
 _VOIDP = ir.IntType(8).as_pointer()
 
@@ -73,6 +73,22 @@ def generator_rng(generators: list[np.random.Generator]) -> tuple[np.ndarray, np
             raise TypeError("the arenas' generators must share one kind of bit generator")
         states.append(c.state_address)
     return np.array(states, dtype=np.uint64), fns
+
+
+class GeneratorForm:
+    """The ``(states, fns)`` form of ``generators`` (:attr:`rng`), kept with them.
+
+    The form holds raw addresses, valid only while these generator objects live in this
+    process; a pickled or copied form is rebuilt from the generators it was made of
+    (their copies), never from the old addresses.
+    """
+
+    def __init__(self, generators: list[np.random.Generator]) -> None:
+        self.generators = list(generators)
+        self.rng = generator_rng(self.generators)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (GeneratorForm, (self.generators,))
 
 
 def stream_rng(streams: Any) -> tuple[np.ndarray, ...]:

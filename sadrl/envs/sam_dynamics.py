@@ -355,6 +355,7 @@ def advance_state(
     n = len(state.steps)
     if out is None:
         out = np.empty((n, 4), dtype=np.float64)
+    flat_out = out.reshape(4 * n)  # a view (the kernel writes through it)
     flat = np.ascontiguousarray(actions, dtype=np.float64).reshape(2 * n)
     target = (
         _NO_TARGET
@@ -362,6 +363,6 @@ def advance_state(
         else np.ascontiguousarray(shark_target, dtype=np.float64).reshape(n, 2)
     )
     p = param_vector(params)
-    if not advance_in_place(*state, flat, target, p, out, _NO_OBS if obs is None else obs):
+    if not advance_in_place(*state, flat, target, p, flat_out, _NO_OBS if obs is None else obs):
         raise InvalidActionError("actions must be finite (got NaN or inf)")
     return out

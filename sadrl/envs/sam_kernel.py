@@ -195,7 +195,8 @@ def advance_in_place(
     """One step of every arena, in place (see :func:`~sadrl.envs.sam_dynamics.step_state`
     for the rules); ``target`` (N, 2) the sharks' aim points or
     (0, 2) (the minnows' positions, or the lead shark's own). Per arena ``out`` gets the
-    reward, terminated, truncated and outcome; ``actions`` is flat (2 N,): arena i's
+    reward, terminated, truncated and outcome (``out`` is flat, (4 N,): arena i's are
+    items 4 i to 4 i + 3); ``actions`` is flat (2 N,): arena i's
     are items 2 i and 2 i + 1. ``obs`` (N, 12) gets the new observations (as
     :func:`observe_into`), or is (0, 12) for none. Returns False, changing nothing, when an
     action is not finite."""
@@ -207,7 +208,7 @@ def advance_in_place(
     shark_speed = p[P_SHARK_SPEED]
     for i in range(n):
         if done[i]:  # left as it is, with zero reward
-            out[i, 0] = out[i, 1] = out[i, 2] = out[i, 3] = 0.0
+            out[4 * i] = out[4 * i + 1] = out[4 * i + 2] = out[4 * i + 3] = 0.0
             if len(obs):
                 _observe_one(
                     minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i, i
@@ -244,10 +245,10 @@ def advance_in_place(
         shark_xy[i, 0], shark_xy[i, 1], shark_heading[i] = sx, sy, sh
         alive[i] = live
         done[i] = terminated or truncated
-        out[i, 0] = reward + outcome
-        out[i, 1] = terminated
-        out[i, 2] = truncated
-        out[i, 3] = outcome
+        out[4 * i] = reward + outcome
+        out[4 * i + 1] = terminated
+        out[4 * i + 2] = truncated
+        out[4 * i + 3] = outcome
         if len(obs):
             _observe_one(minnow_xy, minnow_heading, shark_xy, shark_heading, alive, p, obs, i, i)
     return True

@@ -235,8 +235,7 @@ class SharksAndMinnowsEnv(gym.Env):
         self._obs: np.ndarray | None = None
         opponent = check_opponent(opponent, *learning_rule(self.params))
         self.shark = None if opponent is None else LearningShark(opponent, 1)
-        self._out = np.zeros((1, 4), dtype=np.float64)  # the kernel's results
-        self._out_row = self._out.reshape(4)  # a view, read each step
+        self._out = np.zeros(4, dtype=np.float64)  # the kernel's results (no view of it kept)
         self._p_of: tuple[SamParams, np.ndarray] | None = None  # params, param_vector
 
     @property
@@ -288,7 +287,7 @@ class SharksAndMinnowsEnv(gym.Env):
         if not advance_in_place(*state, flat, target, p, out, obs):
             raise InvalidActionError("actions must be finite (got NaN or inf)")
         self._obs = obs
-        reward, terminated, truncated, outcome = self._out_row.tolist()
+        reward, terminated, truncated, outcome = out.tolist()
         if terminated or truncated:
             info = {"task_outcome": outcome, "is_success": outcome > 0}
             if self.shark is not None:

@@ -276,3 +276,33 @@ def test_single_grid_env_follows_a_replaced_generator() -> None:
                 break
         runs.append((trace, env.np_random.bit_generator.state))
     assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize("copy_how", ["pickle", "deepcopy"])
+def test_a_copied_single_grid_env_draws_from_its_own_generator(copy_how: str) -> None:
+    """The one-call step holds its generator's raw addresses; a pickled or deep-copied
+    env rebuilds them for its own generator (a checkpoint's resume), so the copy plays on
+    as the original does and leaves the original's generator alone."""
+    import copy
+    import pickle
+
+    import gymnasium as gym
+
+    def play(e: gym.Env, steps: int) -> list[bytes]:
+        seen = []
+        for t in range(steps):
+            obs, _, te, tr, _ = e.step(t % 4)
+            seen.append(obs.tobytes())
+            if te or tr:
+                seen.append(e.reset()[0].tobytes())
+        return seen
+
+    env = gym.make("sadrl/AdversarialGridWorld-v0", observer_p=0.5).unwrapped
+    env.reset(seed=4)
+    play(env, 3)  # the one-call path is set up and taken
+    twin = pickle.loads(pickle.dumps(env)) if copy_how == "pickle" else copy.deepcopy(env)
+    before = env.np_random.bit_generator.state
+    got = play(twin, 200)
+    assert env.np_random.bit_generator.state == before  # the copy drew from its own
+    assert got == play(env, 200)
+    assert twin.np_random.bit_generator.state == env.np_random.bit_generator.state
