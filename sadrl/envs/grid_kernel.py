@@ -96,7 +96,7 @@ def _open(blocked: np.ndarray, i: int, x: int, y: int, gx: int, gy: int, avoid: 
     return not blocked[i, y + 1, x + 1] and not (avoid and x == gx and y == gy)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _observer_cell(
     cells: np.ndarray,
     blocked: np.ndarray,

@@ -88,8 +88,8 @@ def _tables(params: GridParams) -> _Tables:
 
 @functools.lru_cache(maxsize=64)
 def kernel_params(params: GridParams) -> tuple[np.ndarray, np.ndarray]:
-    """The kernels' constants of ``params``: the integer vector (read-only) and the
-    feature tables."""
+    """The kernels' constants of ``params``: the integer vector and the feature tables
+    (both read-only)."""
     t = _tables(params)
     q = np.array(
         [
@@ -108,6 +108,7 @@ def kernel_params(params: GridParams) -> tuple[np.ndarray, np.ndarray]:
         dtype=np.int64,
     )
     q.flags.writeable = False
+    t.features.flags.writeable = False
     return q, t.features
 
 
