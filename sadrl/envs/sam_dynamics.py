@@ -1,7 +1,8 @@
-"""Sharks and Minnows as pure, batched array functions (no gym).
+"""Sharks and Minnows as batched functions (no gym).
 
 Every function works on N arenas at once, so the single env (N = 1) and the
-batched VecEnv run exactly the same arithmetic. Only resets draw random numbers,
+batched VecEnv run exactly the same arithmetic: the rules are the compiled kernel of
+:mod:`sadrl.envs.sam_kernel`, which these functions call. Only resets draw random numbers,
 and each arena draws from its own generator: the randomness of arena i never
 depends on how many other arenas run beside it.
 
@@ -22,6 +23,14 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from sadrl.envs.opponent import OPPONENT_MOVED
+from sadrl.envs.sam_kernel import (
+    advance_in_place,
+    controls_many,
+    dubins_many,
+    param_vector,
+    pursuit_many,
+    wrap_many,
+)
 from sadrl.envs.sam_state import (
     OBS_SIZE,
     Gap,
@@ -35,7 +44,7 @@ from sadrl.envs.sam_state import (
     reset_state,
     start_observation,
 )
-from sadrl.errors import InvalidParameterError, UnknownNameError
+from sadrl.errors import InvalidActionError, InvalidParameterError, UnknownNameError
 
 __all__ = [
     "LEARNING_SHARKS",
@@ -47,6 +56,7 @@ __all__ = [
     "UniformDraws",
     "action_to_controls",
     "advance",
+    "advance_state",
     "draw_arenas",
     "dubins_step",
     "initial_state",
@@ -180,47 +190,10 @@ _TWO_PI = 2 * math.pi
 
 
 def wrap_angle(angle: np.ndarray) -> np.ndarray:
-    """Angles mapped to [-pi, pi): ``remainder(angle + pi, 2 pi) - pi``.
-
-    Computed without ``np.remainder`` (slow) while ``a = angle + pi`` lies in
-    [-2 pi, 4 pi), where it has the same bits: numpy's remainder is ``fmod(a, b)`` plus
-    ``b`` when that is negative, and ``fmod`` is ``a`` on [-b, b) and exactly ``a - b``
-    on [b, 2 b) (Sterbenz). Other values (far off, inf, NaN) take ``np.remainder``.
-    """
-    return _wrap_shifted(np.add(angle, math.pi))
-
-
-def _wrap_shifted(a: np.ndarray) -> np.ndarray:
-    """:func:`wrap_angle` of the angles whose ``angle + pi`` is ``a`` (float64 arrays are
-    overwritten with the result).
-
-    Float64 arrays take one of two shortcuts with the general form's bits: all of ``a``
-    in [0, 2 pi) is ``a - pi`` (the general form adds +-0.0 first, which changes no bit
-    that survives subtracting pi); all in [-2 pi, 4 pi) adds one correction of -2 pi, 0
-    or +2 pi (``a + -b`` is ``a - b`` exactly) where the general form subtracts one and
-    adds another, at most one of them nonzero.
-    """
-    if type(a) is np.ndarray and a.dtype == np.float64 and a.size:
-        lo = np.minimum.reduce(a, axis=None)
-        hi = np.maximum.reduce(a, axis=None)
-        if lo >= 0.0 and hi < _TWO_PI:
-            a -= math.pi
-            return a
-        if lo >= -_TWO_PI and hi < 2 * _TWO_PI:
-            # +1, 0 or -1 (bools as int8, cheaper to subtract and convert than as floats)
-            shift = np.subtract((a < 0.0).view(np.int8), (a >= _TWO_PI).view(np.int8))
-            turns = shift.astype(np.float64)
-            turns *= _TWO_PI
-            a += turns
-            a -= math.pi
-            return a
-    out = a - (a >= _TWO_PI) * _TWO_PI
-    out += (a < 0.0) * _TWO_PI
-    if not (a.min(initial=0.0) >= -_TWO_PI and a.max(initial=0.0) < 2 * _TWO_PI):
-        far = ~((a >= -_TWO_PI) & (a < 2 * _TWO_PI))
-        out[far] = np.remainder(a[far], _TWO_PI)
-    out -= math.pi
-    return out
+    """Angles mapped to [-pi, pi): ``remainder(angle + pi, 2 pi) - pi`` (numpy's
+    remainder), by the kernel's scalar rule (:func:`~sadrl.envs.sam_kernel.wrap_shifted`)."""
+    a = np.add(angle, math.pi, dtype=np.float64)
+    return wrap_many(a.reshape(-1)).reshape(a.shape)
 
 
 def dubins_step(
@@ -231,38 +204,25 @@ def dubins_step(
     Over the step the car follows an arc; its displacement is the arc's chord,
     ``speed * dt * sinc(w dt / 2)`` along the mid-step heading ``heading + w dt / 2``
     (a straight line when w = 0). Exact, so the turning radius is speed / w for any dt.
+    The kernel's rule (:func:`~sadrl.envs.sam_kernel.dubins`), car by car.
     """
-    half = np.multiply(turn_rate, 0.5 * dt)
-    chord = np.sin(half)
-    if half.all():  # no zero turn (the common case), without the masked forms
-        chord /= half
-    else:
-        nonzero = half != 0.0
-        np.divide(chord, half, out=chord, where=nonzero)
-        chord[~nonzero] = 1.0
-    chord *= speed
-    chord *= dt
-    mid = np.add(heading, half)
-    new_xy = np.empty_like(xy)
-    arm = np.cos(mid)
-    np.multiply(arm, chord, out=new_xy[:, 0])
-    np.sin(mid, out=arm)
-    np.multiply(arm, chord, out=new_xy[:, 1])
-    new_xy += xy
-    mid += half
-    mid += math.pi
-    return new_xy, _wrap_shifted(mid)
+    xy = np.asarray(xy, dtype=np.float64)
+    heading = np.asarray(heading, dtype=np.float64)
+    n = len(heading)
+    speed = np.ascontiguousarray(np.broadcast_to(np.asarray(speed, dtype=np.float64), (n,)))
+    turn = np.ascontiguousarray(np.broadcast_to(np.asarray(turn_rate, dtype=np.float64), (n,)))
+    new_xy, new_heading = np.empty((n, 2)), np.empty(n)
+    dubins_many(xy, heading, speed, turn, float(dt), new_xy, new_heading)
+    return new_xy, new_heading
 
 
 def action_to_controls(actions: np.ndarray, params: SamParams) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left)."""
-    a = np.clip(actions, -1.0, 1.0)
-    speed = np.add(a[:, 0], 1.0)
-    speed *= 0.5 * (params.minnow_v_max - params.minnow_v_min)
-    speed += params.minnow_v_min
-    turn_rate = np.multiply(a[:, 1], speed)
-    turn_rate *= 1.0 / params.minnow_turn_radius
-    return speed, turn_rate
+    """(N, 2) actions in [-1, 1] (clipped) to minnow speed and turn rate (rad/s, + = left),
+    by the kernel's rule (:func:`~sadrl.envs.sam_kernel.controls`)."""
+    a = np.asarray(actions, dtype=np.float64).reshape(-1, 2)
+    speed, turn = np.empty(len(a)), np.empty(len(a))
+    controls_many(a, param_vector(params), speed, turn)
+    return speed, turn
 
 
 def pursuit_turn(
@@ -273,15 +233,19 @@ def pursuit_turn(
     dt: float,
 ) -> np.ndarray:
     """Pure pursuit: the turn rate that points the shark at the target after ``dt``, clipped
-    to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn)."""
-    dy = np.subtract(target_xy[:, 1], shark_xy[:, 1])  # contiguous, for arctan2's fast loop
-    dx = np.subtract(target_xy[:, 0], shark_xy[:, 0])
-    bearing = np.arctan2(dy, dx)
-    bearing -= shark_heading
-    bearing += math.pi
-    error = _wrap_shifted(bearing)
-    error *= 1.0 / dt
-    return np.clip(error, -max_turn_rate, max_turn_rate, out=error)
+    to ``max_turn_rate`` (so a far-off bearing gets the largest allowed turn); the kernel's
+    rule (:func:`~sadrl.envs.sam_kernel.pursuit`), shark by shark."""
+    heading = np.asarray(shark_heading, dtype=np.float64)
+    out = np.empty(len(heading))
+    pursuit_many(
+        np.asarray(shark_xy, dtype=np.float64),
+        heading,
+        np.asarray(target_xy, dtype=np.float64),
+        float(max_turn_rate),
+        float(dt),
+        out,
+    )
+    return out
 
 
 def predicted_position(
@@ -334,20 +298,6 @@ def rolled_position(
     return s.minnow_xy
 
 
-def _outside(xy: np.ndarray, params: SamParams) -> np.ndarray:
-    x, y = xy[:, 0], xy[:, 1]
-    return (x < 0.0) | (x > params.arena_width) | (y < 0.0) | (y > params.arena_height)
-
-
-def _all_inside(xy: np.ndarray, params: SamParams) -> bool:
-    """True only when no point of ``xy`` is :func:`_outside` (two reductions instead of
-    the per-point test; False says nothing, e.g. NaN or a point between H and W)."""
-    if not xy.size:
-        return True
-    lo, hi = np.minimum.reduce(xy, axis=None), np.maximum.reduce(xy, axis=None)
-    return bool(lo >= 0.0 and hi <= min(params.arena_width, params.arena_height))
-
-
 def step_state(
     state: SamState,
     actions: np.ndarray,
@@ -377,70 +327,42 @@ def advance(
     params: SamParams,
     shark_target: np.ndarray | None = None,
 ) -> tuple[SamState, np.ndarray, np.ndarray, np.ndarray, np.ndarray, Gap | None]:
-    """:func:`step_state`, and the new state's shark - minnow gap for :func:`observe`
-    (None when arenas already done were put back, whose gap it does not hold)."""
-    if shark_target is None and params.shark_policy == "lead":
-        straight = np.broadcast_to(np.array([1.0, 0.0]), state.minnow_xy.shape)
-        shark_target = predicted_position(state, straight, params, params.shark_lead_steps)
-    speed, turn = action_to_controls(actions, params)
-    minnow_xy, minnow_heading = dubins_step(
-        state.minnow_xy, state.minnow_heading, speed, turn, params.dt
+    """:func:`step_state` (the state given is left as it was), and None where the array
+    code gave the new state's gap (:func:`observe` computes it in its kernel)."""
+    new = SamState(*(field.copy() for field in state))
+    out = advance_state(new, actions, params, shark_target)
+    reward = out[:, 0].copy()
+    terminated, truncated = out[:, 1] != 0.0, out[:, 2] != 0.0
+    return new, reward, terminated, truncated, out[:, 3].copy(), None
+
+
+_NO_TARGET = np.empty((0, 2), dtype=np.float64)
+_NO_OBS = np.empty((0, OBS_SIZE), dtype=np.float32)
+
+
+def advance_state(
+    state: SamState,
+    actions: np.ndarray,
+    params: SamParams,
+    shark_target: np.ndarray | None = None,
+    out: np.ndarray | None = None,
+    obs: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`step_state` in place, by the compiled kernel
+    (:func:`~sadrl.envs.sam_kernel.advance_in_place`): ``state`` becomes the new state,
+    and the returned (N, 4) array (``out`` when given) holds each arena's reward,
+    terminated, truncated and outcome (as floats)."""
+    n = len(state.steps)
+    if out is None:
+        out = np.empty((n, 4), dtype=np.float64)
+    flat_out = out.reshape(4 * n)  # a view (the kernel writes through it)
+    flat = np.ascontiguousarray(actions, dtype=np.float64).reshape(2 * n)
+    target = (
+        _NO_TARGET
+        if shark_target is None
+        else np.ascontiguousarray(shark_target, dtype=np.float64).reshape(n, 2)
     )
-    shark_alive = state.shark_alive.copy()
-    if params.shark_speed > 0.0:
-        shark_turn = pursuit_turn(
-            state.shark_xy,
-            state.shark_heading,
-            state.minnow_xy if shark_target is None else shark_target,
-            params.shark_max_turn_rate,
-            params.dt,
-        )
-        shark_xy, shark_heading = dubins_step(
-            state.shark_xy, state.shark_heading, params.shark_speed, shark_turn, params.dt
-        )
-        # An eliminated shark stays where it hit the wall.
-        if not shark_alive.all():
-            frozen = ~shark_alive
-            shark_xy[frozen] = state.shark_xy[frozen]
-            shark_heading[frozen] = state.shark_heading[frozen]
-            shark_alive &= ~_outside(shark_xy, params)
-        elif not _all_inside(shark_xy, params):
-            shark_alive &= ~_outside(shark_xy, params)
-    else:
-        shark_xy, shark_heading = state.shark_xy.copy(), state.shark_heading.copy()
-
-    x, y = minnow_xy[:, 0], minnow_xy[:, 1]
-    in_y = y >= 0.0
-    in_y &= y <= params.arena_height
-    won = x >= params.arena_width
-    won &= in_y
-    lost = x < 0.0  # hitting a wall excludes a win: that needs x >= W > 0 inside the y range
-    lost |= np.logical_not(in_y, out=in_y)
-    # the gap's columns as contiguous arrays (hypot's fast loop needs them); its squared
-    # length as the sum of the two squares, what einsum("ij,ij->i") gives
-    gap = Gap(np.subtract(shark_xy[:, 0], x), np.subtract(shark_xy[:, 1], y))
-    dist2 = np.multiply(gap.dx, gap.dx)
-    dist2 += np.multiply(gap.dy, gap.dy)
-    caught = dist2 < params.capture_radius**2
-    caught &= shark_alive
-    caught &= ~won
-    lost |= caught
-    terminated = won | lost
-    steps = state.steps + 1
-    truncated = steps >= params.max_steps
-    if truncated.any():
-        truncated &= ~terminated
-    outcome = np.subtract(won.view(np.int8), lost.view(np.int8)).astype(np.float64)
-
-    reward = np.clip(x, 0.0, params.arena_width)
-    reward *= params.dense_reward_scale / params.arena_width
-    reward += outcome
-    done = terminated | truncated
-    new = SamState(minnow_xy, minnow_heading, shark_xy, shark_heading, shark_alive, steps, done)
-    if state.done.any():
-        old = state.done
-        put_arenas(new, old, SamState(*(field[old] for field in state)))
-        for arr, value in ((reward, 0.0), (terminated, False), (truncated, False), (outcome, 0.0)):
-            arr[old] = value
-        return new, reward, terminated, truncated, outcome, None
-    return new, reward, terminated, truncated, outcome, gap
+    p = param_vector(params)
+    if not advance_in_place(*state, flat, target, p, flat_out, _NO_OBS if obs is None else obs):
+        raise InvalidActionError("actions must be finite (got NaN or inf)")
+    return out

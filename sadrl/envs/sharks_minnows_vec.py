@@ -13,13 +13,13 @@ from sadrl.envs.native import NativeVecEnv, final_infos
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.sam_dynamics import (
     LEARNING_SHARKS,
+    OBS_SIZE,
     SamParams,
     SamState,
-    advance,
+    advance_state,
     draw_arenas,
     observe,
     redraw_arenas,
-    start_observation,
 )
 from sadrl.envs.sharks_minnows import (
     LearningShark,
@@ -81,7 +81,6 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
         self._obs: np.ndarray | None = None
         self.shark: LearningShark | None = None
         self._watched: np.ndarray | None = None
-        self._start: tuple[SamParams, np.ndarray] | None = None  # start_observation of params
 
     @property
     def state(self) -> SamState | None:
@@ -123,11 +122,11 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 self.shark = LearningShark(self._opponent, self.num_envs)
                 self.shark.watched = self._watched
             target = self.shark.target(self._state, self._obs, self._actions, params)
-        state, reward, _, truncated, outcome, gap = advance(
-            self._state, self._actions, params, shark_target=target
-        )
+        state = self._state  # stepped in place by the kernel
+        obs = np.empty((self.num_envs, OBS_SIZE), dtype=np.float32)
+        out = advance_state(state, self._actions, params, shark_target=target, obs=obs)
+        reward, truncated, outcome = out[:, 0], out[:, 2] != 0.0, out[:, 3]
         self._actions = None
-        obs = observe(state, params, gap)
         dones = state.done.copy()
         index = dones.nonzero()[0]
         infos = final_infos(self.num_envs, index, obs, outcome, truncated)
@@ -139,9 +138,7 @@ class SharksAndMinnowsVecEnv(NativeVecEnv):
                 reports = self.shark.finish(index, self._opponent_rng)
                 for i, report in zip(index.tolist(), reports, strict=True):
                     infos[i]["opponent"] = report
-            if self._start is None or self._start[0] is not params:
-                self._start = (params, start_observation(params))
-            obs[index] = redraw_arenas(self._draws, state, index, params, self._start[1])
+            obs[index] = redraw_arenas(self._draws, state, index, params)
         self._state = state
         self._obs = obs.copy()
         return obs, reward.astype(np.float32), dones, infos
