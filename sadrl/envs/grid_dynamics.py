@@ -1,15 +1,18 @@
-"""Adversarial Grid World (paper section 3.4) as batched array functions (no gym).
+"""Adversarial Grid World (paper section 3.4) as batched functions (no gym).
 
 Every function works on N arenas at once, so the single env (N = 1) and the batched
-VecEnv run exactly the same code. Cells are ``(x, y)`` with ``y = 0`` the top row;
-actions are 0 = up, 1 = down, 2 = left, 3 = right.
+VecEnv run exactly the same code: the rules are the compiled kernels of
+:mod:`sadrl.envs.grid_kernel`, which these functions call. Cells are ``(x, y)`` with
+``y = 0`` the top row; actions are 0 = up, 1 = down, 2 = left, 3 = right.
 
 Each arena draws its random numbers from its own generator, one draw at a time in the
 order the rules need them, so arena i of the VecEnv replays the single env's episodes
-for the same seed and actions, whatever runs beside it. The single env draws through
-:class:`~sadrl.envs.streams.Draws` (Generator calls); the VecEnv through
-:class:`~sadrl.envs.streams.ArenaStreams`, the same PCG64 streams held as arrays and
-drawn for all arenas at once, bit for bit the same.
+for the same seed and actions, whatever runs beside it. The single env's generator is
+a :class:`~sadrl.envs.streams.Draws` (numpy Generators, drawn in the kernel through
+their own bit-generator functions); the VecEnv's an
+:class:`~sadrl.envs.streams.ArenaStreams`, the same PCG64 streams held as arrays,
+stepped in the kernel as it steps them (:mod:`sadrl.envs.jit_random`), bit for bit the
+same.
 
 The observation is built in :mod:`sadrl.envs.grid_observation` (its public names are
 re-exported here), the decoy draws in :mod:`sadrl.envs.grid_decoys`.
@@ -26,22 +29,27 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sadrl.envs.grid_decoys import candidate_sets, draw_decoys, separable
+from sadrl.envs.grid_kernel import (
+    grid_finish,
+    grid_move,
+    grid_observe,
+    grid_place,
+    grid_reset,
+    grid_step,
+    predict_rows,
+)
 from sadrl.envs.grid_observation import (
-    _MOVES_BITS,
     DELTAS,
     GOAL_FEATURES,
     N_FEATURES,
-    _bases,
-    _flat,
-    _ring_pattern,
-    _Tables,
-    _tables,
     batch_observation,
     goal_blind,
     goal_blind_columns,
+    kernel_params,
 )
+from sadrl.envs.jit_random import GeneratorForm, stream_rng
 from sadrl.envs.opponent import OPPONENT_MOVED
-from sadrl.envs.streams import Draws, pick_columns
+from sadrl.envs.streams import ArenaStreams, Draws
 from sadrl.errors import InvalidParameterError
 
 __all__ = [
@@ -180,17 +188,68 @@ def goal_candidates(params: GridParams) -> list[Cell]:
 class GridBatch:
     """N arenas' state: navigator and goal cells (N, 2) as (x, y), the blocked map
     (N, H + 2, W + 2: the grid inside a border of walls), steps (N,), each arena's
-    action history (N, max_steps) and its decoy cells (N, K, 2)."""
+    action history (N, max_steps) and its decoy cells (N, K, 2).
+
+    The navigator, goal, steps, decoys and history are views of one int64 array,
+    ``cells`` (N, 5 + 2K + max_steps: nav x, y, goal x, y, steps, each decoy's x, y, then
+    the actions), what the kernels of :mod:`sadrl.envs.grid_kernel` take with the
+    blocked map; assigning one of them writes into it.
+    """
 
     def __init__(self, n: int, params: GridParams) -> None:
-        self.nav = np.tile(np.array(START, dtype=np.int64), (n, 1))
-        self.goal = np.zeros((n, 2), dtype=np.int64)
+        self._history_at = 5 + 2 * params.decoys
+        self.cells = np.zeros((n, self._history_at + params.max_steps), dtype=np.int64)
+        self.cells[:, 0:2] = START
         self.empty = np.ones((params.height + 2, params.width + 2), dtype=bool)
         self.empty[1:-1, 1:-1] = False  # an arena's blocked map without obstacles
         self.blocked = np.tile(self.empty, (n, 1, 1))
-        self.steps = np.zeros(n, dtype=np.int64)
-        self.history = np.zeros((n, params.max_steps), dtype=np.int8)
-        self.decoys = np.zeros((n, params.decoys, 2), dtype=np.int64)  # (N, K, 2) cells
+
+    @property
+    def nav(self) -> np.ndarray:
+        """The navigators' cells (N, 2), a writable view."""
+        return self.cells[:, 0:2]
+
+    @nav.setter
+    def nav(self, value: np.ndarray) -> None:
+        self.cells[:, 0:2] = value
+
+    @property
+    def goal(self) -> np.ndarray:
+        """The goal cells (N, 2), a writable view."""
+        return self.cells[:, 2:4]
+
+    @goal.setter
+    def goal(self, value: np.ndarray) -> None:
+        self.cells[:, 2:4] = value
+
+    @property
+    def steps(self) -> np.ndarray:
+        """Steps taken in each arena's episode (N,), a writable view."""
+        return self.cells[:, 4]
+
+    @steps.setter
+    def steps(self, value: np.ndarray) -> None:
+        self.cells[:, 4] = value
+
+    @property
+    def decoys(self) -> np.ndarray:
+        """The decoy cells (N, K, 2), a writable view."""
+        n = len(self.cells)
+        return self.cells[:, 5 : self._history_at].reshape(n, (self._history_at - 5) // 2, 2)
+
+    @decoys.setter
+    def decoys(self, value: np.ndarray) -> None:
+        self.decoys[...] = value
+
+    @property
+    def history(self) -> np.ndarray:
+        """Each arena's actions (N, max_steps; the first ``steps`` of a row hold its
+        episode's), a writable view."""
+        return self.cells[:, self._history_at :]
+
+    @history.setter
+    def history(self, value: np.ndarray) -> None:
+        self.cells[:, self._history_at :] = value
 
     @property
     def obstacles(self) -> np.ndarray:
@@ -211,142 +270,57 @@ def blocked_at(cells: np.ndarray, blocked: np.ndarray, rows: np.ndarray) -> np.n
 
 def batch_predict_action(history: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
     """The static observer's prediction per row: the most common of the last ``window``
-    actions, ties to the most recently used (rows need ``lengths >= 1``)."""
-    return _predict(history, np.arange(len(history)), lengths, window)
-
-
-@functools.lru_cache(maxsize=16)
-def _window(window: int) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_predict`'s constants (window, 1): each position's offset from the history's
-    end and its score weight ``2**window + 2**j`` (read-only)."""
-    back = np.arange(-window, 0)[:, None]
-    weight = 2.0**window + 2.0 ** np.arange(window)[:, None]
-    back.flags.writeable = weight.flags.writeable = False
-    return back, weight
-
-
-def _predict(history: np.ndarray, rows: np.ndarray, lengths: np.ndarray, window: int) -> np.ndarray:
-    """:func:`batch_predict_action` for rows ``rows`` of ``history`` (no copy of them).
-
-    Each action scores its count times 2**window plus 2**j for each position j it holds:
-    counts decide, then the latest position (a higher power outweighs all lower ones),
-    the same unique winner as count-then-most-recent. The scores are exact in float64
-    up to a window of 47 (a longer one takes the one-hot form).
-    """
-    # laid out (window, k), so that each numpy loop runs along the rows
-    back, weight = _window(window)
-    idx = back + lengths
-    valid = idx >= 0
-    np.maximum(idx, 0, out=idx)
-    idx += rows * history.shape[1]  # each row's flat start (a flat take is faster)
-    acts = history.reshape(-1).take(idx).astype(np.int64)
-    if window > 47:
-        onehot = (acts[:, :, None] == np.arange(4)) & valid[:, :, None]  # (window, k, 4)
-        counts = onehot.sum(axis=0)
-        position = np.where(onehot, np.arange(window)[:, None, None], -1).max(axis=0)
-        return np.argmax(counts * (window + 1) + position, axis=1)
-    weights = valid * weight  # the position's weight where it holds an action, else 0
-    acts += np.arange(0, 4 * len(rows), 4)  # each row's own 4 bins
-    scores = np.bincount(acts.reshape(-1), weights.reshape(-1), minlength=4 * len(rows))
-    return np.argmax(scores.reshape(len(rows), 4), axis=1)
-
-
-def _free_cells(
-    batch: GridBatch, rows: np.ndarray, at: np.ndarray, goals: np.ndarray | None, t: _Tables
-) -> np.ndarray:
-    """Which cells of the blocked maps of arenas ``rows`` are free (k, map size): no wall,
-    obstacle, navigator (``at``) or avoided goal (``goals``; all flat indices). The inside
-    cells keep their row-major order, so the k-th free cell is the random rule's k-th."""
-    k = len(rows)
-    free = ~batch.blocked[rows].reshape(k * t.size)
-    mine = np.arange(0, k * t.size, t.size) - rows * t.size
-    free[at + mine] = False  # ``mine`` maps an arena's flat index to its row in ``free``
-    if goals is not None:
-        free[goals + mine] = False
-    return free.reshape(k, t.size)
+    actions, ties to the most recently used (rows need ``lengths >= 1``), by the
+    kernel's rule (:mod:`sadrl.envs.grid_kernel`)."""
+    out = np.empty(len(history), dtype=np.int64)
+    predict_rows(np.ascontiguousarray(history), np.asarray(lengths, dtype=np.int64), window, out)
+    return out
 
 
 #: A learning observer's model: predicted moves for (k, 13) observations.
 Predictor = Callable[[np.ndarray], np.ndarray]
 
 
-def _observer_cells(
-    batch: GridBatch,
-    rows: np.ndarray,
-    at: np.ndarray,
-    goals: np.ndarray | None,
-    params: GridParams,
-    draws: Draws,
-    predictor: Predictor | None,
-) -> np.ndarray:
-    """Where the observer of each arena of ``rows`` puts its next obstacle, as a flat
-    index into ``batch.blocked`` (-1: nowhere; ``at``: the navigators' flat cells,
-    ``goals``: the goals' when the observer avoids them).
-
-    With a ``predictor`` (a fitted learning observer) every arena blocks the move it
-    predicts from the current observation. Otherwise the static rule: a random free cell
-    under the ``"random"`` rule or while the history is shorter than ``observer_warmup``,
-    then the block of the most common recent move. A block takes the cell the move
-    enters when that is empty and not the avoided goal, else a random free neighbour (in
-    action order). All the random choices of one call are drawn together (see _pick).
-    """
-    t = _tables(params)
-    blocked = batch.blocked.reshape(-1)
-    if predictor is not None:
-        obs = batch_observation(batch, params, rows)
-        predicted = np.asarray(predictor(obs), dtype=np.int64).reshape(len(rows))
-        rand, block = np.empty(0, dtype=np.int64), np.arange(len(rows))
-    else:
-        steps = batch.steps[rows]
-        if params.observer_rule == "random":
-            rand, block = np.arange(len(rows)), np.empty(0, dtype=np.int64)
-        else:
-            warm = steps < params.observer_warmup
-            rand, block = np.flatnonzero(warm), np.flatnonzero(~warm)
-        predicted = _predict(batch.history, rows[block], steps[block], params.observer_window)
-    cells = t.moves.take(predicted)  # the predicted moves' cells, for rows ``block``
-    cells += at[block]
-    good = ~blocked.take(cells)
-    if goals is not None:
-        good &= cells != goals[block]
-    bad = block[~good]
-    around = at[bad][:, None] + t.moves  # (k, 4): the 4 moves' cells
-    free = ~blocked.take(around)
-    if goals is not None:
-        free &= around != goals[bad][:, None]
-    out = np.empty(len(rows), dtype=np.int64)
-    out[block] = cells
-    if len(rand) or len(bad):
-        ours = None if goals is None else goals[rand]
-        (col, ok), (side, side_ok) = pick_columns(
-            [(rows[rand], _free_cells(batch, rows[rand], at[rand], ours, t)), (rows[bad], free)],
-            draws,
-        )
-        out[rand] = np.where(ok, col + rows[rand] * t.size, -1)
-        out[bad] = np.where(side_ok, around[np.arange(len(bad)), side], -1)
-    return out
+def kernel_rng(draws: Draws | ArenaStreams) -> tuple[np.ndarray, ...]:
+    """``draws`` in the form the kernels draw from (:mod:`sadrl.envs.jit_random`):
+    an :class:`ArenaStreams`' arrays, or a :class:`Draws`' generators' state addresses
+    (a :class:`~sadrl.envs.jit_random.GeneratorForm` kept on it, rebuilt when its
+    generators change, and by a copy or an unpickling)."""
+    if isinstance(draws, ArenaStreams):
+        return stream_rng(draws)
+    form = draws.__dict__.get("_kernel_form")
+    if form is None or form.generators != draws.generators:
+        form = draws._kernel_form = GeneratorForm(draws.generators)
+    return form.rng
 
 
 def reset_arenas(
     batch: GridBatch,
     rows: np.ndarray,
     candidates: np.ndarray,
-    draws: Draws,
-    params: GridParams | None = None,
+    draws: Draws | ArenaStreams,
+    params: GridParams,
+    obs: np.ndarray | None = None,
 ) -> np.ndarray:
     """Start new episodes in arenas ``rows``: navigator at the start, no obstacles, a goal
     drawn uniformly from ``candidates`` (:func:`goal_candidates` as an array); returns
     the drawn indices into ``candidates``. With ``params.decoys`` the goal and its decoys
     are drawn as :func:`~sadrl.envs.grid_decoys.draw_decoys` says (no further draw
-    without decoys)."""
-    batch.nav[rows] = START
-    drawn = draws.integers(rows, np.full(len(rows), len(candidates), dtype=np.int64))
-    if params is not None and params.decoys:
+    without decoys). ``obs`` (flat, ``len(rows) * n_features``), without decoys: the
+    arenas' first observations are written there. The kernel
+    :func:`~sadrl.envs.grid_kernel.grid_reset` does all but the decoys."""
+    q, ft = kernel_params(params)
+    rows = np.asarray(rows, dtype=np.int64)
+    drawn = np.empty(len(rows), dtype=np.int64)
+    into = _NO_OBS if obs is None or params.decoys else obs
+    grid_reset(batch.cells, batch.blocked, rows, kernel_rng(draws), q, ft, candidates, drawn, into)
+    if params.decoys:
         drawn = draw_decoys(batch, rows, candidates, drawn, params, draws)
-    batch.goal[rows] = candidates.take(drawn, axis=0)
-    batch.blocked[rows] = batch.empty
-    batch.steps[rows] = 0
+        batch.goal[rows] = candidates.take(drawn, axis=0)
     return drawn
+
+
+_NO_OBS = np.empty(0, dtype=np.float32)
 
 
 @functools.lru_cache(maxsize=64)
@@ -365,22 +339,22 @@ def start_observations(params: GridParams) -> np.ndarray:
 
 class GridStep(NamedTuple):
     """What one step of N arenas gave: R_task (0 while running), the end flags, how
-    many obstacle placements used the learning observer's model or fell back, and each
-    navigator's ring byte after the step (for :func:`batch_observation`)."""
+    many obstacle placements used the learning observer's model or fell back, and the
+    arenas' new observations."""
 
     outcome: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
     model_placements: np.ndarray
     fallback_placements: np.ndarray
-    ring: np.ndarray
+    obs: np.ndarray
 
 
 def step_arenas(
     batch: GridBatch,
     actions: np.ndarray,
     params: GridParams,
-    draws: Draws,
+    draws: Draws | ArenaStreams,
     predictor: Predictor | None = None,
     learning: bool = False,
 ) -> GridStep:
@@ -390,39 +364,35 @@ def step_arenas(
     conditions (goal: +1, walled in: -1, ``max_steps``: -1, truncated).
 
     ``learning``: the arenas have a learning observer, which places by ``predictor`` once
-    it is fitted (not None) and by the static rule before (counted as fallbacks).
+    it is fitted (not None) and by the static rule before (counted as fallbacks). The
+    rules are the compiled kernels of :mod:`sadrl.envs.grid_kernel`: one call without a
+    ``predictor``, else the step in parts around the model's predictions.
     """
     n = len(actions)
-    t = _tables(params)
-    batch.history[np.arange(n), batch.steps] = actions
-    batch.steps += 1
-    blocked = batch.blocked.reshape(-1)
-    base = _bases(n, t)
-    at = _flat(batch.nav, base, t)
-    moved = t.moves.take(actions)
-    moved += at
-    at = np.where(blocked.take(moved), at, moved)  # a wall or an obstacle: it stays
-    batch.nav = t.cell_xy.take(at - base, axis=0)
-    goals = _flat(batch.goal, base, t)
-    reached = at == goals
-    model = np.zeros(n, dtype=np.int64)
-    fallback = np.zeros(n, dtype=np.int64)
-    active = np.flatnonzero(~reached)
-    placing = active[draws.uniform(active) < params.observer_p] if len(active) else active
-    if len(placing):
-        at_p = at[placing]
-        goals_p = goals[placing] if params.observer_avoids_goal else None
-        for _ in range(params.observer_obstacles):
-            if learning:
-                (model if predictor is not None else fallback)[placing] += 1
-            cells = _observer_cells(batch, placing, at_p, goals_p, params, draws, predictor)
-            blocked[cells[cells >= 0]] = True
-    ring = _ring_pattern(blocked, at, t)
-    walled = (ring & _MOVES_BITS) == _MOVES_BITS  # all 4 moves blocked
-    walled &= ~reached
-    terminated = reached | walled
-    truncated = batch.steps >= params.max_steps
-    truncated &= ~terminated
-    outcome = reached.astype(np.float64)
-    outcome -= walled | truncated
-    return GridStep(outcome, terminated, truncated, model, fallback, ring)
+    q, ft = kernel_params(params)
+    rng = kernel_rng(draws)
+    acts = np.ascontiguousarray(actions, dtype=np.int64).reshape(n)
+    b, f = batch, params.n_features
+    flat_out = np.zeros(n * 5, dtype=np.float64)  # per arena: outcome, end flags, placements
+    out = flat_out.reshape(n, 5)
+    obs = np.empty(n * f, dtype=np.float32)
+    if predictor is None:
+        grid_step(b.cells, b.blocked, acts, rng, q, ft, params.observer_p, learning, flat_out, obs)
+    else:
+        placing = np.empty(n, dtype=np.bool_)
+        grid_move(b.cells, b.blocked, acts, rng, q, params.observer_p, placing)
+        rows = np.flatnonzero(placing)
+        if len(rows):
+            seen = np.empty(len(rows) * f, dtype=np.float32)
+            for _ in range(params.observer_obstacles):
+                out[rows, 3] += 1.0
+                grid_observe(b.cells, b.blocked, rows, q, ft, seen)
+                predicted = np.asarray(predictor(seen.reshape(len(rows), f).copy()), dtype=np.int64)
+                predicted = predicted.reshape(len(rows))
+                if predicted.min() < 0 or predicted.max() > 3:
+                    raise InvalidParameterError(f"the observer's model predicted {predicted!r}")
+                grid_place(b.cells, b.blocked, rows, predicted, rng, q)
+        grid_finish(b.cells, b.blocked, q, ft, flat_out, obs)
+    counts = out[:, 3:].astype(np.int64)
+    ended = out[:, 1] != 0.0, out[:, 2] != 0.0
+    return GridStep(out[:, 0], *ended, counts[:, 0], counts[:, 1], obs.reshape(n, f))

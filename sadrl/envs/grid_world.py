@@ -1,9 +1,10 @@
-"""Adversarial Grid World (paper section 3.4): a thin ``gym.Env`` shell over the array code.
+"""Adversarial Grid World (paper section 3.4): a thin ``gym.Env`` shell over the kernels.
 
-The dynamics live in :mod:`sadrl.envs.grid_dynamics` as batched array functions; this
-env runs them on a batch of one arena, as the VecEnv
-(:mod:`sadrl.envs.grid_world_vec`) runs them on many, so both play the same episodes
-for the same seed. Cells are ``(x, y)`` with ``y = 0`` the top row; actions are
+The dynamics live in :mod:`sadrl.envs.grid_dynamics` and its compiled kernels
+(:mod:`sadrl.envs.grid_kernel`); this env runs them on a batch of one arena, as the
+VecEnv (:mod:`sadrl.envs.grid_world_vec`) runs them on many, so both play the same
+episodes for the same seed. A step with the static observer and no decoys is one
+kernel call. Cells are ``(x, y)`` with ``y = 0`` the top row; actions are
 0 = up, 1 = down, 2 = left, 3 = right.
 """
 
@@ -31,9 +32,12 @@ from sadrl.envs.grid_dynamics import (
     goal_blind_columns,
     goal_candidates,
     in_bounds,
+    kernel_rng,
     reset_arenas,
     step_arenas,
 )
+from sadrl.envs.grid_kernel import grid_step
+from sadrl.envs.grid_observation import kernel_params
 from sadrl.envs.opponent import Opponent, check_opponent
 from sadrl.envs.streams import Draws
 from sadrl.errors import InvalidActionError, InvalidParameterError, ResetNeededError
@@ -77,6 +81,9 @@ def declared(params: GridParams) -> dict[str, Any]:
 def learning_rule(params: GridParams) -> tuple[bool, str]:
     """Whether the observer learns (needs an opponent), and its rule for messages."""
     return params.observer_rule == "surrogate", f"observer_rule={params.observer_rule!r}"
+
+
+_ROW0 = np.zeros(1, dtype=np.int64)
 
 
 def _as_action(action: Any, space: spaces.Discrete) -> int:
@@ -201,10 +208,18 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
         self.metadata = declared(self.params)
         self._candidates = np.array(goal_candidates(self.params), dtype=np.int64)
         self._batch = GridBatch(1, self.params)
+        self._batch_of: GridParams | None = None  # the params self._batch was made for
         self._batch.goal[0] = self._candidates[-1]  # a placeholder until reset
         self._last_obs = self._obs()
         self._placements = np.zeros(2, dtype=np.int64)  # model, fallback
         self._done = True  # until the first reset
+        # step's one-call path: (params, q, features, n_features, observer_p), and
+        # (generator, its GeneratorForm: rebuilt, not copied, by pickling); None until
+        # set up (see _step)
+        self._kernel: tuple[GridParams, np.ndarray, np.ndarray, int, float] | None = None
+        self._rng_of: tuple[np.random.Generator | None, Any] = (None, None)
+        self._act = np.zeros(1, dtype=np.int64)
+        self._out = np.zeros(5, dtype=np.float64)  # the kernel's results (no view of it kept)
 
     @property
     def max_episode_steps(self) -> int:
@@ -223,7 +238,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
 
     @goal.setter
     def goal(self, cell: Cell) -> None:
-        self._batch.goal[0] = cell
+        self._batch.goal[0] = self._on_grid(cell)
 
     @property
     def decoys(self) -> tuple[Cell, ...]:
@@ -235,8 +250,16 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     def decoys(self, cells: tuple[Cell, ...]) -> None:
         if len(cells) != self.params.decoys:
             raise InvalidParameterError(f"this env has {self.params.decoys} decoys")
+        for cell in cells:
+            self._on_grid(cell)
         self._batch.decoys[0] = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         self._last_obs = self._obs()
+
+    def _on_grid(self, cell: Cell) -> Cell:
+        """``cell``, checked to lie on the grid (the kernels index their tables by it)."""
+        if not (len(cell) == 2 and in_bounds((int(cell[0]), int(cell[1])), self.params)):
+            raise InvalidParameterError(f"cell {cell!r} is not on the grid")
+        return cell
 
     @property
     def candidates(self) -> tuple[Cell, ...] | None:
@@ -285,21 +308,71 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start a new episode: navigator at the start, no obstacles, a new goal."""
         super().reset(seed=seed)
-        self._batch = GridBatch(1, self.params)
-        rows = np.zeros(1, dtype=np.int64)
-        reset_arenas(self._batch, rows, self._candidates, self._draws(), self.params)
+        params = self.params
+        if self._batch_of is not params:  # the arena's arrays, kept while params are
+            self._batch, self._batch_of = GridBatch(1, params), params
+        obs = np.empty(params.n_features, dtype=np.float32)
+        reset_arenas(self._batch, _ROW0, self._candidates, self._draws(), params, obs)
         self._placements[:] = 0
         self._done = False
+        if not params.decoys:
+            self._last_obs = obs
+            return obs, {}
         self._last_obs = self._obs()
-        if not self.params.decoys:
-            return self._last_obs, {}
         return self._last_obs, {"candidates": self.candidates}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Move, let the observer place an obstacle, then check the end conditions."""
         if self._done:
             raise ResetNeededError("call reset() before step() and after an episode ends")
+        kind, kernel = type(action), self._kernel
+        if not (
+            (kind is int or kind is np.int64)
+            and 0 <= action < 4
+            and kernel is not None
+            and kernel[0] is self.params
+            and self._rng_of[0] is self._np_random
+            and self.opponent is None
+        ):
+            return self._step(action)
+        # The static observer without decoys: one call of the kernel the VecEnv runs,
+        # on this arena (the rules of grid_dynamics.step_arenas).
+        b, act, out = self._batch, self._act, self._out
+        act[0] = action
+        obs = np.empty(kernel[3], dtype=np.float32)
+        grid_step(
+            b.cells,
+            b.blocked,
+            act,
+            self._rng_of[1].rng,
+            kernel[1],
+            kernel[2],
+            kernel[4],
+            False,
+            out,
+            obs,
+        )
+        outcome, terminated, truncated, _, _ = out.tolist()
+        self._last_obs = obs
+        if terminated or truncated:
+            self._done = True
+            info = {"task_outcome": outcome, "is_success": outcome > 0}
+            return obs, outcome, terminated != 0.0, truncated != 0.0, info
+        return obs, outcome, False, False, {}
+
+    def _step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """:meth:`step` in general (a learning observer, decoys, any valid action); it
+        also prepares :meth:`step`'s one-call path (for the static observer without
+        decoys), which the next steps take."""
         action = _as_action(action, self.action_space)
+        params = self.params
+        if self.opponent is None and not params.decoys:
+            self._kernel = (params, *kernel_params(params), params.n_features, params.observer_p)
+            draws = self._draws()
+            kernel_rng(draws)  # its GeneratorForm, kept on it
+            self._rng_of = (self.np_random, draws._kernel_form)
+        else:
+            self._kernel = None
         opponent = self.opponent
         predictor = None
         if opponent is not None:
@@ -315,6 +388,7 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             learning=opponent is not None,
         )
         self._placements += (result.model_placements[0], result.fallback_placements[0])
+        self._last_obs = result.obs[0]
         outcome = float(result.outcome[0])
         terminated, truncated = bool(result.terminated[0]), bool(result.truncated[0])
         info: dict[str, Any] = {}
@@ -326,7 +400,6 @@ class AdversarialGridWorldEnv(gym.Env[np.ndarray, np.int64]):
             if opponent is not None:
                 info["opponent"] = self._end_opponent_episode(opponent)
         self._done = terminated or truncated
-        self._last_obs = self._obs()
         return self._last_obs, outcome, terminated, truncated, info
 
     @property
